@@ -19,3 +19,4 @@ pub mod link;
 pub mod mission;
 pub mod plan;
 pub mod scenario;
+pub mod sortie;

@@ -11,6 +11,7 @@ const PURE: &[&str] = &[
     "src/plan",
     "src/mission",
     "src/formats",
+    "src/sortie",
     // the link layer's protocol engine and its helpers: only
     // `src/link/driver.rs` knows tokio, sockets and the clock
     "src/link/engine.rs",

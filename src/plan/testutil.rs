@@ -2,8 +2,8 @@
 
 use crate::plan::geom::pt;
 use crate::scenario::model::{
-    Autopilot, Finish, Geodetic, Obstacle, PlannerConfig, Problem, Pt, Pump, Shape, SprayPoint,
-    Vehicle,
+    Autopilot, Finish, Geodetic, Kinematics, Obstacle, PlannerConfig, Problem, Pt, Pump, Shape,
+    SprayPoint, Vehicle,
 };
 
 /// A problem with spray points `P1..Pn` at `points`, altitude 5 m, margin 2 m,
@@ -30,6 +30,7 @@ pub(crate) fn test_problem(
                 id: format!("P{}", i + 1),
                 at: pt(x, y),
                 hover_s: 2.0,
+                dose_l: None,
             })
             .collect(),
         obstacles,
@@ -40,6 +41,13 @@ pub(crate) fn test_problem(
             pump: Pump::Sprayer,
             finish: Finish::Rtl,
             waypoint_radius: 2.0,
+            point_accept_radius: 0.3,
+            max_speed: 10.0,
+            tank_l: None,
+            flow_lpm: None,
+            endurance_s: None,
+            turnaround_s: 180.0,
+            kinematics: Kinematics::defaults(Autopilot::ArduPilot),
         },
         planner: PlannerConfig::default(),
     }

@@ -70,6 +70,74 @@ pub struct Vehicle {
     /// Radius within which the autopilot rounds pass-through waypoints, metres
     /// (ArduPilot `WPNAV_RADIUS`, default 2 m).
     pub waypoint_radius: f64,
+    /// Acceptance radius of a spray point's `NAV_WAYPOINT` (param2) on
+    /// autopilots that honour it (PX4), metres (default 0.3).
+    pub point_accept_radius: f64,
+    /// Highest speed the vehicle may be asked to fly, m/s (default 10).
+    pub max_speed: f64,
+    /// Tank volume, litres; `None` = unlimited.
+    pub tank_l: Option<f64>,
+    /// Pump flow while spraying, litres per minute.
+    pub flow_lpm: Option<f64>,
+    /// Usable flight time on one battery with a full tank, seconds
+    /// (operator's reserve already taken off); `None` = unlimited.
+    pub endurance_s: Option<f64>,
+    /// Time on the ground between two sorties, seconds (default 180).
+    pub turnaround_s: f64,
+    /// The flight-time model's vehicle figures.
+    pub kinematics: Kinematics,
+}
+
+/// What the flight-time model needs to know of the vehicle (SI units).
+/// Defaults per autopilot come from its own parameters (README, "Sorties").
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Kinematics {
+    /// Horizontal acceleration limit, m/s² (ArduPilot `WPNAV_ACCEL`, PX4 `MPC_ACC_HOR`).
+    pub accel: f64,
+    /// Horizontal jerk limit, m/s³ (ArduPilot `WPNAV_JERK`, PX4 `MPC_JERK_AUTO`).
+    pub jerk: f64,
+    /// Climb speed, m/s (ArduPilot `WPNAV_SPEED_UP`, PX4 `MPC_Z_V_AUTO_UP`).
+    pub climb_speed: f64,
+    /// Descent speed, m/s (ArduPilot `WPNAV_SPEED_DN`, PX4 `MPC_Z_V_AUTO_DN`).
+    pub descent_speed: f64,
+    /// Final landing speed, m/s (ArduPilot `LAND_SPEED`, PX4 `MPC_LAND_SPEED`).
+    pub land_speed: f64,
+    /// Height above home below which the landing speed applies, m
+    /// (ArduPilot `LAND_ALT_LOW`, PX4 `MPC_LAND_ALT2`).
+    pub land_alt_low: f64,
+    /// Return altitude above home, m (ArduPilot `RTL_ALT`, PX4 `RTL_RETURN_ALT`).
+    pub rtl_alt: f64,
+    /// Loiter above home before the RTL descent, s (ArduPilot `RTL_LOIT_TIME`,
+    /// PX4 `RTL_LAND_DELAY`).
+    pub rtl_loiter_s: f64,
+}
+
+impl Kinematics {
+    /// The autopilot's default parameters.
+    pub fn defaults(autopilot: Autopilot) -> Kinematics {
+        match autopilot {
+            Autopilot::ArduPilot => Kinematics {
+                accel: 2.5,
+                jerk: 1.0,
+                climb_speed: 2.5,
+                descent_speed: 1.5,
+                land_speed: 0.5,
+                land_alt_low: 10.0,
+                rtl_alt: 15.0,
+                rtl_loiter_s: 5.0,
+            },
+            Autopilot::Px4 => Kinematics {
+                accel: 3.0,
+                jerk: 4.0,
+                climb_speed: 3.0,
+                descent_speed: 1.5,
+                land_speed: 0.7,
+                land_alt_low: 5.0,
+                rtl_alt: 60.0,
+                rtl_loiter_s: 0.0,
+            },
+        }
+    }
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -96,6 +164,8 @@ pub struct SprayPoint {
     pub at: Pt,
     /// Hover (spray) time at the point, seconds.
     pub hover_s: f64,
+    /// Litres sprayed at the point; `None` = `flow_lpm * hover_s / 60`.
+    pub dose_l: Option<f64>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

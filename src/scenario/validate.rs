@@ -303,6 +303,13 @@ fn vehicle(raw: &RawVehicle, o: &Overrides) -> Result<Vehicle, ScenarioError> {
         pump,
         finish,
         waypoint_radius,
+        point_accept_radius: 0.3,
+        max_speed: 10.0,
+        tank_l: None,
+        flow_lpm: None,
+        endurance_s: None,
+        turnaround_s: 180.0,
+        kinematics: Kinematics::defaults(autopilot),
     })
 }
 
@@ -545,6 +552,7 @@ pub fn validate(draft: Draft, o: &Overrides) -> Result<Problem, ScenarioError> {
             id: s.id.clone(),
             at,
             hover_s,
+            dose_l: None,
         });
     }
     check_spacing(&spray_points, &draft.spray)?;

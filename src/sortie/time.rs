@@ -1,0 +1,1 @@
+//! The flight-time model (issue 8).

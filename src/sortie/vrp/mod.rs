@@ -1,0 +1,1 @@
+//! Split and local search on sorties (issue 8).
