@@ -147,6 +147,24 @@ pub struct PlanArgs {
     /// Waypoint radius of the autopilot (ArduPilot WPNAV_RADIUS), metres.
     #[arg(long, help_heading = "Vehicle")]
     pub waypoint_radius: Option<f64>,
+    /// Acceptance radius of a spray point's waypoint where the autopilot takes one (PX4), metres.
+    #[arg(long, help_heading = "Vehicle")]
+    pub point_accept_radius: Option<f64>,
+    /// Highest speed the vehicle may be asked to fly, m/s.
+    #[arg(long, help_heading = "Vehicle")]
+    pub max_speed: Option<f64>,
+    /// Tank volume, litres (default: unlimited).
+    #[arg(long, help_heading = "Sorties")]
+    pub tank_l: Option<f64>,
+    /// Pump flow while spraying, litres per minute (a point's dose = flow * hover_s / 60).
+    #[arg(long, help_heading = "Sorties")]
+    pub flow_lpm: Option<f64>,
+    /// Usable flight time on one battery with a full tank, reserve taken off, seconds (default: unlimited).
+    #[arg(long, help_heading = "Sorties")]
+    pub endurance_s: Option<f64>,
+    /// Time on the ground between two sorties, seconds (default 180).
+    #[arg(long, help_heading = "Sorties")]
+    pub turnaround_s: Option<f64>,
     /// Pump method.
     #[arg(long, value_enum, help_heading = "Vehicle")]
     pub pump: Option<PumpArg>,
@@ -203,6 +221,12 @@ impl PlanArgs {
                 FinishArg::Land => Finish::Land,
             }),
             waypoint_radius: self.waypoint_radius,
+            point_accept_radius: self.point_accept_radius,
+            max_speed: self.max_speed,
+            tank_l: self.tank_l,
+            flow_lpm: self.flow_lpm,
+            endurance_s: self.endurance_s,
+            turnaround_s: self.turnaround_s,
             seed: self.seed,
             safety_margin: self.safety_margin,
             particles: self.particles,

@@ -146,6 +146,7 @@ pub fn draft(text: &str) -> Result<Draft, ScenarioError> {
                     id,
                     at: p,
                     hover_s: number(&props, "hover_s", &at)?,
+                    dose_l: number(&props, "dose_l", &at)?,
                 });
             }
             "obstacle" => {

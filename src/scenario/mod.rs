@@ -99,6 +99,12 @@ pub struct Overrides {
     pub pump: Option<Pump>,
     pub finish: Option<Finish>,
     pub waypoint_radius: Option<f64>,
+    pub point_accept_radius: Option<f64>,
+    pub max_speed: Option<f64>,
+    pub tank_l: Option<f64>,
+    pub flow_lpm: Option<f64>,
+    pub endurance_s: Option<f64>,
+    pub turnaround_s: Option<f64>,
     pub seed: Option<u64>,
     pub safety_margin: Option<f64>,
     pub particles: Option<usize>,
@@ -142,6 +148,7 @@ fn draft_from_raw(r: RawScenario) -> Result<Draft, ScenarioError> {
             id: s.id,
             at: s.at.0,
             hover_s: s.hover_s,
+            dose_l: s.dose_l,
         })
         .collect();
     let obstacles = r

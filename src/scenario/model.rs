@@ -112,6 +112,24 @@ pub struct Kinematics {
     pub rtl_loiter_s: f64,
 }
 
+impl Problem {
+    /// Litres sprayed at spray point `i`: its own `dose_l`, else
+    /// `flow_lpm * hover_s / 60`, else 0 (no flow known, no tank to fill).
+    pub fn dose_l(&self, i: usize) -> f64 {
+        let Some(p) = self.spray_points.get(i) else {
+            return 0.0;
+        };
+        p.dose_l
+            .or_else(|| self.vehicle.flow_lpm.map(|f| f * p.hover_s / 60.0))
+            .unwrap_or(0.0)
+    }
+
+    /// True when the job must be cut into sorties by a tank or a battery.
+    pub fn has_sortie_limits(&self) -> bool {
+        self.vehicle.tank_l.is_some() || self.vehicle.endurance_s.is_some()
+    }
+}
+
 impl Kinematics {
     /// The autopilot's default parameters.
     pub fn defaults(autopilot: Autopilot) -> Kinematics {

@@ -73,6 +73,8 @@ pub struct RawSprayPoint {
     pub at: P2,
     #[serde(default)]
     pub hover_s: Option<f64>,
+    #[serde(default)]
+    pub dose_l: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -110,6 +112,42 @@ pub struct RawVehicle {
     pub finish: Option<Finish>,
     #[serde(default)]
     pub waypoint_radius: Option<f64>,
+    #[serde(default)]
+    pub point_accept_radius: Option<f64>,
+    #[serde(default)]
+    pub max_speed: Option<f64>,
+    #[serde(default)]
+    pub tank_l: Option<f64>,
+    #[serde(default)]
+    pub flow_lpm: Option<f64>,
+    #[serde(default)]
+    pub endurance_s: Option<f64>,
+    #[serde(default)]
+    pub turnaround_s: Option<f64>,
+    #[serde(default)]
+    pub kinematics: Option<RawKinematics>,
+}
+
+/// `vehicle.kinematics`: every key optional, defaults per autopilot.
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawKinematics {
+    #[serde(default)]
+    pub accel: Option<f64>,
+    #[serde(default)]
+    pub jerk: Option<f64>,
+    #[serde(default)]
+    pub climb_speed: Option<f64>,
+    #[serde(default)]
+    pub descent_speed: Option<f64>,
+    #[serde(default)]
+    pub land_speed: Option<f64>,
+    #[serde(default)]
+    pub land_alt_low: Option<f64>,
+    #[serde(default)]
+    pub rtl_alt: Option<f64>,
+    #[serde(default)]
+    pub rtl_loiter_s: Option<f64>,
 }
 
 /// Integers are read wide so that range errors can say what was given.

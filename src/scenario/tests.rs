@@ -1303,3 +1303,110 @@ fn geojson_and_wgs84_json_of_the_same_field_give_the_same_geometry() {
     let b = parse_geojson(&g, &Overrides::default()).unwrap();
     assert_eq!(a, b);
 }
+
+#[test]
+fn sortie_keys_parse_with_their_defaults_and_kinematics_per_autopilot() {
+    let p = parse_json(&base()).unwrap();
+    assert_eq!(p.vehicle.tank_l, None);
+    assert_eq!(p.vehicle.endurance_s, None);
+    assert_eq!(p.vehicle.turnaround_s, 180.0);
+    assert_eq!(
+        p.vehicle.kinematics,
+        Kinematics::defaults(p.vehicle.autopilot)
+    );
+    assert!(!p.has_sortie_limits());
+    let v = with(base(), "/vehicle/tank_l", json!(10));
+    let v = with(v, "/vehicle/flow_lpm", json!(1.5));
+    let v = with(v, "/vehicle/endurance_s", json!(600));
+    let v = with(v, "/vehicle/turnaround_s", json!(0));
+    let v = with(
+        v,
+        "/vehicle/kinematics",
+        json!({"accel": 3.0, "rtl_loiter_s": 0}),
+    );
+    let v = with(v, "/spray_points/0/dose_l", json!(0.25));
+    let p = parse_json(&v).unwrap();
+    assert_eq!(p.vehicle.tank_l, Some(10.0));
+    assert_eq!(p.vehicle.turnaround_s, 0.0);
+    assert_eq!(p.vehicle.kinematics.accel, 3.0);
+    assert_eq!(p.vehicle.kinematics.rtl_loiter_s, 0.0);
+    assert_eq!(
+        p.vehicle.kinematics.jerk,
+        Kinematics::defaults(p.vehicle.autopilot).jerk
+    );
+    assert!(p.has_sortie_limits());
+    // its own dose, then flow * hover / 60
+    assert_eq!(p.dose_l(0), 0.25);
+    let hover = p.spray_points[1].hover_s;
+    assert!((p.dose_l(1) - 1.5 * hover / 60.0).abs() < 1e-12);
+}
+
+#[test]
+fn bad_sortie_keys_are_rejected_naming_the_key() {
+    let b = base;
+    let cases = [
+        (
+            with(b(), "/vehicle/tank_l", json!(0)),
+            "vehicle.tank_l must be > 0, got 0",
+        ),
+        (
+            with(
+                with(b(), "/vehicle/tank_l", json!(10)),
+                "/vehicle/flow_lpm",
+                json!(-1),
+            ),
+            "vehicle.flow_lpm must be > 0, got -1",
+        ),
+        (
+            with(b(), "/vehicle/endurance_s", json!(-600)),
+            "vehicle.endurance_s must be > 0, got -600",
+        ),
+        (
+            with(b(), "/vehicle/turnaround_s", json!(-1)),
+            "vehicle.turnaround_s must be >= 0, got -1",
+        ),
+        (
+            with(b(), "/vehicle/kinematics", json!({"accel": 0})),
+            "vehicle.kinematics.accel must be > 0, got 0",
+        ),
+        (
+            with(b(), "/vehicle/kinematics", json!({"jerk_limit": 1})),
+            "unknown key `jerk_limit` in vehicle.kinematics",
+        ),
+        (
+            with(b(), "/spray_points/0/dose_l", json!(-0.5)),
+            "spray_points[0] (P1): dose_l must be >= 0, got -0.5",
+        ),
+        (
+            with(b(), "/vehicle/tank_l", json!(10)),
+            "vehicle.tank_l 10 L is set, but nothing would fill it",
+        ),
+        (
+            with(
+                with(b(), "/vehicle/tank_l", json!(10)),
+                "/spray_points/0/dose_l",
+                json!(1),
+            ),
+            "spray_points[1] (P2): dose_l missing",
+        ),
+        (
+            with(b(), "/vehicle/point_accept_radius", json!(0)),
+            "vehicle.point_accept_radius must be > 0, got 0",
+        ),
+    ];
+    for (input, expect) in cases {
+        check(input, expect);
+    }
+}
+
+#[test]
+fn toml_nan_in_a_sortie_key_names_it() {
+    let text = toml::to_string(&base())
+        .unwrap()
+        .replace("[vehicle]\n", "[vehicle]\nendurance_s = nan\n");
+    check_text(
+        &text,
+        SourceKind::Toml,
+        "vehicle.endurance_s must be a finite number, got NaN",
+    );
+}

@@ -4,7 +4,7 @@
 use super::error::ScenarioError;
 use super::geometry::{dist_to_ring, inside_ring, signed_area2, simplicity_problem};
 use super::model::*;
-use super::raw::{Frame, RawPlanner, RawPump, RawVehicle, Xy};
+use super::raw::{Frame, RawKinematics, RawPlanner, RawPump, RawVehicle, Xy};
 use super::Overrides;
 use crate::geodesy::{LocalFrame, MAX_RANGE_M};
 use std::collections::BTreeMap;
@@ -23,6 +23,12 @@ pub const MAX_HOVER_S: f64 = 3600.0;
 pub const MAX_HEIGHT_M: f64 = 10_000.0;
 /// Widest safety margin and waypoint radius, metres.
 pub const MAX_MARGIN_M: f64 = 1000.0;
+/// Largest tank, litres (bigger is no multicopter).
+pub const MAX_TANK_L: f64 = 10_000.0;
+/// Largest pump flow, litres per minute.
+pub const MAX_FLOW_LPM: f64 = 1_000.0;
+/// Longest endurance or turnaround, seconds (a day).
+pub const MAX_ENDURANCE_S: f64 = 86_400.0;
 /// Most cells the grid A* leg planner may be asked to cover.
 pub const MAX_GRID_CELLS: f64 = 25.0e6;
 
@@ -45,6 +51,7 @@ pub struct DraftSpray {
     pub id: String,
     pub at: Xy,
     pub hover_s: Option<f64>,
+    pub dose_l: Option<f64>,
 }
 
 #[derive(Clone, Debug)]
@@ -232,8 +239,7 @@ pub fn geojson_vehicle_defaults() -> RawVehicle {
             on_pwm: 1900,
             off_pwm: 1100,
         }),
-        finish: None,
-        waypoint_radius: None,
+        ..RawVehicle::default()
     }
 }
 
@@ -269,6 +275,60 @@ fn vehicle(raw: &RawVehicle, o: &Overrides) -> Result<Vehicle, ScenarioError> {
         MAX_MARGIN_M,
     )?;
     let finish = o.finish.or(raw.finish).unwrap_or(Finish::Rtl);
+    let point_accept_radius = at_most(
+        "vehicle.point_accept_radius",
+        positive(
+            "vehicle.point_accept_radius",
+            o.point_accept_radius
+                .or(raw.point_accept_radius)
+                .unwrap_or(0.3),
+        )?,
+        MAX_MARGIN_M,
+    )?;
+    let max_speed = at_most(
+        "vehicle.max_speed",
+        positive(
+            "vehicle.max_speed",
+            o.max_speed.or(raw.max_speed).unwrap_or(10.0),
+        )?,
+        MAX_SPEED,
+    )?;
+    let tank_l = o
+        .tank_l
+        .or(raw.tank_l)
+        .map(|v| at_most("vehicle.tank_l", positive("vehicle.tank_l", v)?, MAX_TANK_L))
+        .transpose()?;
+    let flow_lpm = o
+        .flow_lpm
+        .or(raw.flow_lpm)
+        .map(|v| {
+            at_most(
+                "vehicle.flow_lpm",
+                positive("vehicle.flow_lpm", v)?,
+                MAX_FLOW_LPM,
+            )
+        })
+        .transpose()?;
+    let endurance_s = o
+        .endurance_s
+        .or(raw.endurance_s)
+        .map(|v| {
+            at_most(
+                "vehicle.endurance_s",
+                positive("vehicle.endurance_s", v)?,
+                MAX_ENDURANCE_S,
+            )
+        })
+        .transpose()?;
+    let turnaround_s = at_most(
+        "vehicle.turnaround_s",
+        non_negative(
+            "vehicle.turnaround_s",
+            o.turnaround_s.or(raw.turnaround_s).unwrap_or(180.0),
+        )?,
+        MAX_ENDURANCE_S,
+    )?;
+    let kinematics = kinematics(raw.kinematics.as_ref(), autopilot)?;
     let pump = match &o.pump {
         Some(p) => check_pump_model(p)?,
         None => pump(raw.pump.as_ref().ok_or_else(|| missing("vehicle.pump"))?)?,
@@ -303,13 +363,67 @@ fn vehicle(raw: &RawVehicle, o: &Overrides) -> Result<Vehicle, ScenarioError> {
         pump,
         finish,
         waypoint_radius,
-        point_accept_radius: 0.3,
-        max_speed: 10.0,
-        tank_l: None,
-        flow_lpm: None,
-        endurance_s: None,
-        turnaround_s: 180.0,
-        kinematics: Kinematics::defaults(autopilot),
+        point_accept_radius,
+        max_speed,
+        tank_l,
+        flow_lpm,
+        endurance_s,
+        turnaround_s,
+        kinematics,
+    })
+}
+
+/// `vehicle.kinematics`: each key over the autopilot's default.
+fn kinematics(
+    raw: Option<&RawKinematics>,
+    autopilot: Autopilot,
+) -> Result<Kinematics, ScenarioError> {
+    let d = Kinematics::defaults(autopilot);
+    let Some(r) = raw else {
+        return Ok(d);
+    };
+    // (key, given, default, zero allowed, upper bound)
+    let get = |key: &str, v: Option<f64>, default: f64, zero_ok: bool, hi: f64| {
+        let key = format!("vehicle.kinematics.{key}");
+        match v {
+            None => Ok(default),
+            Some(v) if zero_ok => at_most(&key, non_negative(&key, v)?, hi),
+            Some(v) => at_most(&key, positive(&key, v)?, hi),
+        }
+    };
+    Ok(Kinematics {
+        accel: get("accel", r.accel, d.accel, false, 50.0)?,
+        jerk: get("jerk", r.jerk, d.jerk, false, 500.0)?,
+        climb_speed: get(
+            "climb_speed",
+            r.climb_speed,
+            d.climb_speed,
+            false,
+            MAX_SPEED,
+        )?,
+        descent_speed: get(
+            "descent_speed",
+            r.descent_speed,
+            d.descent_speed,
+            false,
+            MAX_SPEED,
+        )?,
+        land_speed: get("land_speed", r.land_speed, d.land_speed, false, MAX_SPEED)?,
+        land_alt_low: get(
+            "land_alt_low",
+            r.land_alt_low,
+            d.land_alt_low,
+            true,
+            MAX_ALTITUDE_M,
+        )?,
+        rtl_alt: get("rtl_alt", r.rtl_alt, d.rtl_alt, true, MAX_ALTITUDE_M)?,
+        rtl_loiter_s: get(
+            "rtl_loiter_s",
+            r.rtl_loiter_s,
+            d.rtl_loiter_s,
+            true,
+            MAX_ENDURANCE_S,
+        )?,
     })
 }
 
@@ -548,11 +662,35 @@ pub fn validate(draft: Draft, o: &Overrides) -> Result<Problem, ScenarioError> {
         )?;
         let at = conv.pt(&format!("{}: {}", s.label, s.at_key), s.at)?;
         check_inside(&field, at, &s.label)?;
+        let dose_l = s
+            .dose_l
+            .map(|v| {
+                let key = format!("{}: dose_l", s.label);
+                at_most(&key, non_negative(&key, v)?, MAX_TANK_L)
+            })
+            .transpose()?;
+        if let Some(tank) = vehicle.tank_l {
+            if dose_l.is_none() && vehicle.flow_lpm.is_none() {
+                let any_dose = draft.spray.iter().any(|d| d.dose_l.is_some());
+                return Err(ScenarioError::invalid(
+                    if any_dose {
+                        format!("{}: dose_l", s.label)
+                    } else {
+                        "vehicle.tank_l".to_string()
+                    },
+                    if any_dose {
+                        format!("missing: vehicle.tank_l ({tank} L) is set and there is no vehicle.flow_lpm to compute this point's dose from its hover_s")
+                    } else {
+                        format!("{tank} L is set, but nothing would fill it: give vehicle.flow_lpm (the dose is flow_lpm * hover_s / 60) or a dose_l on the spray points")
+                    },
+                ));
+            }
+        }
         spray_points.push(SprayPoint {
             id: s.id.clone(),
             at,
             hover_s,
-            dose_l: None,
+            dose_l,
         });
     }
     check_spacing(&spray_points, &draft.spray)?;
