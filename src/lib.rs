@@ -15,6 +15,7 @@
 pub mod formats;
 pub mod geodesy;
 pub mod geom;
+pub mod job;
 pub mod link;
 pub mod mission;
 pub mod plan;

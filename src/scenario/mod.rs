@@ -91,7 +91,8 @@ impl SourceKind {
 
 /// Settings given on the command line; each wins over the file (and, for
 /// GeoJSON, over the defaults: ardupilot, 5 m, 5 m/s, servo ch 9 1900/1100).
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Overrides {
     pub autopilot: Option<Autopilot>,
     pub altitude: Option<f64>,

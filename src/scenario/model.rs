@@ -28,7 +28,7 @@ pub enum Autopilot {
 }
 
 /// How the spray pump is switched (see README, "Pump methods").
-#[derive(Clone, Debug, PartialEq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "method", rename_all = "lowercase")]
 pub enum Pump {
     /// ArduPilot `DO_SET_SERVO` (183) on `channel`.
