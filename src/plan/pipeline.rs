@@ -55,30 +55,13 @@ pub fn plan(problem: &Problem, progress: &mut dyn FnMut(usize, usize)) -> Result
     let cfg = &problem.planner;
     let world = World::new(problem)?;
     let radius = problem.vehicle.waypoint_radius;
-    let points: Vec<Pt> = std::iter::once(problem.home)
-        .chain(problem.spray_points.iter().map(|s| s.at))
-        .collect();
-    let ids: Vec<String> = std::iter::once("home".to_string())
-        .chain(problem.spray_points.iter().map(|s| s.id.clone()))
-        .collect();
+    let (points, ids) = stops(problem);
 
     let (result, mut legs) = match cfg.mode {
         Mode::Full => {
             let table = legs::all_pairs(&world, &points, &ids, cfg, radius)?;
             let result = order::optimise(&table, cfg, true, progress);
-            let legs = route_nodes(&result.order)
-                .windows(2)
-                .map(|w| {
-                    let path = table.path(w[0], w[1]);
-                    Leg {
-                        from: stop(w[0]),
-                        to: stop(w[1]),
-                        length_m: path_length(&path),
-                        detoured: table.detoured(w[0], w[1]),
-                        path,
-                    }
-                })
-                .collect::<Vec<_>>();
+            let legs = table_legs(&table, &result.order);
             (result, legs)
         }
         Mode::Paper => {
@@ -126,18 +109,91 @@ pub fn plan(problem: &Problem, progress: &mut dyn FnMut(usize, usize)) -> Result
 
     let order: Vec<usize> = result.order.iter().map(|&k| k - 1).collect();
     check(&world, problem.spray_points.len(), &order, &legs)?;
+    Ok(finish(problem, &world, order, legs, result.convergence))
+}
+
+/// Home and the spray points as the optimiser's nodes (0 = home, k = spray
+/// point k - 1), with their ids.
+fn stops(problem: &Problem) -> (Vec<Pt>, Vec<String>) {
+    let points: Vec<Pt> = std::iter::once(problem.home)
+        .chain(problem.spray_points.iter().map(|s| s.at))
+        .collect();
+    let ids: Vec<String> = std::iter::once("home".to_string())
+        .chain(problem.spray_points.iter().map(|s| s.id.clone()))
+        .collect();
+    (points, ids)
+}
+
+/// The legs home -> `nodes` -> home from the table.
+fn table_legs(table: &LegTable, nodes: &[usize]) -> Vec<Leg> {
+    route_nodes(nodes)
+        .windows(2)
+        .map(|w| {
+            let path = table.path(w[0], w[1]);
+            Leg {
+                from: stop(w[0]),
+                to: stop(w[1]),
+                length_m: path_length(&path),
+                detoured: table.detoured(w[0], w[1]),
+                path,
+            }
+        })
+        .collect()
+}
+
+/// The world and the exact leg table of `problem` (node 0 = home, node k =
+/// spray point k - 1), on the configured leg planner: what the sortie
+/// stage plans on, whatever the mode.
+pub fn world_and_legs(problem: &Problem) -> Result<(World, LegTable), PlanError> {
+    let world = World::new(problem)?;
+    let (points, ids) = stops(problem);
+    let table = legs::all_pairs(
+        &world,
+        &points,
+        &ids,
+        &problem.planner,
+        problem.vehicle.waypoint_radius,
+    )?;
+    Ok((world, table))
+}
+
+/// A closed route home -> `order` (spray point indices, each at most once,
+/// a subset for one sortie) -> home on the table's legs, checked, with its
+/// fitness.
+pub fn plan_from_table(
+    problem: &Problem,
+    world: &World,
+    table: &LegTable,
+    order: &[usize],
+    convergence: Vec<f64>,
+) -> Result<Plan, PlanError> {
+    let nodes: Vec<usize> = order.iter().map(|&i| i + 1).collect();
+    let legs = table_legs(table, &nodes);
+    check_subset(world, problem.spray_points.len(), order, &legs)?;
+    Ok(finish(problem, world, order.to_vec(), legs, convergence))
+}
+
+/// The plan with its length and fitness.
+fn finish(
+    problem: &Problem,
+    world: &World,
+    order: Vec<usize>,
+    legs: Vec<Leg>,
+    convergence: Vec<f64>,
+) -> Plan {
+    let cfg = &problem.planner;
     let mut plan = Plan {
         order,
         length_m: legs.iter().map(|l| l.length_m).sum(),
         legs,
         fitness: fitness::fitness(&[], &[], cfg.phi),
-        convergence: result.convergence,
+        convergence,
         grown: world.grown().to_vec(),
         overflown: world.overflown().to_vec(),
     };
     let nodes = fitness::sample_route(&plan.route(), problem.vehicle.altitude, SAMPLE_STEP_M);
     plan.fitness = fitness::fitness(&nodes, &problem.obstacles, cfg.phi);
-    Ok(plan)
+    plan
 }
 
 /// Home, the order, home.
@@ -150,6 +206,23 @@ fn route_nodes(order: &[usize]) -> Vec<usize> {
 
 /// The invariants every returned plan satisfies.
 fn check(world: &World, count: usize, order: &[usize], legs: &[Leg]) -> Result<(), PlanError> {
+    check_subset(world, count, order, legs)?;
+    if order.len() != count {
+        return Err(PlanError::Internal(format!(
+            "{} of {count} spray points are visited",
+            order.len()
+        )));
+    }
+    Ok(())
+}
+
+/// [`check`] for a route over some of the points (a sortie): each at most once.
+fn check_subset(
+    world: &World,
+    count: usize,
+    order: &[usize],
+    legs: &[Leg],
+) -> Result<(), PlanError> {
     let mut seen = vec![false; count];
     for &i in order {
         match seen.get_mut(i) {
@@ -160,11 +233,6 @@ fn check(world: &World, count: usize, order: &[usize], legs: &[Leg]) -> Result<(
                 )))
             }
         }
-    }
-    if let Some(missing) = seen.iter().position(|s| !s) {
-        return Err(PlanError::Internal(format!(
-            "spray point index {missing} is not visited"
-        )));
     }
     if legs.len() != order.len() + 1 {
         return Err(PlanError::Internal(format!(
