@@ -1,1 +1,602 @@
-//! The flight-time model (issue 8).
+//! The flight-time model (issue 8): how long the autopilot takes to fly a
+//! mission, item by item, the way it flies it. Pure: no I/O, no clock.
+//!
+//! - The takeoff climbs from the ground to the spray altitude along a
+//!   jerk-limited vertical move, plus [`Firmware::takeoff_ground_s`] (motor
+//!   spool-up and leaving the ground, fitted on the flights).
+//! - Every leg is a stop-to-stop S-curve move ([`scurve`]) with the
+//!   vehicle's acceleration and jerk limits. A pass-through corner (a
+//!   detour vertex) overlaps the two moves within the waypoint radius, as
+//!   ArduPilot blends its legs; a stop ends with
+//!   [`Firmware::settle_s`] (the vehicle catching up with its target, fitted).
+//! - A dwell is the loiter time as the autopilot keeps it (ArduPilot: whole
+//!   seconds), timed from the moment the waypoint is reached; DO items take
+//!   no time.
+//! - The way home: RTL climbs to the return altitude when it is higher
+//!   (blended into the return leg as ArduPilot does), flies home at the
+//!   autopilot's return speed, loiters, descends and lands; `land` flies to
+//!   home at the spray altitude and lands. A landing ends with
+//!   [`Firmware::land_detect_s`] (touchdown to "landed") and
+//!   [`Firmware::disarm_s`] (landed to disarmed), both measured.
+//!
+//! The primitives ([`TimeModel::takeoff_s`], [`TimeModel::path_s`],
+//! [`TimeModel::dwell_s`], [`TimeModel::finish_s`]) and [`predict`] share
+//! one implementation, so a sortie costed from primitives is what
+//! `predict` says of its built mission.
+//!
+//! Calibrated on two ArduPilot Copter 4.7 SITL flights (README,
+//! "Flight-time model"); the PX4 figures come from PX4's parameter
+//! reference with the ArduPilot-fitted overheads (no PX4 flight yet).
+
+pub mod scurve;
+
+use crate::geom::dist;
+use crate::mission::item::{cmd, MissionItem};
+use crate::scenario::model::{Autopilot, Finish, Kinematics, Pt, Vehicle};
+use scurve::{corner_overlap, Limits, Move};
+
+/// Positions closer than this are the same place, m.
+const SAME_PLACE_M: f64 = 1e-3;
+
+/// What the model knows of the autopilot beyond the vehicle's
+/// [`Kinematics`]: firmware behaviour and default parameters the scenario
+/// does not carry, and the constants fitted on recorded flights.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Firmware {
+    /// Duration of each jerk ramp, s: ArduPilot 2 × `ATC_INPUT_TC` (0.15 s)
+    /// = 0.3 s (`AC_WPNav` derives the S-curve's snap from it); PX4 0
+    /// (constant-jerk trajectory).
+    pub jerk_time_s: f64,
+    /// Vertical acceleration climbing, m/s² (ArduPilot `WPNAV_ACCEL_Z`
+    /// 1 m/s², PX4 `MPC_ACC_UP_MAX` 4 m/s²).
+    pub accel_up: f64,
+    /// Vertical acceleration descending, m/s² (ArduPilot `WPNAV_ACCEL_Z`
+    /// 1 m/s², PX4 `MPC_ACC_DOWN_MAX` 3 m/s²).
+    pub accel_down: f64,
+    /// Takeoff climb speed, m/s; `None`: [`Kinematics::climb_speed`]
+    /// (ArduPilot climbs at `WPNAV_SPEED_UP`; PX4 at `MPC_TKO_SPEED` 1.5).
+    pub takeoff_speed: Option<f64>,
+    /// Horizontal speed of the return, m/s: ArduPilot `RTL_SPEED` 0 means
+    /// `WPNAV_SPEED` (10 m/s), not the mission's `DO_CHANGE_SPEED`; PX4
+    /// `MPC_XY_CRUISE` (5 m/s).
+    pub rtl_speed: f64,
+    /// ArduPilot `RTL_CONE_SLOPE` (3): near home the return altitude is at
+    /// most this times the distance home (but at least the current altitude
+    /// plus [`Firmware::rtl_cone_min_climb`]); 0: no cone.
+    pub rtl_cone_slope: f64,
+    /// ArduPilot `RTL_ABS_MIN_CLIMB` (2.5 m), the cone's least climb.
+    pub rtl_cone_min_climb: f64,
+    /// Height above home where the descent starts slowing down, m: PX4
+    /// `MPC_LAND_ALT1` (10 m; the speed falls linearly to `MPC_LAND_SPEED`
+    /// at [`Kinematics::land_alt_low`] = `MPC_LAND_ALT2`); ArduPilot has a
+    /// step at `LAND_ALT_LOW`: `None`.
+    pub land_alt_high: Option<f64>,
+    /// The autopilot keeps `NAV_LOITER_TIME` in whole seconds (ArduPilot
+    /// truncates param1; the mission builder rounds hover times up).
+    pub whole_second_loiter: bool,
+    /// Fitted: time from the end of a stop-to-stop S-curve to the waypoint
+    /// reached (the vehicle lags its target; ArduPilot slows the S-curve's
+    /// clock to wait for it), s.
+    pub settle_s: f64,
+    /// Fitted: time of the takeoff beyond the vertical move (mission start
+    /// to motors spooled up and the vehicle leaving the ground), s.
+    pub takeoff_ground_s: f64,
+    /// Fitted: touchdown (the descent's end at the landing speed) to
+    /// "landed" (ArduPilot's land detector: throttle at its lower limit and
+    /// no motion for 1 s; RTL's item is reached then), s.
+    pub land_detect_s: f64,
+    /// Measured: landed to disarmed, s.
+    pub disarm_s: f64,
+}
+
+impl Firmware {
+    /// The autopilot's behaviour with its default parameters.
+    pub fn of(autopilot: Autopilot) -> Firmware {
+        // fitted on the two ArduPilot flights (README, "Flight-time model")
+        let ardupilot = Firmware {
+            jerk_time_s: 0.3,
+            accel_up: 1.0,
+            accel_down: 1.0,
+            takeoff_speed: None,
+            rtl_speed: 10.0,
+            rtl_cone_slope: 3.0,
+            rtl_cone_min_climb: 2.5,
+            land_alt_high: None,
+            whole_second_loiter: true,
+            settle_s: 0.29,
+            takeoff_ground_s: 2.04,
+            land_detect_s: 1.8,
+            disarm_s: 5.8,
+        };
+        match autopilot {
+            Autopilot::ArduPilot => ardupilot,
+            Autopilot::Px4 => Firmware {
+                jerk_time_s: 0.0,
+                accel_up: 4.0,
+                accel_down: 3.0,
+                takeoff_speed: Some(1.5),
+                rtl_speed: 5.0,
+                rtl_cone_slope: 0.0,
+                rtl_cone_min_climb: 0.0,
+                land_alt_high: Some(10.0),
+                whole_second_loiter: false,
+                // PX4's land detector (LNDMC_TRIG_TIME 1 s) and
+                // COM_DISARM_LAND (2 s); the others as ArduPilot's
+                land_detect_s: 1.0,
+                disarm_s: 2.0,
+                ..ardupilot
+            },
+        }
+    }
+}
+
+/// The flight-time model of one vehicle: built once per problem.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TimeModel {
+    speed: f64,
+    altitude: f64,
+    finish: Finish,
+    radius: f64,
+    kin: Kinematics,
+    fw: Firmware,
+}
+
+/// One straight move of a flight, with its direction (ENU, unit; zero for a
+/// zero-length move).
+#[derive(Clone, Copy, Debug)]
+struct Leg {
+    mv: Move,
+    dir: [f64; 3],
+}
+
+impl TimeModel {
+    /// The model of `vehicle` with its autopilot's [`Firmware`].
+    pub fn new(vehicle: &Vehicle) -> TimeModel {
+        TimeModel::with_firmware(vehicle, Firmware::of(vehicle.autopilot))
+    }
+
+    /// The model of `vehicle` with other firmware figures (calibration).
+    pub fn with_firmware(vehicle: &Vehicle, fw: Firmware) -> TimeModel {
+        TimeModel {
+            speed: vehicle.speed,
+            altitude: vehicle.altitude,
+            finish: vehicle.finish,
+            radius: vehicle.waypoint_radius,
+            kin: vehicle.kinematics,
+            fw,
+        }
+    }
+
+    /// The firmware figures in use.
+    pub fn firmware(&self) -> &Firmware {
+        &self.fw
+    }
+
+    fn horizontal(&self, speed: f64) -> Limits {
+        Limits {
+            speed,
+            accel: self.kin.accel,
+            jerk: self.kin.jerk,
+            jerk_time: self.fw.jerk_time_s,
+        }
+    }
+
+    fn vertical_up(&self, speed: f64) -> Limits {
+        Limits {
+            speed,
+            accel: self.fw.accel_up,
+            jerk: self.kin.jerk,
+            jerk_time: self.fw.jerk_time_s,
+        }
+    }
+
+    fn leg(&self, from: Pt, to: Pt, speed: f64) -> Leg {
+        let d = dist(from, to);
+        let dir = if d > 0.0 && d.is_finite() {
+            [(to.x - from.x) / d, (to.y - from.y) / d, 0.0]
+        } else {
+            [0.0; 3]
+        };
+        Leg {
+            mv: Move::new(d, &self.horizontal(speed)),
+            dir,
+        }
+    }
+
+    /// The overlap of two legs at a pass-through corner, s.
+    fn corner(&self, a: &Leg, b: &Leg) -> f64 {
+        corner_overlap(&a.mv, a.dir, &b.mv, b.dir, self.radius)
+    }
+
+    /// A leg's share of the flight: its move, less half of each corner
+    /// overlap it takes part in, plus the settling when it ends stopped.
+    fn leg_share(&self, leg: &Leg, tau_in: f64, tau_out: f64, stops: bool) -> f64 {
+        let settle = if stops && leg.mv.duration() > 0.0 {
+            self.fw.settle_s
+        } else {
+            0.0
+        };
+        leg.mv.duration() - 0.5 * tau_in - 0.5 * tau_out + settle
+    }
+
+    /// Ground to spray altitude (`NAV_TAKEOFF`), s.
+    pub fn takeoff_s(&self) -> f64 {
+        let speed = self.fw.takeoff_speed.unwrap_or(self.kin.climb_speed);
+        self.fw.takeoff_ground_s + Move::new(self.altitude, &self.vertical_up(speed)).duration()
+    }
+
+    /// Flies `path` (≥ 2 points, ENU m, at spray altitude, cruise speed),
+    /// stopped at both ends, interior vertices pass-through corners, s.
+    /// A path of fewer than 2 points takes no time.
+    pub fn path_s(&self, path: &[Pt]) -> f64 {
+        let legs: Vec<Leg> = path
+            .windows(2)
+            .map(|w| self.leg(w[0], w[1], self.speed))
+            .collect();
+        let mut total = 0.0;
+        let mut tau_in = 0.0;
+        for (k, leg) in legs.iter().enumerate() {
+            let next = legs.get(k + 1);
+            let tau_out = next.map_or(0.0, |n| self.corner(leg, n));
+            total += self.leg_share(leg, tau_in, tau_out, next.is_none());
+            tau_in = tau_out;
+        }
+        total
+    }
+
+    /// The time spent at a spray point after its waypoint is reached (the
+    /// loiter as the mission builder writes it and the autopilot rounds
+    /// it), s.
+    pub fn dwell_s(&self, hover_s: f64) -> f64 {
+        self.loiter_item_s(self.loiter_param(hover_s))
+    }
+
+    /// `NAV_LOITER_TIME` param1 as the mission builder writes `hover_s`
+    /// (ArduPilot: rounded up to whole seconds; PX4: the f32 at or above).
+    fn loiter_param(&self, hover_s: f64) -> f32 {
+        if !(hover_s > 0.0) {
+            return 0.0;
+        }
+        if self.fw.whole_second_loiter {
+            hover_s.ceil() as f32
+        } else {
+            let mut f = hover_s as f32;
+            if f64::from(f) < hover_s && f.is_finite() {
+                f = f32::from_bits(f.to_bits() + 1);
+            }
+            f
+        }
+    }
+
+    /// How long the autopilot loiters for a `NAV_LOITER_TIME` param1, s.
+    fn loiter_item_s(&self, param1: f32) -> f64 {
+        let p = f64::from(param1);
+        if !(p > 0.0) || !p.is_finite() {
+            return 0.0;
+        }
+        if self.fw.whole_second_loiter {
+            p.floor()
+        } else {
+            p
+        }
+    }
+
+    /// From the last waypoint (stopped, at spray altitude) to landed and
+    /// disarmed at home, by `vehicle.finish`; `from` is where the vehicle
+    /// is, `home` the home position, s.
+    pub fn finish_s(&self, from: Pt, home: Pt) -> f64 {
+        let (landed, _) = match self.finish {
+            Finish::Rtl => self.rtl_phases(from, home),
+            Finish::Land => self.land_phases(from, home, self.speed),
+        };
+        landed + self.fw.disarm_s
+    }
+
+    /// RTL from `from` at spray altitude: (to landed, the return altitude).
+    fn rtl_phases(&self, from: Pt, home: Pt) -> (f64, f64) {
+        let alt = self.altitude;
+        let d = dist(from, home);
+        let d = if d.is_finite() { d } else { 0.0 };
+        let mut ret_alt = alt.max(self.kin.rtl_alt);
+        if self.fw.rtl_cone_slope > 0.0 {
+            let cone = (d * self.fw.rtl_cone_slope).max(alt + self.fw.rtl_cone_min_climb);
+            ret_alt = alt.max(ret_alt.min(cone));
+        }
+        let climb = Leg {
+            mv: Move::new(ret_alt - alt, &self.vertical_up(self.kin.climb_speed)),
+            dir: [0.0, 0.0, 1.0],
+        };
+        let back = self.leg(from, home, self.fw.rtl_speed);
+        let moving = climb.mv.duration() > 0.0 || back.mv.duration() > 0.0;
+        let tau = if climb.mv.duration() > 0.0 && back.mv.duration() > 0.0 {
+            self.corner(&climb, &back)
+        } else {
+            0.0
+        };
+        let mut t = climb.mv.duration() + back.mv.duration() - tau;
+        if moving {
+            t += self.fw.settle_s;
+        }
+        t += self.kin.rtl_loiter_s.max(0.0);
+        t += self.descent_s(ret_alt) + self.fw.land_detect_s;
+        (t, ret_alt)
+    }
+
+    /// `NAV_LAND` at `at` from `from` at spray altitude: (to landed, the
+    /// horizontal part).
+    fn land_phases(&self, from: Pt, at: Pt, speed: f64) -> (f64, f64) {
+        let leg = self.leg(from, at, speed);
+        let fly = self.leg_share(&leg, 0.0, 0.0, true);
+        (
+            fly + self.descent_s(self.altitude) + self.fw.land_detect_s,
+            fly,
+        )
+    }
+
+    /// The landing descent from `h` m above home to touchdown, s: the
+    /// descent speed, slowing to the landing speed at `land_alt_low`
+    /// (PX4: linearly from `MPC_LAND_ALT1`), the landing speed below; the
+    /// vertical acceleration at the start and at the slow-down.
+    fn descent_s(&self, h: f64) -> f64 {
+        if !(h > 0.0) || !h.is_finite() {
+            return 0.0;
+        }
+        let k = &self.kin;
+        let a = self.fw.accel_down;
+        let v_land = k.land_speed;
+        let v_high = k.descent_speed.max(v_land);
+        if !(v_land > 0.0) || !(a > 0.0) {
+            return 0.0;
+        }
+        let low = k.land_alt_low.max(0.0);
+        let high = self.fw.land_alt_high.unwrap_or(low).max(low);
+        let mut t = 0.0;
+        // below `low`: landing speed
+        t += h.min(low) / v_land;
+        if h > low {
+            // between low and high: speed linear in height
+            let top = h.min(high);
+            if top > low {
+                let v_top = v_land + (v_high - v_land) * (top - low) / (high - low);
+                t += if v_top > v_land {
+                    (top - low) / (v_top - v_land) * (v_top / v_land).ln()
+                } else {
+                    (top - low) / v_land
+                };
+            }
+            if h > high {
+                t += (h - high) / v_high;
+                if high <= low {
+                    // a step down to the landing speed: the deceleration
+                    // costs (v_high - v_land)² / (2 a v_high) over cruising
+                    t += (v_high - v_land).powi(2) / (2.0 * a * v_high);
+                }
+            }
+        }
+        // reaching the first descent speed from the hover
+        let v0 = if h > low { v_high } else { v_land };
+        t + v0 / (2.0 * a)
+    }
+}
+
+/// When one mission item started and was reached, s from the mission start.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ItemTime {
+    pub seq: usize,
+    pub started_s: f64,
+    pub reached_s: f64,
+}
+
+/// A mission's predicted times.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Prediction {
+    /// Mission start on the ground to landed and disarmed, s (to the last
+    /// item when the mission does not land).
+    pub total_s: f64,
+    /// One entry per mission item, in order.
+    pub items: Vec<ItemTime>,
+}
+
+/// The next navigation item after `i` and the speed in effect when it
+/// starts (the DO_CHANGE_SPEED items in between applied).
+fn next_nav(
+    items: &[MissionItem],
+    i: usize,
+    mut speed: f64,
+    model: &TimeModel,
+) -> Option<(usize, f64)> {
+    for (k, it) in items.iter().enumerate().skip(i + 1) {
+        match it.command {
+            cmd::DO_CHANGE_SPEED => speed = model.speed_of(it, speed),
+            c if c < 100 => return Some((k, speed)),
+            _ => {}
+        }
+    }
+    None
+}
+
+impl TimeModel {
+    /// The speed after a `DO_CHANGE_SPEED` (param2 m/s; not positive:
+    /// unchanged). The f32 of the vehicle's own speed is its speed.
+    fn speed_of(&self, it: &MissionItem, current: f64) -> f64 {
+        let s = f64::from(it.param2);
+        if !(s > 0.0) || !s.is_finite() {
+            current
+        } else if (s - self.speed).abs() <= 1e-6 * self.speed.abs() {
+            self.speed
+        } else {
+            s
+        }
+    }
+}
+
+/// The whole mission, item by item, from the mission start on the ground to
+/// landed and disarmed; `enu[seq]` is the item's ENU position (`None` for DO
+/// items / RTL), as [`crate::mission::build::BuiltMission`] gives them.
+/// Row 0 (home) is not flown. Legs fly at the spray altitude at the speed of
+/// the last `DO_CHANGE_SPEED` (the vehicle's speed before any); a waypoint
+/// is a pass-through corner when it holds 0 s and the next navigation item
+/// is a waypoint elsewhere (ArduPilot's rule), a stop otherwise.
+pub fn predict(model: &TimeModel, items: &[MissionItem], enu: &[Option<Pt>]) -> Prediction {
+    let at = |i: usize| enu.get(i).copied().flatten();
+    let home = at(0);
+    let mut pos = home;
+    let mut speed = model.speed;
+    let mut t = 0.0;
+    let mut tau_in = 0.0;
+    let mut landed = false;
+    let mut out = Vec::with_capacity(items.len());
+    for (i, it) in items.iter().enumerate() {
+        let started = t;
+        if i > 0 && !landed {
+            match it.command {
+                cmd::NAV_TAKEOFF => {
+                    t += model.takeoff_s();
+                    pos = at(i).or(pos);
+                    tau_in = 0.0;
+                }
+                cmd::NAV_WAYPOINT => {
+                    if let (Some(from), Some(to)) = (pos, at(i)) {
+                        let leg = model.leg(from, to, speed);
+                        let hold = model.loiter_item_s(it.param1);
+                        let next = next_nav(items, i, speed, model).and_then(|(k, v)| {
+                            let pass = hold == 0.0
+                                && items[k].command == cmd::NAV_WAYPOINT
+                                && at(k).is_some_and(|p| dist(p, to) > SAME_PLACE_M);
+                            pass.then(|| at(k).map(|p| model.leg(to, p, v))).flatten()
+                        });
+                        let tau_out = next.as_ref().map_or(0.0, |n| model.corner(&leg, n));
+                        t += model.leg_share(&leg, tau_in, tau_out, next.is_none()) + hold;
+                        tau_in = tau_out;
+                        pos = Some(to);
+                    }
+                }
+                cmd::NAV_LOITER_TIME => {
+                    if let (Some(from), Some(to)) = (pos, at(i)) {
+                        // fly there first if the loiter is elsewhere
+                        let leg = model.leg(from, to, speed);
+                        t += model.leg_share(&leg, tau_in, 0.0, true);
+                        pos = Some(to);
+                    }
+                    tau_in = 0.0;
+                    t += model.loiter_item_s(it.param1);
+                }
+                cmd::NAV_RETURN_TO_LAUNCH => {
+                    if let (Some(from), Some(h)) = (pos, home) {
+                        t += model.rtl_phases(from, h).0;
+                        pos = Some(h);
+                    }
+                    landed = true;
+                }
+                cmd::NAV_LAND => {
+                    if let Some(from) = pos {
+                        let to = at(i).unwrap_or(from);
+                        t += model.land_phases(from, to, speed).0;
+                        pos = Some(to);
+                    }
+                    landed = true;
+                }
+                cmd::DO_CHANGE_SPEED => speed = model.speed_of(it, speed),
+                _ => {}
+            }
+        }
+        out.push(ItemTime {
+            seq: usize::from(it.seq),
+            started_s: started,
+            reached_s: t,
+        });
+    }
+    Prediction {
+        total_s: if landed { t + model.fw.disarm_s } else { t },
+        items: out,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom::pt;
+    use crate::plan::testutil;
+
+    fn model(autopilot: Autopilot) -> TimeModel {
+        let mut v = testutil::barn_problem().vehicle;
+        v.autopilot = autopilot;
+        v.kinematics = Kinematics::defaults(autopilot);
+        TimeModel::new(&v)
+    }
+
+    #[test]
+    fn longer_legs_never_take_less() {
+        for ap in [Autopilot::ArduPilot, Autopilot::Px4] {
+            let m = model(ap);
+            let mut last = 0.0;
+            for i in 1..400 {
+                let l = f64::from(i) * 0.5;
+                let t = m.path_s(&[pt(0.0, 0.0), pt(l, 0.0)]);
+                assert!(t >= last, "{ap:?}: {l} m in {t} s, shorter took {last}");
+                last = t;
+            }
+        }
+    }
+
+    #[test]
+    fn more_hover_never_shorter() {
+        for ap in [Autopilot::ArduPilot, Autopilot::Px4] {
+            let m = model(ap);
+            let mut last = 0.0;
+            for i in 0..100 {
+                let h = f64::from(i) * 0.25;
+                let d = m.dwell_s(h);
+                assert!(d >= last && d >= h, "{ap:?}: hover {h} dwell {d}");
+                last = d;
+            }
+        }
+        let m = model(Autopilot::ArduPilot);
+        assert_eq!(m.dwell_s(2.5), 3.0, "ardupilot keeps whole seconds");
+        assert_eq!(m.dwell_s(0.0), 0.0);
+        assert_eq!(m.dwell_s(f64::NAN), 0.0);
+    }
+
+    #[test]
+    fn a_detour_corner_costs_less_than_a_stop() {
+        let m = model(Autopilot::ArduPilot);
+        let (a, b, c) = (pt(0.0, 0.0), pt(50.0, 0.0), pt(50.0, 50.0));
+        let through = m.path_s(&[a, b, c]);
+        let stopped = m.path_s(&[a, b]) + m.path_s(&[b, c]);
+        let straight = m.path_s(&[a, c]);
+        assert!(through < stopped, "{through} vs {stopped}");
+        assert!(through > straight, "{through} vs {straight}");
+    }
+
+    #[test]
+    fn degenerate_paths_take_no_time() {
+        let m = model(Autopilot::ArduPilot);
+        assert_eq!(m.path_s(&[]), 0.0);
+        assert_eq!(m.path_s(&[pt(1.0, 1.0)]), 0.0);
+        assert_eq!(m.path_s(&[pt(1.0, 1.0), pt(1.0, 1.0)]), 0.0);
+        assert!(m.path_s(&[pt(0.0, 0.0), pt(f64::NAN, 0.0)]).is_finite());
+    }
+
+    #[test]
+    fn descent_slows_below_the_landing_altitudes() {
+        for ap in [Autopilot::ArduPilot, Autopilot::Px4] {
+            let m = model(ap);
+            let k = m.kin;
+            // below land_alt_low: the landing speed
+            let t = m.descent_s(k.land_alt_low) - m.descent_s(0.5 * k.land_alt_low);
+            assert!(
+                (t - 0.5 * k.land_alt_low / k.land_speed).abs() < 1e-9,
+                "{ap:?}"
+            );
+            // high up: the descent speed
+            let t = m.descent_s(200.0) - m.descent_s(100.0);
+            assert!((t - 100.0 / k.descent_speed).abs() < 1e-9, "{ap:?}");
+            let mut last = 0.0;
+            for i in 0..200 {
+                let d = m.descent_s(f64::from(i) * 0.5);
+                assert!(d >= last, "{ap:?}");
+                last = d;
+            }
+        }
+    }
+}
