@@ -66,7 +66,7 @@ const INIT_POLISH_WORK: usize = 2_000;
 /// Keys are in `[0, 1]`; for speed each is quantised to 40 bits (steps of
 /// about 1e-12) and packed above its 24-bit index into one integer, so one
 /// primitive sort gives the order with ties broken by index.
-fn decode(keys: &[f64], packed: &mut Vec<u64>, out: &mut Vec<usize>) {
+pub(crate) fn decode(keys: &[f64], packed: &mut Vec<u64>, out: &mut Vec<usize>) {
     out.clear();
     if keys.len() < (1 << 24) {
         const SCALE: f64 = (1u64 << 40) as f64;
@@ -85,12 +85,67 @@ fn decode(keys: &[f64], packed: &mut Vec<u64>, out: &mut Vec<usize>) {
 }
 
 /// Keys whose argsort is `order`: rank r gets (r + 1/2) / m.
-fn encode(order: &[usize], keys: &mut [f64]) {
+pub(crate) fn encode(order: &[usize], keys: &mut [f64]) {
     let m = keys.len().max(1) as f64;
     for (rank, &node) in order.iter().enumerate() {
         if let Some(k) = keys.get_mut(node.wrapping_sub(1)) {
             *k = (rank as f64 + 0.5) / m;
         }
+    }
+}
+
+/// Initial keys of a particle whose order is `init` (`m` keys): the ranks,
+/// plus (`perturb`) uniform noise of +-1.5 ranks; and its initial velocity,
+/// uniform in +-1 rank.
+pub(crate) fn initial_keys(
+    init: &[usize],
+    m: usize,
+    perturb: bool,
+    rng: &mut ChaCha8Rng,
+) -> (Vec<f64>, Vec<f64>) {
+    let rank = 1.0 / m.max(1) as f64;
+    let mut keys = vec![0.5; m];
+    encode(init, &mut keys);
+    if perturb {
+        for key in keys.iter_mut() {
+            *key = (*key + rng.random_range(-1.5..=1.5) * rank).clamp(0.0, 1.0);
+        }
+    }
+    let vel: Vec<f64> = (0..m).map(|_| rng.random_range(-rank..=rank)).collect();
+    (keys, vel)
+}
+
+/// Steps 5-6 of one iteration for one particle: Cauchy mutation (eq. 22)
+/// with step factor `step`, then velocity and position by eq. 14 with
+/// inertia `w`, both clamped. `(w, step)` come from [`inertia`] and
+/// `exp((1 - t) beta)`.
+pub(crate) fn move_particle(
+    x: &mut [f64],
+    v: &mut [f64],
+    pbest: &[f64],
+    gbest: &[f64],
+    cfg: &PlannerConfig,
+    (w, step): (f64, f64),
+    rng: &mut ChaCha8Rng,
+) {
+    let m = x.len().min(v.len()).min(pbest.len()).min(gbest.len());
+    for d in 0..m {
+        // Step 5: Cauchy mutation (eq. 22).
+        let u: f64 = rng.random();
+        if x[d] != 0.0 {
+            // (A zero key stays zero: skip the tangent.)
+            x[d] = (x[d] + x[d] * cauchy(u) * step).clamp(0.0, 1.0);
+        }
+        // Step 6: eq. 14 with clamping.
+        let r1: f64 = rng.random();
+        let r2: f64 = rng.random();
+        let vel = w * v[d] + cfg.c1 * r1 * (pbest[d] - x[d]) + cfg.c2 * r2 * (gbest[d] - x[d]);
+        v[d] = if vel.is_finite() {
+            vel.clamp(-V_MAX, V_MAX)
+        } else {
+            0.0
+        };
+        x[d] = (x[d] + v[d]).clamp(0.0, 1.0);
     }
 }
 
@@ -105,7 +160,6 @@ pub fn cauchy(u: f64) -> f64 {
 }
 
 struct Swarm {
-    m: usize,
     x: Vec<Vec<f64>>,
     v: Vec<Vec<f64>>,
     fit: Vec<f64>,
@@ -164,7 +218,6 @@ pub fn run(
         };
     }
     let particles = cfg.particles.max(1);
-    let rank = 1.0 / m as f64;
 
     // Initialisation: K-means clusters and cluster-ordered particles.
     let k = if cfg.clusters == 0 {
@@ -174,7 +227,6 @@ pub fn run(
     };
     let groups = kmeans::cluster(mat, k, &mut rng);
     let mut swarm = Swarm {
-        m,
         x: Vec::with_capacity(particles),
         v: Vec::with_capacity(particles),
         fit: vec![f64::INFINITY; particles],
@@ -193,14 +245,7 @@ pub fn run(
             _ => ClusterOrder::Random,
         };
         let init = kmeans::initial_order(mat, &groups, how, &mut rng);
-        let mut keys = vec![0.5; m];
-        encode(&init, &mut keys);
-        if p > 0 {
-            for key in keys.iter_mut() {
-                *key = (*key + rng.random_range(-1.5..=1.5) * rank).clamp(0.0, 1.0);
-            }
-        }
-        let vel: Vec<f64> = (0..m).map(|_| rng.random_range(-rank..=rank)).collect();
+        let (keys, vel) = initial_keys(&init, m, p > 0, &mut rng);
         swarm.pbest.push(keys.clone());
         swarm.x.push(keys);
         swarm.v.push(vel);
@@ -241,28 +286,15 @@ pub fn run(
         let step = ((1.0 - t as f64) * cfg.beta).exp();
         let mut iter_best = (f64::INFINITY, 0usize);
         for i in 0..particles {
-            let x = &mut swarm.x[i];
-            let v = &mut swarm.v[i];
-            let pb = &swarm.pbest[i];
-            for d in 0..swarm.m {
-                // Step 5: Cauchy mutation (eq. 22).
-                let u: f64 = rng.random();
-                if x[d] != 0.0 {
-                    // (A zero key stays zero: skip the tangent.)
-                    x[d] = (x[d] + x[d] * cauchy(u) * step).clamp(0.0, 1.0);
-                }
-                // Step 6: eq. 14 with clamping.
-                let r1: f64 = rng.random();
-                let r2: f64 = rng.random();
-                let vel =
-                    w * v[d] + cfg.c1 * r1 * (pb[d] - x[d]) + cfg.c2 * r2 * (swarm.gbest[d] - x[d]);
-                v[d] = if vel.is_finite() {
-                    vel.clamp(-V_MAX, V_MAX)
-                } else {
-                    0.0
-                };
-                x[d] = (x[d] + v[d]).clamp(0.0, 1.0);
-            }
+            move_particle(
+                &mut swarm.x[i],
+                &mut swarm.v[i],
+                &swarm.pbest[i],
+                &swarm.gbest,
+                cfg,
+                (w, step),
+                &mut rng,
+            );
             // Steps 3-4.
             decode(&swarm.x[i], &mut idx, &mut order);
             swarm.fit[i] = mat.route_length(&order);

@@ -1,0 +1,598 @@
+//! Local search on routes, on granular neighbour lists.
+//!
+//! Routes are arrays `[0, v1, .., vk, 0]` with prefix sums of the forward
+//! and the reversed arc costs, load, service and items, so that any
+//! consecutive piece of a route, read forward or reversed, is summarised in
+//! O(1) ([`Seg`]) and a move is evaluated exactly as the concatenation of a
+//! few pieces (asymmetric arcs included: a reversed piece costs its reversed
+//! arcs). For a customer `u` and each `v` among its nearest customers:
+//!
+//! - relocate `u` after or before `v`; relocate `(u, succ u)` after `v`,
+//!   forward and reversed, and `(u, succ u, succ succ u)` forward (inside a
+//!   route too: Or-opt);
+//! - swap `u` with `v`, `(u, succ u)` with `v`, `(u, succ u)` with
+//!   `(v, succ v)`;
+//! - between routes, 2-opt* both ways (`u -> succ v` and `v -> succ u`, or
+//!   `u -> v` with the tails reversed); inside a route, 2-opt (the path
+//!   between `u` and `v` reversed);
+//! - (after the first pass) `u`, `(u, succ u)` moved into an empty route,
+//!   and the route of `u` cut after `u` into two.
+//!
+//! The first improving move is applied. Capacity, route cost and items are
+//! soft: their excess is charged with the weights in [`Penalty`]. A pair
+//! `(u, v)` is skipped when neither route changed since `u` was last tried.
+
+use super::Instance;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+
+/// Weights of the excess over each limit.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct Penalty {
+    pub load: f64,
+    pub cost: f64,
+    pub items: f64,
+}
+
+impl Penalty {
+    pub fn scaled(&self, k: f64) -> Penalty {
+        Penalty {
+            load: self.load * k,
+            cost: self.cost * k,
+            items: self.items * k,
+        }
+    }
+}
+
+/// A consecutive piece of a route: its ends and totals, both directions.
+#[derive(Clone, Copy, Debug)]
+struct Seg {
+    first: usize,
+    last: usize,
+    /// Customers in the piece.
+    count: usize,
+    cost: f64,
+    /// Cost of the piece read backwards.
+    rcost: f64,
+    load: f64,
+    serv: f64,
+    items: u64,
+    ritems: u64,
+}
+
+impl Seg {
+    fn reversed(self) -> Seg {
+        Seg {
+            first: self.last,
+            last: self.first,
+            cost: self.rcost,
+            rcost: self.cost,
+            items: self.ritems,
+            ritems: self.items,
+            ..self
+        }
+    }
+}
+
+/// Positions `i..=j` of route `r`, reversed or not; empty when `i > j`.
+#[derive(Clone, Copy, Debug)]
+struct Piece {
+    r: usize,
+    i: usize,
+    j: usize,
+    rev: bool,
+}
+
+fn pc(r: usize, i: usize, j: usize) -> Piece {
+    Piece {
+        r,
+        i,
+        j,
+        rev: false,
+    }
+}
+
+fn pr(r: usize, i: usize, j: usize) -> Piece {
+    Piece { r, i, j, rev: true }
+}
+
+#[derive(Clone, Debug, Default)]
+struct Route {
+    nodes: Vec<usize>,
+    /// `cf[p]`: Σ of arcs `nodes[t] -> nodes[t+1]`, t < p; `cb` the arcs
+    /// `nodes[t+1] -> nodes[t]`.
+    cf: Vec<f64>,
+    cb: Vec<f64>,
+    /// `ld[p]`: Σ of demand of `nodes[t]`, t < p (length len + 1); the same
+    /// for service and node items.
+    ld: Vec<f64>,
+    sv: Vec<f64>,
+    ni: Vec<u64>,
+    /// Arc items, forward and reversed, like `cf` and `cb`.
+    af: Vec<u64>,
+    ab: Vec<u64>,
+    value: f64,
+}
+
+pub(super) struct LocalSearch<'a> {
+    inst: &'a Instance,
+    neigh: &'a [Vec<usize>],
+    pen: Penalty,
+    cap: f64,
+    max_cost: f64,
+    max_items: f64,
+    eps: f64,
+    routes: Vec<Route>,
+    route_of: Vec<usize>,
+    pos_of: Vec<usize>,
+    when_mod: Vec<u64>,
+    last_test: Vec<u64>,
+    clock: u64,
+    order: Vec<usize>,
+    /// Moves applied (work counter).
+    pub moves: u64,
+}
+
+impl<'a> LocalSearch<'a> {
+    pub fn new(inst: &'a Instance, neigh: &'a [Vec<usize>]) -> LocalSearch<'a> {
+        let max_arc = inst.cost.iter().copied().fold(0.0f64, f64::max);
+        LocalSearch {
+            inst,
+            neigh,
+            pen: Penalty {
+                load: 1.0,
+                cost: 1.0,
+                items: 1.0,
+            },
+            cap: inst.capacity.unwrap_or(f64::INFINITY),
+            max_cost: inst.max_route_cost.unwrap_or(f64::INFINITY),
+            max_items: inst.max_items.map_or(f64::INFINITY, f64::from),
+            eps: 1e-9 * max_arc.max(1.0),
+            routes: Vec::new(),
+            route_of: vec![0; inst.n],
+            pos_of: vec![0; inst.n],
+            when_mod: Vec::new(),
+            last_test: vec![0; inst.n],
+            clock: 1,
+            order: (1..inst.n).collect(),
+            moves: 0,
+        }
+    }
+
+    /// Local optimum from `routes` under the penalty weights `pen`.
+    pub fn run(
+        &mut self,
+        routes: &[Vec<usize>],
+        pen: Penalty,
+        rng: &mut ChaCha8Rng,
+    ) -> Vec<Vec<usize>> {
+        self.pen = pen;
+        self.load(routes);
+        self.order.shuffle(rng);
+        let mut loop_id = 0usize;
+        loop {
+            let mut improved = false;
+            for k in 0..self.order.len() {
+                let u = self.order[k];
+                if self.improve_node(u, loop_id) {
+                    improved = true;
+                }
+            }
+            if !improved {
+                break;
+            }
+            loop_id += 1;
+        }
+        self.routes
+            .iter()
+            .filter(|r| r.nodes.len() > 2)
+            .map(|r| r.nodes[1..r.nodes.len() - 1].to_vec())
+            .collect()
+    }
+
+    fn load(&mut self, routes: &[Vec<usize>]) {
+        self.routes.clear();
+        self.when_mod.clear();
+        for r in routes.iter().filter(|r| !r.is_empty()) {
+            let mut nodes = Vec::with_capacity(r.len() + 2);
+            nodes.push(0);
+            nodes.extend_from_slice(r);
+            nodes.push(0);
+            self.push_route(nodes);
+        }
+        self.push_route(vec![0, 0]);
+        self.last_test.iter_mut().for_each(|t| *t = 0);
+        self.clock = 1;
+    }
+
+    fn push_route(&mut self, nodes: Vec<usize>) {
+        let idx = self.routes.len();
+        self.routes.push(Route::default());
+        self.when_mod.push(0);
+        self.set_route(idx, nodes);
+    }
+
+    /// Replaces route `r` by `nodes` and refreshes its prefix sums.
+    fn set_route(&mut self, r: usize, nodes: Vec<usize>) {
+        let inst = self.inst;
+        let len = nodes.len();
+        let mut route = std::mem::take(&mut self.routes[r]);
+        route.cf.clear();
+        route.cb.clear();
+        route.af.clear();
+        route.ab.clear();
+        route.ld.clear();
+        route.sv.clear();
+        route.ni.clear();
+        let (mut cf, mut cb, mut af, mut ab) = (0.0, 0.0, 0u64, 0u64);
+        let (mut ld, mut sv, mut ni) = (0.0, 0.0, 0u64);
+        route.ld.push(0.0);
+        route.sv.push(0.0);
+        route.ni.push(0);
+        for p in 0..len {
+            route.cf.push(cf);
+            route.cb.push(cb);
+            route.af.push(af);
+            route.ab.push(ab);
+            let v = nodes[p];
+            if v != 0 {
+                ld += inst.demand[v];
+                sv += inst.service[v];
+                ni += u64::from(inst.node_items[v]);
+                self.route_of[v] = r;
+                self.pos_of[v] = p;
+            }
+            route.ld.push(ld);
+            route.sv.push(sv);
+            route.ni.push(ni);
+            if p + 1 < len {
+                let w = nodes[p + 1];
+                cf += inst.c(v, w);
+                cb += inst.c(w, v);
+                af += inst.arc_items_of(v, w);
+                ab += inst.arc_items_of(w, v);
+            }
+        }
+        route.nodes = nodes;
+        self.routes[r] = route;
+        let whole = self.seg(pc(r, 0, len - 1));
+        self.routes[r].value = self.value(&whole);
+        self.when_mod[r] = self.clock;
+        self.clock += 1;
+    }
+
+    #[inline]
+    fn seg(&self, p: Piece) -> Seg {
+        let r = &self.routes[p.r];
+        let (i, j) = (p.i, p.j);
+        let last_customer = r.nodes.len() - 2;
+        let lo = i.max(1);
+        let hi = j.min(last_customer);
+        let nodes = r.ni[j + 1] - r.ni[i];
+        let s = Seg {
+            first: r.nodes[i],
+            last: r.nodes[j],
+            count: if hi >= lo { hi - lo + 1 } else { 0 },
+            cost: r.cf[j] - r.cf[i],
+            rcost: r.cb[j] - r.cb[i],
+            load: r.ld[j + 1] - r.ld[i],
+            serv: r.sv[j + 1] - r.sv[i],
+            items: nodes + (r.af[j] - r.af[i]),
+            ritems: nodes + (r.ab[j] - r.ab[i]),
+        };
+        if p.rev {
+            s.reversed()
+        } else {
+            s
+        }
+    }
+
+    #[inline]
+    fn concat(&self, a: Seg, b: Seg) -> Seg {
+        let inst = self.inst;
+        Seg {
+            first: a.first,
+            last: b.last,
+            count: a.count + b.count,
+            cost: a.cost + inst.c(a.last, b.first) + b.cost,
+            rcost: a.rcost + inst.c(b.first, a.last) + b.rcost,
+            load: a.load + b.load,
+            serv: a.serv + b.serv,
+            items: a.items + inst.arc_items_of(a.last, b.first) + b.items,
+            ritems: a.ritems + inst.arc_items_of(b.first, a.last) + b.ritems,
+        }
+    }
+
+    /// Penalised value of a whole route (depot to depot), gap included.
+    #[inline]
+    fn value(&self, s: &Seg) -> f64 {
+        if s.count == 0 {
+            return 0.0;
+        }
+        let cost = s.cost + s.serv;
+        let items = (s.items + u64::from(self.inst.route_items)) as f64;
+        cost + self.inst.route_gap
+            + self.pen.load * (s.load - self.cap).max(0.0)
+            + self.pen.cost * (cost - self.max_cost).max(0.0)
+            + self.pen.items * (items - self.max_items).max(0.0)
+    }
+
+    fn side_value(&self, pieces: &[Piece]) -> f64 {
+        let mut acc: Option<Seg> = None;
+        for &p in pieces {
+            if p.i > p.j {
+                continue;
+            }
+            let s = self.seg(p);
+            acc = Some(match acc {
+                None => s,
+                Some(a) => self.concat(a, s),
+            });
+        }
+        acc.map_or(0.0, |s| self.value(&s))
+    }
+
+    fn build(&self, pieces: &[Piece]) -> Vec<usize> {
+        let mut out = Vec::new();
+        for &p in pieces {
+            if p.i > p.j {
+                continue;
+            }
+            let nodes = &self.routes[p.r].nodes[p.i..=p.j];
+            if p.rev {
+                out.extend(nodes.iter().rev());
+            } else {
+                out.extend_from_slice(nodes);
+            }
+        }
+        out
+    }
+
+    /// Applies the move when it improves: route `ra` becomes `a`, and route
+    /// `rb` (another route) becomes `b`.
+    fn attempt(&mut self, ra: usize, a: &[Piece], b: Option<(usize, &[Piece])>) -> bool {
+        let mut old = self.routes[ra].value;
+        let mut new = self.side_value(a);
+        if let Some((rb, pb)) = b {
+            old += self.routes[rb].value;
+            new += self.side_value(pb);
+        }
+        if new >= old - self.eps {
+            return false;
+        }
+        let na = self.build(a);
+        let nb = b.map(|(rb, pb)| (rb, self.build(pb)));
+        self.set_route(ra, na);
+        if let Some((rb, nodes)) = nb {
+            self.set_route(rb, nodes);
+        }
+        self.moves += 1;
+        if !self.routes.iter().any(|r| r.nodes.len() == 2) {
+            self.push_route(vec![0, 0]);
+        }
+        true
+    }
+
+    /// Index of the last position (the closing depot) of route `r`.
+    fn end(&self, r: usize) -> usize {
+        self.routes[r].nodes.len() - 1
+    }
+
+    fn improve_node(&mut self, u: usize, loop_id: usize) -> bool {
+        let last = self.last_test[u];
+        self.last_test[u] = self.clock;
+        let mut any = false;
+        let neigh = self.neigh;
+        for &v in &neigh[u] {
+            let (ru, rv) = (self.route_of[u], self.route_of[v]);
+            if loop_id > 0 && self.when_mod[ru].max(self.when_mod[rv]) <= last {
+                continue;
+            }
+            if self.moves_uv(u, v) {
+                any = true;
+            }
+        }
+        if loop_id > 0 {
+            if let Some(re) = self.routes.iter().position(|r| r.nodes.len() == 2) {
+                if self.moves_empty(u, re) {
+                    any = true;
+                }
+            }
+        }
+        any
+    }
+
+    /// Moves into the empty route `re`.
+    fn moves_empty(&mut self, u: usize, re: usize) -> bool {
+        let (ru, pu) = (self.route_of[u], self.pos_of[u]);
+        let eu = self.end(ru);
+        if eu <= 2 {
+            return false;
+        }
+        let depot = [pc(re, 0, 0)];
+        // u alone.
+        if self.attempt(
+            ru,
+            &[pc(ru, 0, pu - 1), pc(ru, pu + 1, eu)],
+            Some((re, &[depot[0], pc(ru, pu, pu), pc(re, 1, 1)])),
+        ) {
+            return true;
+        }
+        // (u, x).
+        if pu + 1 < eu
+            && self.attempt(
+                ru,
+                &[pc(ru, 0, pu - 1), pc(ru, pu + 2, eu)],
+                Some((re, &[depot[0], pc(ru, pu, pu + 1), pc(re, 1, 1)])),
+            )
+        {
+            return true;
+        }
+        // The route cut after u.
+        self.attempt(
+            ru,
+            &[pc(ru, 0, pu), pc(re, 1, 1)],
+            Some((re, &[depot[0], pc(ru, pu + 1, eu)])),
+        )
+    }
+
+    fn moves_uv(&mut self, u: usize, v: usize) -> bool {
+        let (ru, pu) = (self.route_of[u], self.pos_of[u]);
+        let (rv, pv) = (self.route_of[v], self.pos_of[v]);
+        let (eu, ev) = (self.end(ru), self.end(rv));
+        // Customers after u and v in their routes (0, 1 or 2 considered).
+        let xu = (eu - 1 - pu).min(2);
+        let xv = (ev - 1 - pv).min(2);
+        if ru != rv {
+            // Relocate u after v, before v.
+            for q in [pv, pv - 1] {
+                if self.attempt(
+                    ru,
+                    &[pc(ru, 0, pu - 1), pc(ru, pu + 1, eu)],
+                    Some((rv, &[pc(rv, 0, q), pc(ru, pu, pu), pc(rv, q + 1, ev)])),
+                ) {
+                    return true;
+                }
+            }
+            // Relocate (u, x) after v, forward and reversed; (u, x, x') forward.
+            for (len, rev) in [(2usize, false), (2, true), (3, false)] {
+                if xu + 1 < len || pu + len - 1 > eu - 1 {
+                    continue;
+                }
+                let s = Piece {
+                    r: ru,
+                    i: pu,
+                    j: pu + len - 1,
+                    rev,
+                };
+                if self.attempt(
+                    ru,
+                    &[pc(ru, 0, pu - 1), pc(ru, pu + len, eu)],
+                    Some((rv, &[pc(rv, 0, pv), s, pc(rv, pv + 1, ev)])),
+                ) {
+                    return true;
+                }
+            }
+            // Swaps.
+            for (lu, lv) in [(1usize, 1usize), (2, 1), (2, 2)] {
+                if xu + 1 < lu || xv + 1 < lv {
+                    continue;
+                }
+                if self.attempt(
+                    ru,
+                    &[pc(ru, 0, pu - 1), pc(rv, pv, pv + lv - 1), pc(ru, pu + lu, eu)],
+                    Some((
+                        rv,
+                        &[pc(rv, 0, pv - 1), pc(ru, pu, pu + lu - 1), pc(rv, pv + lv, ev)],
+                    )),
+                ) {
+                    return true;
+                }
+            }
+            // 2-opt*: u -> succ v and v -> succ u.
+            if self.attempt(
+                ru,
+                &[pc(ru, 0, pu), pc(rv, pv + 1, ev)],
+                Some((rv, &[pc(rv, 0, pv), pc(ru, pu + 1, eu)])),
+            ) {
+                return true;
+            }
+            // 2-opt*: u -> v (v's head reversed), succ u's tail reversed -> succ v.
+            if self.attempt(
+                ru,
+                &[pc(ru, 0, pu), pr(rv, 0, pv)],
+                Some((rv, &[pr(ru, pu + 1, eu), pc(rv, pv + 1, ev)])),
+            ) {
+                return true;
+            }
+            return false;
+        }
+        // Same route.
+        let r = ru;
+        let e = eu;
+        // Relocate a piece of 1-3 nodes starting at u after position q.
+        for (len, rev, q) in [
+            (1usize, false, pv),
+            (1, false, pv - 1),
+            (2, false, pv),
+            (2, true, pv),
+            (3, false, pv),
+        ] {
+            if xu + 1 < len {
+                continue;
+            }
+            let (s0, s1) = (pu, pu + len - 1);
+            let s = Piece {
+                r,
+                i: s0,
+                j: s1,
+                rev,
+            };
+            let done = if q + 1 < s0 {
+                self.attempt(
+                    r,
+                    &[pc(r, 0, q), s, pc(r, q + 1, s0 - 1), pc(r, s1 + 1, e)],
+                    None,
+                )
+            } else if q > s1 {
+                self.attempt(
+                    r,
+                    &[pc(r, 0, s0 - 1), pc(r, s1 + 1, q), s, pc(r, q + 1, e)],
+                    None,
+                )
+            } else {
+                false
+            };
+            if done {
+                return true;
+            }
+        }
+        // Swaps inside the route (non-overlapping pieces).
+        for (lu, lv) in [(1usize, 1usize), (2, 1), (2, 2)] {
+            if xu + 1 < lu || xv + 1 < lv {
+                continue;
+            }
+            let (a0, a1, b0, b1, la, lb) = if pu < pv {
+                (pu, pu + lu - 1, pv, pv + lv - 1, lu, lv)
+            } else {
+                (pv, pv + lv - 1, pu, pu + lu - 1, lv, lu)
+            };
+            let _ = (la, lb);
+            if a1 >= b0 {
+                continue;
+            }
+            if self.attempt(
+                r,
+                &[
+                    pc(r, 0, a0 - 1),
+                    pc(r, b0, b1),
+                    pc(r, a1 + 1, b0 - 1),
+                    pc(r, a0, a1),
+                    pc(r, b1 + 1, e),
+                ],
+                None,
+            ) {
+                return true;
+            }
+        }
+        // 2-opt: reverse the path between u and v so that they meet.
+        let (a, b) = if pu < pv { (pu, pv) } else { (pv, pu) };
+        if b > a + 1 {
+            if self.attempt(
+                r,
+                &[pc(r, 0, a), pr(r, a + 1, b), pc(r, b + 1, e)],
+                None,
+            ) {
+                return true;
+            }
+            if self.attempt(
+                r,
+                &[pc(r, 0, a - 1), pr(r, a, b - 1), pc(r, b, e)],
+                None,
+            ) {
+                return true;
+            }
+        }
+        false
+    }
+}

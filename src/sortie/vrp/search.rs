@@ -1,0 +1,264 @@
+//! The memetic PSO over giant tours.
+//!
+//! A particle's keys decode (argsort) to a giant tour; the split cuts it
+//! into routes; the local search improves them; the result is written back
+//! into the keys (routes concatenated, keys by rank) and scored by its
+//! objective. Personal and global bests are feasible solutions. The swarm
+//! moves by the paper's eq. 14-15 and the Cauchy mutation
+//! ([`crate::plan::order::pso::move_particle`]), initialised from K-means
+//! clusters as the order optimiser is.
+
+use super::ls::{LocalSearch, Penalty};
+use super::split::split_routes;
+use super::{Instance, Solution};
+use crate::plan::order::kmeans::{self, ClusterOrder};
+use crate::plan::order::pso::{decode, encode, inertia, initial_keys, move_particle};
+use crate::plan::order::{DenseCosts, Matrix};
+use crate::scenario::model::PlannerConfig;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// Granular neighbourhood: the nearest customers of each customer.
+const GRANULAR: usize = 20;
+/// Penalty adaptation: every this many local searches, towards this share
+/// of feasible local optima.
+const ADAPT_EVERY: usize = 50;
+const TARGET_FEASIBLE: f64 = 0.45;
+
+/// The k nearest other customers of each customer (symmetrised costs),
+/// nearest first, ties by index; the depot's list is empty.
+pub(super) fn neighbours(inst: &Instance, k: usize) -> Vec<Vec<usize>> {
+    let n = inst.n;
+    let mut out = vec![Vec::new(); n];
+    for (u, list) in out.iter_mut().enumerate().skip(1) {
+        let mut row: Vec<(f64, usize)> = (1..n)
+            .filter(|&v| v != u)
+            .map(|v| (inst.c(u, v) + inst.c(v, u), v))
+            .collect();
+        row.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        list.extend(row.iter().take(k).map(|&(_, v)| v));
+    }
+    out
+}
+
+/// Share of feasible local optima per limit, and the weights.
+struct Penalties {
+    pen: Penalty,
+    seen: usize,
+    ok: [usize; 3],
+}
+
+impl Penalties {
+    fn new(inst: &Instance) -> Penalties {
+        let max_arc = inst.cost.iter().copied().fold(0.0f64, f64::max).max(1e-9);
+        let max_demand = inst.demand.iter().copied().fold(0.0f64, f64::max);
+        let load = if max_demand > 0.0 {
+            (max_arc / max_demand).clamp(0.1, 1000.0)
+        } else {
+            1.0
+        };
+        Penalties {
+            pen: Penalty {
+                load,
+                cost: 1.0,
+                items: max_arc,
+            },
+            seen: 0,
+            ok: [0; 3],
+        }
+    }
+
+    fn record(&mut self, inst: &Instance, routes: &[Vec<usize>]) {
+        let mut ok = [true; 3];
+        for r in routes {
+            let s = inst.route_stats(r);
+            ok[0] &= inst.capacity.is_none_or(|c| s.load <= c);
+            ok[1] &= inst.max_route_cost.is_none_or(|m| s.cost() <= m);
+            ok[2] &= inst.max_items.is_none_or(|m| s.items <= u64::from(m));
+        }
+        for (count, good) in self.ok.iter_mut().zip(ok) {
+            *count += usize::from(good);
+        }
+        self.seen += 1;
+        if self.seen == ADAPT_EVERY {
+            let weights = [&mut self.pen.load, &mut self.pen.cost, &mut self.pen.items];
+            for (w, &count) in weights.into_iter().zip(&self.ok) {
+                let share = count as f64 / ADAPT_EVERY as f64;
+                if share < TARGET_FEASIBLE - 0.05 {
+                    *w = (*w * 1.2).min(1e9);
+                } else if share > TARGET_FEASIBLE + 0.05 {
+                    *w = (*w * 0.85).max(1e-6);
+                }
+            }
+            self.seen = 0;
+            self.ok = [0; 3];
+        }
+    }
+}
+
+/// Decoding, split, local search and repair of one giant tour.
+struct Educator<'a> {
+    inst: &'a Instance,
+    ls: LocalSearch<'a>,
+    penalties: Penalties,
+    packed: Vec<u64>,
+    giant: Vec<usize>,
+}
+
+impl<'a> Educator<'a> {
+    /// The routes of `keys` after local search (feasible), their giant
+    /// tour written back into `keys`, and their objective.
+    fn educate(&mut self, keys: &mut [f64], rng: &mut ChaCha8Rng) -> (Vec<Vec<usize>>, f64) {
+        let inst = self.inst;
+        decode(keys, &mut self.packed, &mut self.giant);
+        let start = split_routes(inst, &self.giant).unwrap_or_else(|| vec![self.giant.clone()]);
+        let pen = self.penalties.pen;
+        let mut routes = self.ls.run(&start, pen, rng);
+        self.penalties.record(inst, &routes);
+        for k in [10.0, 100.0] {
+            if feasible(inst, &routes) {
+                break;
+            }
+            routes = self.ls.run(&routes, pen.scaled(k), rng);
+        }
+        if !feasible(inst, &routes) {
+            let giant: Vec<usize> = routes.concat();
+            routes = split_routes(inst, &giant).unwrap_or(start);
+        }
+        let giant: Vec<usize> = routes.concat();
+        encode(&giant, keys);
+        let cost = inst.objective(&routes);
+        (routes, cost)
+    }
+}
+
+fn feasible(inst: &Instance, routes: &[Vec<usize>]) -> bool {
+    routes.iter().all(|r| inst.route_feasible(r))
+}
+
+/// Runs the swarm (the instance is validated).
+pub(super) fn run(
+    inst: &Instance,
+    cfg: &PlannerConfig,
+    progress: &mut dyn FnMut(usize, usize),
+) -> Solution {
+    let iterations = cfg.iterations;
+    let m = inst.n - 1;
+    if m == 0 {
+        progress(0, iterations);
+        for t in 1..=iterations {
+            progress(t, iterations);
+        }
+        return Solution {
+            routes: Vec::new(),
+            cost: 0.0,
+            convergence: vec![0.0; iterations + 1],
+        };
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let sym = Matrix::from_costs(&DenseCosts::from_fn(inst.n, |i, j| inst.c(i, j)));
+    let neigh = neighbours(inst, GRANULAR);
+    let mut edu = Educator {
+        inst,
+        ls: LocalSearch::new(inst, &neigh),
+        penalties: Penalties::new(inst),
+        packed: Vec::new(),
+        giant: Vec::new(),
+    };
+
+    let particles = cfg.particles.max(1);
+    let k = if cfg.clusters == 0 {
+        kmeans::auto_clusters(m)
+    } else {
+        cfg.clusters
+    };
+    let groups = kmeans::cluster(&sym, k, &mut rng);
+    let mut x = Vec::with_capacity(particles);
+    let mut v = Vec::with_capacity(particles);
+    for p in 0..particles {
+        let how = match p {
+            0 => ClusterOrder::Nearest,
+            _ if p % 2 == 1 => ClusterOrder::RandomisedNearest,
+            _ => ClusterOrder::Random,
+        };
+        let init = kmeans::initial_order(&sym, &groups, how, &mut rng);
+        let (keys, vel) = initial_keys(&init, m, p > 0, &mut rng);
+        x.push(keys);
+        v.push(vel);
+    }
+    let mut pbest = x.clone();
+    let mut pbest_cost = vec![f64::INFINITY; particles];
+    let mut gbest = x[0].clone();
+    let mut best_routes: Vec<Vec<usize>> = Vec::new();
+    let mut best_cost = f64::INFINITY;
+    let consider = |i: usize,
+                        keys: &[f64],
+                        routes: Vec<Vec<usize>>,
+                        cost: f64,
+                        pbest: &mut [Vec<f64>],
+                        pbest_cost: &mut [f64],
+                        gbest: &mut Vec<f64>,
+                        best_routes: &mut Vec<Vec<usize>>,
+                        best_cost: &mut f64| {
+        if cost < pbest_cost[i] {
+            pbest_cost[i] = cost;
+            pbest[i].copy_from_slice(keys);
+        }
+        if cost < *best_cost {
+            *best_cost = cost;
+            gbest.copy_from_slice(keys);
+            *best_routes = routes;
+        }
+    };
+    for i in 0..particles {
+        let (routes, cost) = edu.educate(&mut x[i], &mut rng);
+        consider(
+            i,
+            &x[i],
+            routes,
+            cost,
+            &mut pbest,
+            &mut pbest_cost,
+            &mut gbest,
+            &mut best_routes,
+            &mut best_cost,
+        );
+    }
+    let mut convergence = Vec::with_capacity(iterations + 1);
+    convergence.push(best_cost);
+    progress(0, iterations);
+    for t in 1..=iterations {
+        let w = inertia(cfg, t);
+        let step = ((1.0 - t as f64) * cfg.beta).exp();
+        for i in 0..particles {
+            move_particle(
+                &mut x[i],
+                &mut v[i],
+                &pbest[i],
+                &gbest,
+                cfg,
+                (w, step),
+                &mut rng,
+            );
+            let (routes, cost) = edu.educate(&mut x[i], &mut rng);
+            consider(
+                i,
+                &x[i],
+                routes,
+                cost,
+                &mut pbest,
+                &mut pbest_cost,
+                &mut gbest,
+                &mut best_routes,
+                &mut best_cost,
+            );
+        }
+        convergence.push(best_cost);
+        progress(t, iterations);
+    }
+    Solution {
+        routes: best_routes,
+        cost: best_cost,
+        convergence,
+    }
+}
