@@ -6,10 +6,12 @@ use anyhow::anyhow;
 use clap::{Args, ValueEnum};
 use serde_json::json;
 use sprayplan::formats::{self, MissionFormat};
+use sprayplan::job;
 use sprayplan::mission::{self, BuiltMission, MissionSet};
-use sprayplan::plan::{self, Plan, PlanError, Stop};
+use sprayplan::plan::{Plan, Stop};
 use sprayplan::scenario::{self, Overrides, Problem, SourceKind};
 use sprayplan::scenario::{Autopilot, Finish, Heuristic, LegPlannerKind, Mode, Pump};
+use sprayplan::sortie::{self, SortieError, SortiePlan};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -86,9 +88,13 @@ pub struct PlanArgs {
     /// Write an SVG of the best fitness per iteration.
     #[arg(long, value_name = "FILE")]
     pub convergence: Option<PathBuf>,
-    /// Mission item capacity of the vehicle (default: ArduPilot 700, PX4 500).
+    /// Mission item capacity of the vehicle, per sortie (default: ArduPilot 700, PX4 500).
     #[arg(long)]
     pub max_items: Option<usize>,
+    /// Write the job file (scenario, settings, sorties, point states) that
+    /// `upload --job` and later commands of the operation read.
+    #[arg(long, value_name = "JOB.json")]
+    pub job: Option<PathBuf>,
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
@@ -271,15 +277,21 @@ impl PlanArgs {
 }
 
 /// Everything one planning run produced, before anything is written.
-struct Planned {
-    problem: Problem,
-    plan: Plan,
-    built: BuiltMission,
-    planning_ms: f64,
+pub(crate) struct Planned {
+    pub(crate) problem: Problem,
+    /// The whole job (every sortie's legs one after the other).
+    pub(crate) plan: Plan,
+    pub(crate) sorties: SortiePlan,
+    /// One built mission per sortie.
+    pub(crate) built: Vec<BuiltMission>,
+    pub(crate) planning_ms: f64,
+    /// The scenario as read, for the job file.
+    pub(crate) text: String,
+    pub(crate) kind: SourceKind,
 }
 
 /// Reads, validates, plans, builds and checks; writes nothing.
-fn plan_scenario(
+pub(crate) fn plan_scenario(
     path: &Path,
     overrides: &Overrides,
     max_items: Option<usize>,
@@ -301,7 +313,7 @@ fn plan_scenario(
         None
     };
     let started = Instant::now();
-    let result = plan::pipeline::plan(&problem, &mut |done, total| {
+    let result = sortie::plan_sorties(&problem, max_items, &mut |done, total| {
         if let Some(bar) = &bar {
             bar.set_length(total as u64);
             bar.set_position(done as u64);
@@ -311,24 +323,44 @@ fn plan_scenario(
     if let Some(bar) = bar {
         bar.finish_and_clear();
     }
-    let plan = result.map_err(|e| plan_failure(path, e))?;
-    let built = mission::build(&problem, &plan, max_items).map_err(|e| {
-        let err = anyhow!("{}: {e}", path.display());
-        if e.is_input_error() {
-            bad_input(err)
-        } else {
-            failure(err)
+    let sorties = result.map_err(|e| plan_failure(path, e))?;
+    let mut built = Vec::with_capacity(sorties.sorties.len());
+    for s in &sorties.sorties {
+        let b = mission::build(&s.problem, &s.plan, max_items).map_err(|e| {
+            let err = if sorties.sorties.len() > 1 {
+                anyhow!("{}: sortie {}: {e}", path.display(), s.index)
+            } else {
+                anyhow!("{}: {e}", path.display())
+            };
+            if e.is_input_error() {
+                bad_input(err)
+            } else {
+                failure(err)
+            }
+        })?;
+        if b.set.mission.len() != s.items {
+            return Err(failure(anyhow!(
+                "{}: internal error: sortie {} was planned with {} mission items, the mission has {}",
+                path.display(),
+                s.index,
+                s.items,
+                b.set.mission.len()
+            )));
         }
-    })?;
+        built.push(b);
+    }
     Ok(Planned {
         problem,
-        plan,
+        plan: sorties.whole.clone(),
+        sorties,
         built,
         planning_ms,
+        text,
+        kind,
     })
 }
 
-fn plan_failure(path: &Path, e: PlanError) -> Failure {
+fn plan_failure(path: &Path, e: SortieError) -> Failure {
     let err = anyhow!("{}: {e}", path.display());
     if e.is_input_error() {
         bad_input(err)
@@ -353,14 +385,62 @@ fn r3(v: f64) -> f64 {
     (v * 1000.0).round() / 1000.0
 }
 
-fn report_json(p: &Planned) -> String {
-    let problem = &p.problem;
-    let plan = &p.plan;
-    let order: Vec<String> = plan
-        .order
+/// The file of sortie `index` for `path`: `path` itself when the job has
+/// one sortie, else `STEM-sK.EXT` beside it.
+pub(crate) fn sortie_path(path: &Path, index: usize, count: usize) -> PathBuf {
+    if count <= 1 {
+        return path.to_path_buf();
+    }
+    let stem = path
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let name = match path.extension() {
+        Some(ext) => format!("{stem}-s{index}.{}", ext.to_string_lossy()),
+        None => format!("{stem}-s{index}"),
+    };
+    path.with_file_name(name)
+}
+
+/// Every vehicle parameter and note of every sortie, each once, in order.
+fn job_params_and_notes(p: &Planned) -> (Vec<String>, Vec<String>) {
+    let mut params: Vec<String> = Vec::new();
+    let mut notes: Vec<String> = Vec::new();
+    let many = p.built.len() > 1;
+    for (s, b) in p.sorties.sorties.iter().zip(&p.built) {
+        for r in &b.params {
+            if !params.contains(&r.text) {
+                params.push(r.text.clone());
+            }
+        }
+        for n in &b.notes {
+            let n = if many {
+                format!("sortie {}: {n}", s.index)
+            } else {
+                n.clone()
+            };
+            if !notes.contains(&n) {
+                notes.push(n);
+            }
+        }
+    }
+    (params, notes)
+}
+
+fn point_ids(problem: &Problem, points: &[usize]) -> Vec<String> {
+    points
         .iter()
         .map(|&i| stop_id(problem, Stop::Spray(i)))
-        .collect();
+        .collect()
+}
+
+/// The files written per sortie, by sortie (index 0 = sortie 1).
+type SortieFiles = Vec<Vec<PathBuf>>;
+
+fn report_json(p: &Planned, files: &SortieFiles) -> String {
+    let problem = &p.problem;
+    let plan = &p.plan;
+    let order: Vec<String> = point_ids(problem, &plan.order);
     let route: Vec<[f64; 2]> = plan.route().iter().map(|c| [r3(c.x), r3(c.y)]).collect();
     let legs: Vec<serde_json::Value> = plan
         .legs
@@ -375,7 +455,28 @@ fn report_json(p: &Planned) -> String {
             })
         })
         .collect();
-    let params: Vec<&str> = p.built.params.iter().map(|r| r.text.as_str()).collect();
+    let (params, notes) = job_params_and_notes(p);
+    let sorties: Vec<serde_json::Value> = p
+        .sorties
+        .sorties
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            json!({
+                "index": s.index,
+                "points": point_ids(problem, &s.points),
+                "litres": r3(s.litres),
+                "distance_m": r3(s.distance_m),
+                "predicted_s": r3(s.predicted_s),
+                "battery_margin_s": problem.vehicle.endurance_s.map(|e| r3(e - s.predicted_s)),
+                "items": s.items,
+                "files": files
+                    .get(k)
+                    .map(|f| f.iter().map(|p| p.display().to_string()).collect::<Vec<_>>())
+                    .unwrap_or_default(),
+            })
+        })
+        .collect();
     let report = json!({
         "name": problem.name,
         "autopilot": problem.vehicle.autopilot,
@@ -392,10 +493,12 @@ fn report_json(p: &Planned) -> String {
         },
         "convergence": plan.convergence.iter().map(|&v| r3(v)).collect::<Vec<_>>(),
         "overflown_obstacles": plan.overflown,
-        "mission_items": p.built.set.mission.len(),
+        "mission_items": p.built.iter().map(|b| b.set.mission.len()).sum::<usize>(),
         "vehicle_parameters": params,
-        "notes": p.built.notes,
+        "notes": notes,
         "planner": problem.planner,
+        "sorties": sorties,
+        "job_time_s": r3(p.sorties.job_time_s),
         "planning_ms": r3(p.planning_ms),
     });
     let mut s = serde_json::to_string_pretty(&report).unwrap_or_default();
@@ -403,42 +506,163 @@ fn report_json(p: &Planned) -> String {
     s
 }
 
+/// The job file of a planning run.
+fn job_json(
+    p: &Planned,
+    scenario_path: &Path,
+    overrides: &Overrides,
+    max_items: Option<usize>,
+    outputs: &[(PathBuf, String)],
+    files: &SortieFiles,
+) -> String {
+    let problem = &p.problem;
+    let hash_of = |path: &PathBuf| {
+        outputs
+            .iter()
+            .find(|(q, _)| q == path)
+            .map(|(_, text)| job::sha256_hex(text.as_bytes()))
+            .unwrap_or_default()
+    };
+    let sorties = p
+        .sorties
+        .sorties
+        .iter()
+        .enumerate()
+        .map(|(k, s)| job::JobSortie {
+            index: s.index,
+            state: job::SortieState::Planned,
+            points: point_ids(problem, &s.points),
+            litres: r3(s.litres),
+            distance_m: r3(s.distance_m),
+            predicted_s: r3(s.predicted_s),
+            items: s.items,
+            files: files
+                .get(k)
+                .map(|f| {
+                    f.iter()
+                        .map(|path| job::JobFile {
+                            path: path.display().to_string(),
+                            sha256: hash_of(path),
+                        })
+                        .collect()
+                })
+                .unwrap_or_default(),
+        })
+        .collect();
+    let mut points: Vec<job::JobPoint> = Vec::with_capacity(problem.spray_points.len());
+    for (i, sp) in problem.spray_points.iter().enumerate() {
+        let sortie = p
+            .sorties
+            .sorties
+            .iter()
+            .find(|s| s.points.contains(&i))
+            .map(|s| s.index)
+            .unwrap_or(0);
+        points.push(job::JobPoint {
+            id: sp.id.clone(),
+            state: job::PointState::Planned,
+            sortie,
+            done_at: None,
+        });
+    }
+    let j = job::Job {
+        format: job::FORMAT.to_string(),
+        version: job::VERSION,
+        name: problem.name.clone(),
+        scenario: job::EmbeddedScenario {
+            file: scenario_path.display().to_string(),
+            kind: p.kind.into(),
+            sha256: job::sha256_hex(p.text.as_bytes()),
+            text: p.text.clone(),
+        },
+        settings: job::Settings {
+            overrides: overrides.clone(),
+            max_items,
+        },
+        planner: serde_json::to_value(&problem.planner).unwrap_or_default(),
+        job_time_s: r3(p.sorties.job_time_s),
+        last_uploaded: None,
+        sorties,
+        points,
+    };
+    j.to_json()
+}
+
 pub fn run(args: PlanArgs) -> CliResult {
     let overrides = args.overrides();
     let planned = plan_scenario(&args.scenario, &overrides, args.max_items, !args.quiet)?;
+    let count = planned.sorties.sorties.len();
 
     // Render every output first, so a failure writes nothing.
     let mut outputs: Vec<(PathBuf, String)> = Vec::new();
-    if let Some(out) = &args.output {
-        let fmt = args.output_format(out)?;
-        let text = match fmt {
-            MissionFormat::Plan => formats::write_plan_file(&planned.problem, &planned.built),
-            MissionFormat::GeoJson => formats::write_geojson(&planned.problem, &planned.plan),
-            MissionFormat::Waypoints => formats::write_mission(&planned.built.set, fmt)
-                .map_err(|e| failure(anyhow!("{}: {e}", out.display())))?,
+    let mut files: SortieFiles = vec![Vec::new(); count];
+    let mut mission_out = args.output.clone();
+    if mission_out.is_none() && args.plan_file.is_none() && args.job.is_some() {
+        // a job needs its sortie files: beside the job file by default
+        mission_out = args.job.as_ref().map(|j| j.with_extension("waypoints"));
+    }
+    if let Some(out) = &mission_out {
+        let fmt = match &args.output {
+            Some(_) => args.output_format(out)?,
+            None => MissionFormat::Waypoints,
         };
-        outputs.push((out.clone(), text));
+        for (k, (s, built)) in planned
+            .sorties
+            .sorties
+            .iter()
+            .zip(&planned.built)
+            .enumerate()
+        {
+            let path = sortie_path(out, s.index, count);
+            let text = match fmt {
+                MissionFormat::Plan => formats::write_plan_file(&s.problem, built),
+                MissionFormat::GeoJson => formats::write_geojson(&s.problem, &s.plan),
+                MissionFormat::Waypoints => formats::write_mission(&built.set, fmt)
+                    .map_err(|e| failure(anyhow!("{}: {e}", path.display())))?,
+            };
+            if fmt != MissionFormat::GeoJson {
+                files[k].push(path.clone());
+            }
+            outputs.push((path, text));
+        }
     }
-    if let Some(path) = &args.plan_file {
-        outputs.push((
-            path.clone(),
-            formats::write_plan_file(&planned.problem, &planned.built),
-        ));
+    if let Some(plan_file) = &args.plan_file {
+        for (k, (s, built)) in planned
+            .sorties
+            .sorties
+            .iter()
+            .zip(&planned.built)
+            .enumerate()
+        {
+            let path = sortie_path(plan_file, s.index, count);
+            files[k].push(path.clone());
+            outputs.push((path, formats::write_plan_file(&s.problem, built)));
+        }
     }
-    if let Some(path) = &args.geojson {
-        outputs.push((
-            path.clone(),
-            formats::write_geojson(&planned.problem, &planned.plan),
-        ));
+    if let Some(geo) = &args.geojson {
+        for s in &planned.sorties.sorties {
+            outputs.push((
+                sortie_path(geo, s.index, count),
+                formats::write_geojson(&s.problem, &s.plan),
+            ));
+        }
     }
     if let Some(path) = &args.report {
-        outputs.push((path.clone(), report_json(&planned)));
+        outputs.push((path.clone(), report_json(&planned, &files)));
     }
     if let Some(path) = &args.svg {
-        outputs.push((
-            path.clone(),
-            formats::svg::route_svg(&planned.problem, &planned.plan),
-        ));
+        let text = if count > 1 {
+            let routes: Vec<Vec<_>> = planned
+                .sorties
+                .sorties
+                .iter()
+                .map(|s| s.plan.route())
+                .collect();
+            formats::svg::sorties_svg(&planned.problem, &planned.plan, &routes)
+        } else {
+            formats::svg::route_svg(&planned.problem, &planned.plan)
+        };
+        outputs.push((path.clone(), text));
     }
     if let Some(path) = &args.convergence {
         let title = format!("{}: best fitness per iteration", planned.problem.name);
@@ -446,6 +670,17 @@ pub fn run(args: PlanArgs) -> CliResult {
             path.clone(),
             formats::svg::convergence_svg(&planned.plan.convergence, &title),
         ));
+    }
+    if let Some(path) = &args.job {
+        let text = job_json(
+            &planned,
+            &args.scenario,
+            &overrides,
+            args.max_items,
+            &outputs,
+            &files,
+        );
+        outputs.push((path.clone(), text));
     }
     for (path, text) in &outputs {
         write_atomic(path, text.as_bytes()).map_err(failure)?;
@@ -457,24 +692,82 @@ pub fn run(args: PlanArgs) -> CliResult {
     Ok(())
 }
 
+fn fmt_duration(s: f64) -> String {
+    let total = s.round().max(0.0) as u64;
+    if total >= 3600 {
+        format!("{}h{:02}m{:02}s", total / 3600, total / 60 % 60, total % 60)
+    } else {
+        format!("{}m{:02}s", total / 60, total % 60)
+    }
+}
+
+/// The sorties as a table (the printed summary and `job`).
+pub(crate) fn sortie_table(p: &Planned) -> Vec<String> {
+    let problem = &p.problem;
+    let mut lines = vec![format!(
+        "{:>6}  {:>6}  {:>8}  {:>10}  {:>9}  {:>14}  {:>5}",
+        "sortie", "points", "litres", "distance", "predicted", "battery margin", "items"
+    )];
+    for s in &p.sorties.sorties {
+        let margin = match problem.vehicle.endurance_s {
+            Some(e) => format!("{:.0} s", e - s.predicted_s),
+            None => "-".to_string(),
+        };
+        lines.push(format!(
+            "{:>6}  {:>6}  {:>8.2}  {:>8.0} m  {:>9}  {:>14}  {:>5}",
+            s.index,
+            s.points.len(),
+            s.litres,
+            s.distance_m,
+            fmt_duration(s.predicted_s),
+            margin,
+            s.items
+        ));
+    }
+    let n = p.sorties.sorties.len();
+    lines.push(format!(
+        "job time {} ({} sortie{}{})",
+        fmt_duration(p.sorties.job_time_s),
+        n,
+        if n == 1 { "" } else { "s" },
+        if n > 1 {
+            format!(
+                ", {} turnarounds of {} s",
+                n - 1,
+                problem.vehicle.turnaround_s
+            )
+        } else {
+            String::new()
+        }
+    ));
+    lines
+}
+
 fn print_summary(p: &Planned, outputs: &[(PathBuf, String)]) {
     let problem = &p.problem;
     let plan = &p.plan;
-    let order: Vec<String> = plan
-        .order
-        .iter()
-        .map(|&i| stop_id(problem, Stop::Spray(i)))
-        .collect();
+    let order: Vec<String> = point_ids(problem, &plan.order);
+    let items: usize = p.built.iter().map(|b| b.set.mission.len()).sum();
     say!(
         "{}: {} spray points, route {:.1} m, {} detoured legs, {} mission items ({} ms)",
         problem.name,
         plan.order.len(),
         plan.length_m,
         plan.legs.iter().filter(|l| l.detoured).count(),
-        p.built.set.mission.len(),
+        items,
         p.planning_ms.round()
     );
-    say!("order: home {} home", order.join(" "));
+    if p.sorties.sorties.len() == 1 {
+        say!("order: home {} home", order.join(" "));
+    } else {
+        for s in &p.sorties.sorties {
+            say!(
+                "sortie {}: home {} home",
+                s.index,
+                point_ids(problem, &s.points).join(" ")
+            );
+        }
+    }
     say!(
         "fitness: F = {:.3} (f_L = {:.3}, f_C = {:.3}, f_H = {:.3})",
         plan.fitness.f,
@@ -482,16 +775,20 @@ fn print_summary(p: &Planned, outputs: &[(PathBuf, String)]) {
         plan.fitness.f_c,
         plan.fitness.f_h
     );
+    for line in sortie_table(p) {
+        say!("{line}");
+    }
     if !plan.overflown.is_empty() {
         say!("overflown (low) obstacles: {}", plan.overflown.join(", "));
     }
-    for note in &p.built.notes {
+    let (params, notes) = job_params_and_notes(p);
+    for note in &notes {
         say!("note: {note}");
     }
-    if !p.built.params.is_empty() {
+    if !params.is_empty() {
         say!("vehicle parameters this mission relies on:");
-        for r in &p.built.params {
-            say!("  {}", r.text);
+        for r in &params {
+            say!("  {r}");
         }
     }
     for (path, _) in outputs {
@@ -499,8 +796,17 @@ fn print_summary(p: &Planned, outputs: &[(PathBuf, String)]) {
     }
 }
 
-/// Plans a scenario file and builds its mission (for `upload SCENARIO`).
+/// Plans a scenario file and builds its mission (for `upload SCENARIO`):
+/// refused when the job needs more than one sortie.
 pub fn mission_from_scenario(path: &Path) -> Result<MissionSet, Failure> {
-    let planned = plan_scenario(path, &Overrides::default(), None, false)?;
-    Ok(planned.built.set)
+    let mut planned = plan_scenario(path, &Overrides::default(), None, false)?;
+    if planned.built.len() != 1 {
+        return Err(bad_input(anyhow!(
+            "{}: the job needs {} sorties; plan it with `sprayplan plan {} --job JOB.json` and upload each with `sprayplan upload --job JOB.json --connect URL`",
+            path.display(),
+            planned.built.len(),
+            path.display()
+        )));
+    }
+    Ok(planned.built.remove(0).set)
 }

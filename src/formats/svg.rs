@@ -132,6 +132,22 @@ fn leg_is_detour(leg: &Leg) -> bool {
 /// the route with its detour legs highlighted, a scale bar, a north arrow and
 /// a legend.
 pub fn route_svg(problem: &Problem, plan: &Plan) -> String {
+    map_svg(problem, plan, &[])
+}
+
+/// Colours of the sorties on the map, in turn.
+const SORTIE_COLOURS: [&str; 8] = [
+    "#1f5fbf", "#c2185b", "#2e7d32", "#6a1b9a", "#00838f", "#ad5700", "#455a64", "#9e9d24",
+];
+
+/// [`route_svg`] of a job of several sorties: `plan` is the whole job,
+/// `sorties` each sortie's route (home to home), drawn each in its own
+/// colour with a legend entry.
+pub fn sorties_svg(problem: &Problem, plan: &Plan, sorties: &[Vec<Pt>]) -> String {
+    map_svg(problem, plan, sorties)
+}
+
+fn map_svg(problem: &Problem, plan: &Plan, sorties: &[Vec<Pt>]) -> String {
     let route = plan.route();
     let mut all: Vec<Pt> = problem.field.clone();
     all.push(problem.home);
@@ -252,11 +268,22 @@ pub fn route_svg(problem: &Problem, plan: &Plan) -> String {
     }
 
     // Route, then detour legs over it.
-    let _ = writeln!(
-        s,
-        r##"<polyline class="route" points="{}" fill="none" stroke="#1f5fbf" stroke-width="2" stroke-linejoin="round"/>"##,
-        view.points(&route)
-    );
+    if sorties.is_empty() {
+        let _ = writeln!(
+            s,
+            r##"<polyline class="route" points="{}" fill="none" stroke="#1f5fbf" stroke-width="2" stroke-linejoin="round"/>"##,
+            view.points(&route)
+        );
+    }
+    for (k, r) in sorties.iter().enumerate() {
+        let _ = writeln!(
+            s,
+            r##"<polyline class="route sortie" points="{}" fill="none" stroke="{}" stroke-width="2" stroke-linejoin="round"><title>sortie {}</title></polyline>"##,
+            view.points(r),
+            SORTIE_COLOURS[k % SORTIE_COLOURS.len()],
+            k + 1
+        );
+    }
     for leg in plan.legs.iter().filter(|l| leg_is_detour(l)) {
         let _ = writeln!(
             s,
@@ -358,7 +385,20 @@ pub fn route_svg(problem: &Problem, plan: &Plan) -> String {
     let lx = PAD + map_w.max(200.0) + PAD;
     let mut ly = TITLE_H + PAD + 10.0;
     let _ = writeln!(s, r##"<g class="legend" font-size="12" fill="#222222">"##);
-    let entries: [(&str, &str); 8] = [
+    let sortie_entries: Vec<(String, String)> = sorties
+        .iter()
+        .enumerate()
+        .map(|(k, _)| {
+            (
+                format!(
+                    r##"<line x1="0" y1="-3" x2="22" y2="-3" stroke="{}" stroke-width="2"/>"##,
+                    SORTIE_COLOURS[k % SORTIE_COLOURS.len()]
+                ),
+                format!("sortie {}", k + 1),
+            )
+        })
+        .collect();
+    let base: [(&str, &str); 8] = [
         (
             r##"<rect x="0" y="-9" width="22" height="12" fill="#e9f4e1" stroke="#3f7d2c" stroke-width="2"/>"##,
             "field",
@@ -392,6 +432,15 @@ pub fn route_svg(problem: &Problem, plan: &Plan) -> String {
             "spray point (visit number)",
         ),
     ];
+    let mut entries: Vec<(&str, &str)> = base.to_vec();
+    if !sorties.is_empty() {
+        // the sorties' colours replace the one route colour
+        entries.retain(|(_, t)| *t != "route");
+        let at = entries.len().min(4);
+        for (k, (g, t)) in sortie_entries.iter().enumerate() {
+            entries.insert(at + k, (g.as_str(), t.as_str()));
+        }
+    }
     for (glyph, text) in entries {
         let _ = writeln!(
             s,

@@ -4,7 +4,12 @@
 //! - [`time`]: the flight-time model (how long the autopilot takes to fly
 //!   a mission, item by item), calibrated on real ArduPilot flights;
 //! - [`vrp`]: the split of a giant tour into sorties and the local search
-//!   on sorties (a vehicle-routing solver on a cost matrix).
+//!   on sorties (a vehicle-routing solver on a cost matrix);
+//! - [`stage`]: the problem to its sorties: the leg table costed by the time
+//!   model, the solver, one closed route and sub-problem per sortie.
 
+pub mod stage;
 pub mod time;
 pub mod vrp;
+
+pub use stage::{plan_sorties, Sortie, SortieError, SortiePlan};

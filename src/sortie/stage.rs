@@ -220,17 +220,16 @@ pub fn plan_sorties(
             )));
         }
     }
-    let mut whole = pipeline::plan_from_table(
-        problem,
-        &world,
-        &table,
-        &[],
-        solution.convergence.clone(),
-    )?;
     // every sortie's legs one after the other; the fitness over them
-    whole.order = order_all;
-    whole.legs = legs_all;
-    whole.length_m = whole.legs.iter().map(|l| l.length_m).sum();
+    let mut whole = Plan {
+        order: order_all,
+        length_m: legs_all.iter().map(|l| l.length_m).sum(),
+        legs: legs_all,
+        fitness: crate::plan::fitness::fitness(&[], &[], problem.planner.phi),
+        convergence: solution.convergence.clone(),
+        grown: world.grown().to_vec(),
+        overflown: world.overflown().to_vec(),
+    };
     let nodes = crate::plan::fitness::sample_route(
         &whole.route(),
         problem.vehicle.altitude,

@@ -480,10 +480,18 @@ impl<'a> LocalSearch<'a> {
                 }
                 if self.attempt(
                     ru,
-                    &[pc(ru, 0, pu - 1), pc(rv, pv, pv + lv - 1), pc(ru, pu + lu, eu)],
+                    &[
+                        pc(ru, 0, pu - 1),
+                        pc(rv, pv, pv + lv - 1),
+                        pc(ru, pu + lu, eu),
+                    ],
                     Some((
                         rv,
-                        &[pc(rv, 0, pv - 1), pc(ru, pu, pu + lu - 1), pc(rv, pv + lv, ev)],
+                        &[
+                            pc(rv, 0, pv - 1),
+                            pc(ru, pu, pu + lu - 1),
+                            pc(rv, pv + lv, ev),
+                        ],
                     )),
                 ) {
                     return true;
@@ -578,18 +586,10 @@ impl<'a> LocalSearch<'a> {
         // 2-opt: reverse the path between u and v so that they meet.
         let (a, b) = if pu < pv { (pu, pv) } else { (pv, pu) };
         if b > a + 1 {
-            if self.attempt(
-                r,
-                &[pc(r, 0, a), pr(r, a + 1, b), pc(r, b + 1, e)],
-                None,
-            ) {
+            if self.attempt(r, &[pc(r, 0, a), pr(r, a + 1, b), pc(r, b + 1, e)], None) {
                 return true;
             }
-            if self.attempt(
-                r,
-                &[pc(r, 0, a - 1), pr(r, a, b - 1), pc(r, b, e)],
-                None,
-            ) {
+            if self.attempt(r, &[pc(r, 0, a - 1), pr(r, a, b - 1), pc(r, b, e)], None) {
                 return true;
             }
         }

@@ -192,14 +192,14 @@ pub(super) fn run(
     let mut best_routes: Vec<Vec<usize>> = Vec::new();
     let mut best_cost = f64::INFINITY;
     let consider = |i: usize,
-                        keys: &[f64],
-                        routes: Vec<Vec<usize>>,
-                        cost: f64,
-                        pbest: &mut [Vec<f64>],
-                        pbest_cost: &mut [f64],
-                        gbest: &mut Vec<f64>,
-                        best_routes: &mut Vec<Vec<usize>>,
-                        best_cost: &mut f64| {
+                    keys: &[f64],
+                    routes: Vec<Vec<usize>>,
+                    cost: f64,
+                    pbest: &mut [Vec<f64>],
+                    pbest_cost: &mut [f64],
+                    gbest: &mut Vec<f64>,
+                    best_routes: &mut Vec<Vec<usize>>,
+                    best_cost: &mut f64| {
         if cost < pbest_cost[i] {
             pbest_cost[i] = cost;
             pbest[i].copy_from_slice(keys);
