@@ -48,8 +48,15 @@ pub struct LinkArgs {
 
 #[derive(Args, Debug)]
 pub struct UploadArgs {
-    /// Mission file (.waypoints, .plan) or a scenario (planned first).
-    pub file: PathBuf,
+    /// Mission file (.waypoints, .plan) or a scenario (planned first); not with --job.
+    #[arg(required_unless_present = "job", conflicts_with = "job")]
+    pub file: Option<PathBuf>,
+    /// Upload a sortie of this job file (written by `plan --job`) and record it there.
+    #[arg(long, value_name = "JOB.json")]
+    pub job: Option<PathBuf>,
+    /// The sortie to upload (default: the first one still planned).
+    #[arg(long, value_name = "K", requires = "job")]
+    pub sortie: Option<usize>,
     #[command(flatten)]
     pub link: LinkArgs,
     /// Skip the read-back (success then rests on the vehicle's ack alone).
@@ -244,10 +251,83 @@ fn autopilot_flavour(a: Autopilot) -> Flavour {
     }
 }
 
+/// The mission file of the sortie an `upload --job` sends, checked against
+/// the job: the job itself, the sortie's index, and the file.
+fn job_sortie_file(
+    job_path: &Path,
+    sortie: Option<usize>,
+    force: bool,
+) -> Result<(sprayplan::job::Job, usize, PathBuf), Failure> {
+    use sprayplan::job::{self, SortieState};
+    let text = fsio::read_text(job_path).map_err(bad_input)?;
+    let j = job::Job::from_json(&text)
+        .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
+    let s = match sortie {
+        Some(k) => j.sortie(k).ok_or_else(|| {
+            bad_input(anyhow!(
+                "{}: --sortie {k}: the job has sorties 1..={}",
+                job_path.display(),
+                j.sorties.len()
+            ))
+        })?,
+        None => j.next_planned().ok_or_else(|| {
+            bad_input(anyhow!(
+                "{}: no sortie is still planned (every sortie is flown or interrupted)",
+                job_path.display()
+            ))
+        })?,
+    };
+    if s.state != SortieState::Planned && !force {
+        return Err(bad_input(anyhow!(
+            "{}: sortie {} is {}, not planned (use --force to upload it anyway)",
+            job_path.display(),
+            s.index,
+            match s.state {
+                SortieState::Flown => "flown",
+                SortieState::Interrupted => "interrupted",
+                SortieState::Planned => "planned",
+            }
+        )));
+    }
+    let file = s
+        .files
+        .iter()
+        .find(|f| f.path.ends_with(".plan"))
+        .or_else(|| s.files.first())
+        .ok_or_else(|| {
+            bad_input(anyhow!(
+                "{}: sortie {} has no mission file (plan with -o or --plan)",
+                job_path.display(),
+                s.index
+            ))
+        })?;
+    let path = super::plan_cmd::resolve_job_path(job_path, &file.path);
+    let bytes = fsio::read_text(&path).map_err(bad_input)?;
+    if job::sha256_hex(bytes.as_bytes()) != file.sha256 {
+        return Err(bad_input(anyhow!(
+            "{}: sortie {}'s file {} no longer matches the job (its sha256 changed since planning); plan the job again",
+            job_path.display(),
+            s.index,
+            path.display()
+        )));
+    }
+    let index = s.index;
+    Ok((j, index, path))
+}
+
 pub fn upload(args: UploadArgs) -> CliResult {
     let types = parse_types(&args.types)?;
     let opts = options(&args.link)?;
-    let set = load(&args.file)?;
+    let job = match &args.job {
+        Some(j) => Some(job_sortie_file(j, args.sortie, args.force)?),
+        None => None,
+    };
+    let file = match (&job, &args.file) {
+        (Some((_, _, path)), _) => path.clone(),
+        (None, Some(f)) => f.clone(),
+        (None, None) => return Err(bad_input(anyhow!("give a mission file or --job JOB.json"))),
+    };
+    let set = load(&file)?;
     let todo: Vec<MissionType> = types
         .into_iter()
         .filter(|t| *t == MissionType::Mission || !type_items(&set, *t).is_empty())
@@ -262,7 +342,7 @@ pub fn upload(args: UploadArgs) -> CliResult {
             if vehicle.flavour != Flavour::Generic && made_for != vehicle.flavour && !args.force {
                 return Err(bad_input(anyhow!(
                     "{}: made for {}, the vehicle is {} (use --force to upload anyway)",
-                    args.file.display(),
+                    file.display(),
                     flavour_name(made_for),
                     flavour_name(vehicle.flavour)
                 )));
@@ -271,7 +351,7 @@ pub fn upload(args: UploadArgs) -> CliResult {
         if vehicle.mavlink1 && todo.iter().any(|t| *t != MissionType::Mission) {
             return Err(bad_input(anyhow!(
                 "{}: fence and rally need mavlink 2 and the link speaks mavlink 1 (use --types mission)",
-                args.file.display()
+                file.display()
             )));
         }
         if args.check_params {
@@ -312,11 +392,18 @@ pub fn upload(args: UploadArgs) -> CliResult {
         Ok::<_, Failure>(serde_json::json!({
             "ok": true,
             "command": "upload",
-            "file": args.file.display().to_string(),
+            "file": file.display().to_string(),
             "vehicle": vehicle_json(&link),
             "transfers": rows,
         }))
     })?;
+    if let (Some(job_path), Some((mut j, index, _))) = (&args.job, job) {
+        j.last_uploaded = Some(index);
+        fsio::write_atomic(job_path, j.to_json().as_bytes()).map_err(failure)?;
+        if !quiet && !args.link.json {
+            eprintln!("{}: sortie {index} uploaded", job_path.display());
+        }
+    }
     if args.link.json {
         say!("{report}");
     }

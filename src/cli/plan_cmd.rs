@@ -506,9 +506,37 @@ fn report_json(p: &Planned, files: &SortieFiles) -> String {
     s
 }
 
+/// How the job file names a file: relative to the job's folder when it
+/// lies there or below, else absolute.
+fn job_relative(job_path: &Path, file: &Path) -> String {
+    let abs = |p: &Path| std::path::absolute(p).unwrap_or_else(|_| p.to_path_buf());
+    let dir = abs(job_path)
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
+    let f = abs(file);
+    match f.strip_prefix(&dir) {
+        Ok(rel) => rel.display().to_string(),
+        Err(_) => f.display().to_string(),
+    }
+}
+
+/// A path recorded in the job file, as a path from here.
+pub(crate) fn resolve_job_path(job_path: &Path, recorded: &str) -> PathBuf {
+    let p = Path::new(recorded);
+    if p.is_absolute() {
+        return p.to_path_buf();
+    }
+    match job_path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.join(p),
+        _ => p.to_path_buf(),
+    }
+}
+
 /// The job file of a planning run.
 fn job_json(
     p: &Planned,
+    job_path: &Path,
     scenario_path: &Path,
     overrides: &Overrides,
     max_items: Option<usize>,
@@ -541,7 +569,7 @@ fn job_json(
                 .map(|f| {
                     f.iter()
                         .map(|path| job::JobFile {
-                            path: path.display().to_string(),
+                            path: job_relative(job_path, path),
                             sha256: hash_of(path),
                         })
                         .collect()
@@ -674,6 +702,7 @@ pub fn run(args: PlanArgs) -> CliResult {
     if let Some(path) = &args.job {
         let text = job_json(
             &planned,
+            path,
             &args.scenario,
             &overrides,
             args.max_items,
