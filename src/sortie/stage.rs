@@ -388,3 +388,215 @@ fn make_sortie(
         items,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::mission;
+    use crate::plan::geom::pt;
+    use crate::plan::testutil::{poly, square, test_problem};
+    use crate::scenario::model::{PlannerConfig, Problem};
+    use crate::sortie::time::predict;
+    use proptest::prelude::*;
+
+    /// `n` points on a 300 m field, a barn in the middle, a 1 L/min pump.
+    fn field(points: &[(f64, f64)], with_barn: bool) -> Problem {
+        let obstacles = if with_barn {
+            vec![poly(
+                "barn",
+                &[
+                    (130.0, 130.0),
+                    (170.0, 130.0),
+                    (170.0, 170.0),
+                    (130.0, 170.0),
+                ],
+            )]
+        } else {
+            vec![]
+        };
+        let mut p = test_problem(square(0.0, 0.0, 300.0), pt(5.0, 5.0), points, obstacles);
+        p.vehicle.flow_lpm = Some(6.0); // 2 s hover = 0.2 L
+        p.planner = PlannerConfig {
+            iterations: 20,
+            particles: 10,
+            ..PlannerConfig::default()
+        };
+        p
+    }
+
+    fn grid_points(n: usize) -> Vec<(f64, f64)> {
+        (0..n)
+            .map(|i| (20.0 + (i % 9) as f64 * 30.0, 20.0 + (i / 9) as f64 * 30.0))
+            .collect()
+    }
+
+    fn covers_each_once(p: &Problem, s: &SortiePlan) -> bool {
+        let mut all: Vec<usize> = s.sorties.iter().flat_map(|x| x.points.clone()).collect();
+        all.sort_unstable();
+        all == (0..p.spray_points.len()).collect::<Vec<_>>()
+    }
+
+    #[test]
+    fn without_limits_a_job_is_the_single_tour_of_the_pipeline() {
+        let p = field(&grid_points(12), true);
+        let s = plan_sorties(&p, None, &mut |_, _| {}).unwrap();
+        let tour = pipeline::plan(&p, &mut |_, _| {}).unwrap();
+        assert_eq!(s.sorties.len(), 1);
+        assert_eq!(s.whole, tour);
+        assert_eq!(s.sorties[0].plan, tour);
+        assert_eq!(s.sorties[0].problem, p);
+        assert_eq!(s.job_time_s, s.sorties[0].predicted_s);
+    }
+
+    #[test]
+    fn the_tank_cuts_the_job_and_every_sortie_holds_its_limits() {
+        let mut p = field(&grid_points(20), true);
+        p.vehicle.tank_l = Some(1.0); // 5 points a sortie at most
+        p.vehicle.endurance_s = Some(400.0);
+        let s = plan_sorties(&p, None, &mut |_, _| {}).unwrap();
+        assert!(s.sorties.len() >= 4, "{} sorties", s.sorties.len());
+        assert!(covers_each_once(&p, &s));
+        for x in &s.sorties {
+            assert!(x.litres <= 1.0 + 1e-9);
+            assert!(x.predicted_s <= 400.0);
+        }
+        let sum: f64 = s.sorties.iter().map(|x| x.predicted_s).sum();
+        let gaps = p.vehicle.turnaround_s * (s.sorties.len() - 1) as f64;
+        assert!((s.job_time_s - sum - gaps).abs() < 1e-6);
+        assert_eq!(
+            s.whole.order,
+            s.sorties
+                .iter()
+                .flat_map(|x| x.points.clone())
+                .collect::<Vec<_>>()
+        );
+    }
+
+    #[test]
+    fn the_item_capacity_alone_cuts_a_job_that_does_not_fit() {
+        let p = field(&grid_points(20), false);
+        // 4 + 4 per point: 28 items hold 6 points
+        let s = plan_sorties(&p, Some(28), &mut |_, _| {}).unwrap();
+        assert!(s.sorties.len() >= 4);
+        assert!(covers_each_once(&p, &s));
+        assert!(s.sorties.iter().all(|x| x.items <= 28));
+    }
+
+    #[test]
+    fn each_sortie_builds_a_checked_mission_whose_predicted_time_is_the_stage_s() {
+        // pairs on opposite sides of the barn, and home's corner
+        let pts = [
+            (150.0, 110.0),
+            (150.0, 190.0),
+            (110.0, 150.0),
+            (190.0, 150.0),
+            (120.0, 120.0),
+            (180.0, 180.0),
+            (20.0, 60.0),
+            (60.0, 20.0),
+        ];
+        let mut p = field(&pts, true);
+        p.vehicle.tank_l = Some(0.5);
+        let s = plan_sorties(&p, None, &mut |_, _| {}).unwrap();
+        assert!(s.sorties.len() > 1);
+        let tm = TimeModel::new(&p.vehicle);
+        let mut detoured = 0;
+        for x in &s.sorties {
+            let built = mission::build(&x.problem, &x.plan, None).unwrap();
+            assert_eq!(built.set.mission.len(), x.items, "sortie {}", x.index);
+            let pred = predict(&tm, &built.set.mission, &built.enu);
+            assert!(
+                (pred.total_s - x.predicted_s).abs() < 1e-6,
+                "sortie {}: mission {} s, stage {} s",
+                x.index,
+                pred.total_s,
+                x.predicted_s
+            );
+            detoured += x.plan.legs.iter().filter(|l| l.detoured).count();
+        }
+        assert!(detoured > 0, "the barn should force detours");
+    }
+
+    #[test]
+    fn a_point_no_sortie_can_hold_is_named() {
+        let mut p = field(&[(50.0, 50.0), (290.0, 290.0)], false);
+        p.vehicle.tank_l = Some(1.0);
+        p.spray_points[1].dose_l = Some(1.5);
+        let e = plan_sorties(&p, None, &mut |_, _| {}).unwrap_err();
+        assert!(
+            matches!(e, SortieError::DoseOverTank { ref point, .. } if point == "P2"),
+            "{e}"
+        );
+        assert!(e.is_input_error());
+
+        let mut p = field(&[(50.0, 50.0), (290.0, 290.0)], false);
+        p.vehicle.endurance_s = Some(150.0);
+        let e = plan_sorties(&p, None, &mut |_, _| {}).unwrap_err();
+        let msg = e.to_string();
+        assert!(
+            msg.contains("spray point P2") && msg.contains("endurance_s is 150 s"),
+            "{msg}"
+        );
+
+        let p = field(&[(50.0, 50.0), (290.0, 290.0)], false);
+        let e = plan_sorties(&p, Some(7), &mut |_, _| {}).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                SortieError::TooManyItemsAlone {
+                    items: 8,
+                    limit: 7,
+                    ..
+                }
+            ),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn same_problem_same_sorties() {
+        let mut p = field(&grid_points(18), true);
+        p.vehicle.tank_l = Some(1.0);
+        let a = plan_sorties(&p, None, &mut |_, _| {}).unwrap();
+        let b = plan_sorties(&p, None, &mut |_, _| {}).unwrap();
+        assert_eq!(a, b);
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+        #[test]
+        fn every_point_is_in_exactly_one_sortie_within_every_limit(
+            pts in prop::collection::vec((10.0f64..290.0, 10.0f64..290.0), 1..14),
+            tank in 0.3f64..2.0,
+            endurance in 200.0f64..600.0,
+            items in 9usize..40,
+            seed in 0u64..1000,
+        ) {
+            // keep points apart and off the barn
+            let mut kept: Vec<(f64, f64)> = Vec::new();
+            for (x, y) in pts {
+                let in_barn = (125.0..=175.0).contains(&x) && (125.0..=175.0).contains(&y);
+                if !in_barn && kept.iter().all(|&(a, b)| (a - x).hypot(b - y) > 1.0) {
+                    kept.push((x, y));
+                }
+            }
+            prop_assume!(!kept.is_empty());
+            let mut p = field(&kept, true);
+            p.planner.seed = seed;
+            p.vehicle.tank_l = Some(tank);
+            p.vehicle.endurance_s = Some(endurance);
+            match plan_sorties(&p, Some(items), &mut |_, _| {}) {
+                Ok(s) => {
+                    prop_assert!(covers_each_once(&p, &s));
+                    for x in &s.sorties {
+                        prop_assert!(x.litres <= tank + 1e-9);
+                        prop_assert!(x.predicted_s <= endurance + 1e-6);
+                        prop_assert!(x.items <= items);
+                        prop_assert!(!x.points.is_empty());
+                    }
+                }
+                Err(e) => prop_assert!(e.is_input_error(), "{}", e),
+            }
+        }
+    }
+}
