@@ -33,7 +33,7 @@ pub mod scurve;
 use crate::geom::dist;
 use crate::mission::item::{cmd, MissionItem};
 use crate::scenario::model::{Autopilot, Finish, Kinematics, Pt, Vehicle};
-use scurve::{corner_overlap, Limits, Move};
+use scurve::{corner_overlap, Blend, Limits, Move};
 
 /// Positions closer than this are the same place, m.
 const SAME_PLACE_M: f64 = 1e-3;
@@ -71,6 +71,11 @@ pub struct Firmware {
     /// at [`Kinematics::land_alt_low`] = `MPC_LAND_ALT2`); ArduPilot has a
     /// step at `LAND_ALT_LOW`: `None`.
     pub land_alt_high: Option<f64>,
+    /// ArduPilot's vertical position gain `PSC_POSZ_P` (1): its landing
+    /// descent rate comes from a square-root controller on the height above
+    /// `LAND_ALT_LOW` with this gain and the vertical acceleration, clamped
+    /// between the landing and the descent speed.
+    pub land_pos_p: f64,
     /// The autopilot keeps `NAV_LOITER_TIME` in whole seconds (ArduPilot
     /// truncates param1; the mission builder rounds hover times up).
     pub whole_second_loiter: bool,
@@ -102,10 +107,11 @@ impl Firmware {
             rtl_cone_slope: 3.0,
             rtl_cone_min_climb: 2.5,
             land_alt_high: None,
+            land_pos_p: 1.0,
             whole_second_loiter: true,
-            settle_s: 0.29,
+            settle_s: 0.30,
             takeoff_ground_s: 2.04,
-            land_detect_s: 1.8,
+            land_detect_s: 2.05,
             disarm_s: 5.8,
         };
         match autopilot {
@@ -205,7 +211,12 @@ impl TimeModel {
 
     /// The overlap of two legs at a pass-through corner, s.
     fn corner(&self, a: &Leg, b: &Leg) -> f64 {
-        corner_overlap(&a.mv, a.dir, &b.mv, b.dir, self.radius)
+        let blend = Blend {
+            radius: self.radius,
+            accel_corner: 2.0 * self.kin.accel,
+            accel_z: self.fw.accel_up.min(self.fw.accel_down),
+        };
+        corner_overlap(&a.mv, a.dir, &b.mv, b.dir, &blend)
     }
 
     /// A leg's share of the flight: its move, less half of each corner
@@ -292,6 +303,21 @@ impl TimeModel {
         landed + self.fw.disarm_s
     }
 
+    /// The last leg of a sortie, its planned `path` from the last spray
+    /// point to home (≥ 2 points): the mission flies its detour vertices as
+    /// waypoints, stopping at the last one (the next item is the RTL or
+    /// the landing), then [`TimeModel::finish_s`] from there, s. Equals
+    /// `path_s(&path[..n - 1]) + finish_s(path[n - 2], path[n - 1])`.
+    pub fn return_s(&self, path: &[Pt]) -> f64 {
+        match path {
+            [] | [_] => 0.0,
+            [.., from, home] => {
+                let n = path.len();
+                self.path_s(&path[..n - 1]) + self.finish_s(*from, *home)
+            }
+        }
+    }
+
     /// RTL from `from` at spray altitude: (to landed, the return altitude).
     fn rtl_phases(&self, from: Pt, home: Pt) -> (f64, f64) {
         let alt = self.altitude;
@@ -334,49 +360,109 @@ impl TimeModel {
     }
 
     /// The landing descent from `h` m above home to touchdown, s: the
-    /// descent speed, slowing to the landing speed at `land_alt_low`
-    /// (PX4: linearly from `MPC_LAND_ALT1`), the landing speed below; the
-    /// vertical acceleration at the start and at the slow-down.
+    /// descent speed high up, the landing speed below `land_alt_low`, and
+    /// in between ArduPilot's square-root slow-down toward `land_alt_low`
+    /// (PX4: speed linear in height from `MPC_LAND_ALT1` down to
+    /// `MPC_LAND_ALT2`); plus reaching the first speed from the hover.
     fn descent_s(&self, h: f64) -> f64 {
-        if !(h > 0.0) || !h.is_finite() {
-            return 0.0;
-        }
         let k = &self.kin;
         let a = self.fw.accel_down;
         let v_land = k.land_speed;
         let v_high = k.descent_speed.max(v_land);
-        if !(v_land > 0.0) || !(a > 0.0) {
+        if !(h > 0.0) || !h.is_finite() || !(v_land > 0.0) || !(a > 0.0) {
             return 0.0;
         }
         let low = k.land_alt_low.max(0.0);
-        let high = self.fw.land_alt_high.unwrap_or(low).max(low);
-        let mut t = 0.0;
-        // below `low`: landing speed
-        t += h.min(low) / v_land;
+        // below `low`: the landing speed
+        let mut t = h.min(low) / v_land;
         if h > low {
-            // between low and high: speed linear in height
-            let top = h.min(high);
-            if top > low {
-                let v_top = v_land + (v_high - v_land) * (top - low) / (high - low);
-                t += if v_top > v_land {
-                    (top - low) / (v_top - v_land) * (v_top / v_land).ln()
-                } else {
-                    (top - low) / v_land
-                };
-            }
-            if h > high {
-                t += (h - high) / v_high;
-                if high <= low {
-                    // a step down to the landing speed: the deceleration
-                    // costs (v_high - v_land)² / (2 a v_high) over cruising
-                    t += (v_high - v_land).powi(2) / (2.0 * a * v_high);
-                }
-            }
+            t += match self.fw.land_alt_high {
+                Some(high) => linear_slowdown_s(h - low, high.max(low) - low, v_land, v_high),
+                None => sqrt_slowdown_s(h - low, self.fw.land_pos_p, a, v_land, v_high),
+            };
         }
-        // reaching the first descent speed from the hover
         let v0 = if h > low { v_high } else { v_land };
         t + v0 / (2.0 * a)
     }
+}
+
+/// Time to descend `x` m to the slow-down's bottom when the speed falls
+/// linearly from `v_high` at `span` m above it to `v_land` there, s.
+fn linear_slowdown_s(x: f64, span: f64, v_land: f64, v_high: f64) -> f64 {
+    let mut t = 0.0;
+    let top = x.min(span);
+    if top > 0.0 {
+        let v_top = v_land + (v_high - v_land) * top / span;
+        // ∫ dx / v(x) with v linear in x
+        t += if v_top > v_land {
+            span / (v_high - v_land) * (v_top / v_land).ln()
+        } else {
+            top / v_land
+        };
+    }
+    if x > span {
+        t += (x - span) / v_high;
+    }
+    t
+}
+
+/// Time to descend `x` m toward a target height at the rate ArduPilot's
+/// `sqrt_controller` asks (gain `p`, acceleration `a`: `p e` within `a/p²`
+/// of the target, `sqrt(2 a (e - a/(2 p²)))` beyond) clamped to
+/// `[v_land, v_high]`, down to the target, s.
+fn sqrt_slowdown_s(x: f64, p: f64, a: f64, v_land: f64, v_high: f64) -> f64 {
+    if !(p > 0.0) {
+        return x / v_high;
+    }
+    let lin = a / (p * p);
+    // the height above the target where the controller asks for speed v
+    let e_of = |v: f64| {
+        if v <= p * lin {
+            v / p
+        } else {
+            v * v / (2.0 * a) + lin / 2.0
+        }
+    };
+    // time spent while the asked speed goes from v1 down to v0 (v0 < v1)
+    let between = |v0: f64, v1: f64| -> f64 {
+        let mut t = 0.0;
+        let knee = p * lin;
+        // linear part: e = v/p, de/v = dv/(p v)
+        let (l0, l1) = (v0.min(knee), v1.min(knee));
+        if l1 > l0 {
+            t += (l1 / l0).ln() / p;
+        }
+        // square-root part: e = v²/(2a) + c, de/v = dv/a
+        let (s0, s1) = (v0.max(knee), v1.max(knee));
+        if s1 > s0 {
+            t += (s1 - s0) / a;
+        }
+        t
+    };
+    let (e_land, e_high) = (e_of(v_land), e_of(v_high));
+    let mut t = 0.0;
+    // above e_high: the descent speed
+    if x > e_high {
+        t += (x - e_high) / v_high;
+    }
+    // e_land..e_high: the controller's own speed
+    let v_top = if x >= e_high {
+        v_high
+    } else if x > e_land {
+        // invert e_of
+        if x <= lin {
+            x * p
+        } else {
+            (2.0 * a * (x - lin / 2.0)).sqrt()
+        }
+    } else {
+        v_land
+    };
+    if v_top > v_land {
+        t += between(v_land, v_top);
+    }
+    // 0..e_land: the landing speed
+    t + x.min(e_land) / v_land
 }
 
 /// When one mission item started and was reached, s from the mission start.

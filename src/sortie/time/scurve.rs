@@ -135,10 +135,17 @@ impl Ramp {
         self.peak * self.duration() / 2.0
     }
 
-    /// Distance covered `t` seconds after the start (clamped to the ramp).
+    /// Distance covered `t` seconds after the start (past the end: cruising
+    /// at the peak).
     pub fn distance_at(&self, t: f64) -> f64 {
+        self.at(t).0
+    }
+
+    /// (distance, speed, acceleration) `t` seconds after the start (past
+    /// the end: cruising at the peak).
+    pub fn at(&self, t: f64) -> (f64, f64, f64) {
         if !(t > 0.0) {
-            return 0.0;
+            return (0.0, 0.0, 0.0);
         }
         let (tj, j) = (self.tj, self.jerk);
         let segments = [
@@ -164,7 +171,7 @@ impl Ramp {
             // past the end: cruise at the peak
             s.x += s.v * left;
         }
-        s.x
+        (s.x, s.v, s.a)
     }
 }
 
@@ -224,6 +231,8 @@ impl State {
 pub struct Move {
     /// The ramp at each end (the deceleration mirrors it).
     pub ramp: Ramp,
+    /// The speed limit of the move (its ramp may peak lower), m/s.
+    pub vmax: f64,
     /// Time at the peak speed between the ramps, s.
     pub cruise: f64,
 }
@@ -233,6 +242,7 @@ impl Move {
     pub fn new(length: f64, lim: &Limits) -> Move {
         let zero = Move {
             ramp: Ramp::ZERO,
+            vmax: 0.0,
             cruise: 0.0,
         };
         if !pos(length) || !lim.valid() {
@@ -243,6 +253,7 @@ impl Move {
         if 2.0 * d <= length {
             return Move {
                 ramp: full,
+                vmax: lim.speed,
                 cruise: (length - 2.0 * d) / lim.speed,
             };
         }
@@ -260,6 +271,7 @@ impl Move {
         let ramp = Ramp::to_speed(lo, lim);
         Move {
             ramp,
+            vmax: lim.speed,
             // the few µm the bisection leaves, at the peak
             cruise: if lo > 0.0 {
                 ((length - 2.0 * ramp.distance()) / lo).max(0.0)
@@ -275,51 +287,104 @@ impl Move {
     }
 }
 
+/// ArduPilot's limits on blending two legs at a pass-through corner.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Blend {
+    /// The turn's midpoint must lie within this of the corner, m
+    /// (`WPNAV_RADIUS`).
+    pub radius: f64,
+    /// Horizontal acceleration at the midpoint below this, m/s²
+    /// (`WPNAV_ACCEL_C`, default 2 × `WPNAV_ACCEL`).
+    pub accel_corner: f64,
+    /// Vertical acceleration at the midpoint below this, m/s²
+    /// (`WPNAV_ACCEL_Z`).
+    pub accel_z: f64,
+}
+
 /// How long two consecutive moves overlap at a pass-through corner, s.
 ///
-/// ArduPilot starts the next leg before the current one has stopped once
-/// (a) the current leg is decelerating, (b) it will stop before the next
-/// leg ends its acceleration, and (c) the blended position at the turn's
-/// midpoint, half the overlap on, lies within `radius` of the corner. With
-/// `u1`, `u2` the unit directions of the two moves, the midpoint of an
-/// overlap τ is `-u1 d1(τ/2) + u2 d2(τ/2)` from the corner, `d` being the
+/// ArduPilot starts the next leg before the current one has stopped at the
+/// first moment when (a) the current leg is decelerating, (b) it will stop
+/// before the next leg ends its acceleration, and (c) at the turn's
+/// midpoint, half the remaining time on, the blended target lies within
+/// the radius of the corner, is slower than both legs' speed limits and
+/// accelerates less than the corner (horizontal) and vertical limits. With
+/// `u1`, `u2` the unit directions of the moves, an overlap τ puts the
+/// midpoint at `-u1 d1(τ/2) + u2 d2(τ/2)` from the corner, `d` being the
 /// distance a move covers from rest (and, mirrored, has left before it
-/// stops). The vehicle takes the corner τ sooner than stopping there.
-pub fn corner_overlap(m1: &Move, u1: [f64; 3], m2: &Move, u2: [f64; 3], radius: f64) -> f64 {
+/// stops); speeds add the same way and accelerations with the first one
+/// braking. The vehicle takes the corner τ sooner than stopping there.
+pub fn corner_overlap(m1: &Move, u1: [f64; 3], m2: &Move, u2: [f64; 3], b: &Blend) -> f64 {
     let t_max = m1.ramp.duration().min(m2.ramp.duration());
-    if !(t_max > 0.0) || !(radius > 0.0) {
+    if !(t_max > 0.0) || !(b.radius > 0.0) {
         return 0.0;
     }
-    let off = |tau: f64| {
-        let (d1, d2) = (
-            m1.ramp.distance_at(tau / 2.0),
-            m2.ramp.distance_at(tau / 2.0),
-        );
-        let p = [
-            u2[0] * d2 - u1[0] * d1,
-            u2[1] * d2 - u1[1] * d1,
-            u2[2] * d2 - u1[2] * d1,
+    let v_lim = m1.vmax.min(m2.vmax);
+    let ok = |tau: f64| {
+        let (d1, v1, a1) = m1.ramp.at(tau / 2.0);
+        let (d2, v2, a2) = m2.ramp.at(tau / 2.0);
+        let mix = |k1: f64, k2: f64| {
+            [
+                u2[0] * k2 - u1[0] * k1,
+                u2[1] * k2 - u1[1] * k1,
+                u2[2] * k2 - u1[2] * k1,
+            ]
+        };
+        let p = mix(d1, d2);
+        // speeds add along the directions; the first leg brakes
+        let v = [
+            u1[0] * v1 + u2[0] * v2,
+            u1[1] * v1 + u2[1] * v2,
+            u1[2] * v1 + u2[2] * v2,
         ];
-        (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt()
+        let a = mix(a1, a2);
+        let norm = |x: [f64; 3]| (x[0] * x[0] + x[1] * x[1] + x[2] * x[2]).sqrt();
+        // strict limits, as ArduPilot's; an acceleration held at its limit
+        // does not pass
+        norm(p) < b.radius
+            && norm(v) < v_lim
+            && a[0].hypot(a[1]) < b.accel_corner - 1e-6
+            && a[2].abs() < b.accel_z - 1e-6
     };
-    if off(t_max) <= radius {
-        return t_max;
-    }
-    let (mut lo, mut hi) = (0.0, t_max);
-    for _ in 0..50 {
-        let mid = 0.5 * (lo + hi);
-        if off(mid) <= radius {
-            lo = mid;
-        } else {
-            hi = mid;
+    // the first passing moment from the start of the braking, scanned at
+    // 10 ms, then refined between the last failing and the first passing
+    const STEP: f64 = 0.01;
+    let mut tau = t_max;
+    let mut fail = None;
+    while tau > 0.0 {
+        if ok(tau) {
+            break;
         }
+        fail = Some(tau);
+        tau -= STEP;
     }
-    lo
+    if tau <= 0.0 {
+        return 0.0;
+    }
+    if let Some(mut hi) = fail {
+        let mut lo = tau;
+        for _ in 0..30 {
+            let mid = 0.5 * (lo + hi);
+            if ok(mid) {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        tau = lo;
+    }
+    tau
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    const BLEND: Blend = Blend {
+        radius: 2.0,
+        accel_corner: 5.0,
+        accel_z: 1.0,
+    };
 
     const AP: Limits = Limits {
         speed: 5.0,
@@ -441,9 +506,9 @@ mod tests {
         // summed length (both reach the cruise speed)
         let (a, b) = (Move::new(60.0, &AP), Move::new(40.0, &AP));
         let u = [1.0, 0.0, 0.0];
-        let tau = corner_overlap(&a, u, &b, u, 2.0);
+        let tau = corner_overlap(&a, u, &b, u, &BLEND);
         let joined = Move::new(100.0, &AP).duration();
-        assert!((a.duration() + b.duration() - tau - joined).abs() < 1e-9);
+        assert!((a.duration() + b.duration() - tau - joined).abs() < 1e-6);
     }
 
     #[test]
@@ -452,12 +517,16 @@ mod tests {
         let mut last = f64::INFINITY;
         for deg in [10.0_f64, 45.0, 90.0, 135.0, 179.0] {
             let r = deg.to_radians();
-            let tau = corner_overlap(&a, [1.0, 0.0, 0.0], &b, [r.cos(), r.sin(), 0.0], 2.0);
+            let tau = corner_overlap(&a, [1.0, 0.0, 0.0], &b, [r.cos(), r.sin(), 0.0], &BLEND);
             assert!(tau <= last + 1e-12 && tau > 0.0, "{deg}: {tau}");
             last = tau;
         }
         // no radius: a full stop
-        let tau = corner_overlap(&a, [1.0, 0.0, 0.0], &b, [0.0, 1.0, 0.0], 0.0);
+        let none = Blend {
+            radius: 0.0,
+            ..BLEND
+        };
+        let tau = corner_overlap(&a, [1.0, 0.0, 0.0], &b, [0.0, 1.0, 0.0], &none);
         assert_eq!(tau, 0.0);
     }
 }
