@@ -35,6 +35,11 @@ use crate::mission::item::{cmd, MissionItem};
 use crate::scenario::model::{Autopilot, Finish, Kinematics, Pt, Vehicle};
 use scurve::{corner_overlap, Blend, Limits, Move};
 
+/// `v > 0` (false for NaN).
+fn positive(v: f64) -> bool {
+    v > 0.0
+}
+
 /// Positions closer than this are the same place, m.
 const SAME_PLACE_M: f64 = 1e-3;
 
@@ -265,7 +270,7 @@ impl TimeModel {
     /// `NAV_LOITER_TIME` param1 as the mission builder writes `hover_s`
     /// (ArduPilot: rounded up to whole seconds; PX4: the f32 at or above).
     fn loiter_param(&self, hover_s: f64) -> f32 {
-        if !(hover_s > 0.0) {
+        if !positive(hover_s) {
             return 0.0;
         }
         if self.fw.whole_second_loiter {
@@ -282,7 +287,7 @@ impl TimeModel {
     /// How long the autopilot loiters for a `NAV_LOITER_TIME` param1, s.
     fn loiter_item_s(&self, param1: f32) -> f64 {
         let p = f64::from(param1);
-        if !(p > 0.0) || !p.is_finite() {
+        if !positive(p) || !p.is_finite() {
             return 0.0;
         }
         if self.fw.whole_second_loiter {
@@ -369,7 +374,7 @@ impl TimeModel {
         let a = self.fw.accel_down;
         let v_land = k.land_speed;
         let v_high = k.descent_speed.max(v_land);
-        if !(h > 0.0) || !h.is_finite() || !(v_land > 0.0) || !(a > 0.0) {
+        if !positive(h) || !h.is_finite() || !positive(v_land) || !positive(a) {
             return 0.0;
         }
         let low = k.land_alt_low.max(0.0);
@@ -411,7 +416,7 @@ fn linear_slowdown_s(x: f64, span: f64, v_land: f64, v_high: f64) -> f64 {
 /// of the target, `sqrt(2 a (e - a/(2 p²)))` beyond) clamped to
 /// `[v_land, v_high]`, down to the target, s.
 fn sqrt_slowdown_s(x: f64, p: f64, a: f64, v_land: f64, v_high: f64) -> f64 {
-    if !(p > 0.0) {
+    if !positive(p) {
         return x / v_high;
     }
     let lin = a / (p * p);
@@ -506,7 +511,7 @@ impl TimeModel {
     /// unchanged). The f32 of the vehicle's own speed is its speed.
     fn speed_of(&self, it: &MissionItem, current: f64) -> f64 {
         let s = f64::from(it.param2);
-        if !(s > 0.0) || !s.is_finite() {
+        if !positive(s) || !s.is_finite() {
             current
         } else if (s - self.speed).abs() <= 1e-6 * self.speed.abs() {
             self.speed

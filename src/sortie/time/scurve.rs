@@ -144,7 +144,7 @@ impl Ramp {
     /// (distance, speed, acceleration) `t` seconds after the start (past
     /// the end: cruising at the peak).
     pub fn at(&self, t: f64) -> (f64, f64, f64) {
-        if !(t > 0.0) {
+        if !pos(t) {
             return (0.0, 0.0, 0.0);
         }
         let (tj, j) = (self.tj, self.jerk);
@@ -316,7 +316,7 @@ pub struct Blend {
 /// braking. The vehicle takes the corner τ sooner than stopping there.
 pub fn corner_overlap(m1: &Move, u1: [f64; 3], m2: &Move, u2: [f64; 3], b: &Blend) -> f64 {
     let t_max = m1.ramp.duration().min(m2.ramp.duration());
-    if !(t_max > 0.0) || !(b.radius > 0.0) {
+    if !pos(t_max) || !pos(b.radius) {
         return 0.0;
     }
     let v_lim = m1.vmax.min(m2.vmax);
