@@ -245,17 +245,27 @@ impl TimeModel {
     /// stopped at both ends, interior vertices pass-through corners, s.
     /// A path of fewer than 2 points takes no time.
     pub fn path_s(&self, path: &[Pt]) -> f64 {
-        let legs: Vec<Leg> = path
-            .windows(2)
-            .map(|w| self.leg(w[0], w[1], self.speed))
-            .collect();
         let mut total = 0.0;
         let mut tau_in = 0.0;
-        for (k, leg) in legs.iter().enumerate() {
-            let next = legs.get(k + 1);
-            let tau_out = next.map_or(0.0, |n| self.corner(leg, n));
-            total += self.leg_share(leg, tau_in, tau_out, next.is_none());
+        let mut leg = match path {
+            [a, b, ..] => self.leg(*a, *b, self.speed),
+            _ => return 0.0,
+        };
+        for k in 1..path.len() {
+            // the next leg, if this vertex is a pass-through corner (as in
+            // `predict`: the next vertex is elsewhere)
+            let next = path
+                .get(k + 1)
+                .filter(|p| dist(**p, path[k]) > SAME_PLACE_M)
+                .map(|p| self.leg(path[k], *p, self.speed));
+            let tau_out = next.as_ref().map_or(0.0, |n| self.corner(&leg, n));
+            total += self.leg_share(&leg, tau_in, tau_out, next.is_none());
             tau_in = tau_out;
+            leg = match (next, path.get(k + 1)) {
+                (Some(n), _) => n,
+                (None, Some(p)) => self.leg(path[k], *p, self.speed),
+                (None, None) => break,
+            };
         }
         total
     }
@@ -657,6 +667,14 @@ mod tests {
         let straight = m.path_s(&[a, c]);
         assert!(through < stopped, "{through} vs {stopped}");
         assert!(through > straight, "{through} vs {straight}");
+    }
+
+    #[test]
+    fn a_repeated_vertex_is_a_stop() {
+        let m = model(Autopilot::ArduPilot);
+        let (a, b, c) = (pt(0.0, 0.0), pt(50.0, 0.0), pt(50.0, 50.0));
+        let stopped = m.path_s(&[a, b]) + m.path_s(&[b, c]);
+        assert!((m.path_s(&[a, b, b, c]) - stopped).abs() < 1e-12);
     }
 
     #[test]

@@ -347,8 +347,9 @@ pub fn corner_overlap(m1: &Move, u1: [f64; 3], m2: &Move, u2: [f64; 3], b: &Blen
             && a[2].abs() < b.accel_z - 1e-6
     };
     // the first passing moment from the start of the braking, scanned at
-    // 10 ms, then refined between the last failing and the first passing
-    const STEP: f64 = 0.01;
+    // 0.1 s (the conditions change smoothly), then refined between the
+    // last failing and the first passing sample to ~10 ns
+    const STEP: f64 = 0.1;
     let mut tau = t_max;
     let mut fail = None;
     while tau > 0.0 {
@@ -363,7 +364,7 @@ pub fn corner_overlap(m1: &Move, u1: [f64; 3], m2: &Move, u2: [f64; 3], b: &Blen
     }
     if let Some(mut hi) = fail {
         let mut lo = tau;
-        for _ in 0..30 {
+        for _ in 0..24 {
             let mid = 0.5 * (lo + hi);
             if ok(mid) {
                 lo = mid;
