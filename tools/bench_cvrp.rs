@@ -46,7 +46,12 @@ fn read_vrp(path: &Path) -> Result<(Instance, Vec<[f64; 2]>), String> {
         if let Some((key, value)) = line.split_once(':') {
             let key = key.trim();
             if key == "CAPACITY" {
-                capacity = Some(value.trim().parse::<f64>().map_err(|e| err(&e.to_string()))?);
+                capacity = Some(
+                    value
+                        .trim()
+                        .parse::<f64>()
+                        .map_err(|e| err(&e.to_string()))?,
+                );
             } else if key == "EDGE_WEIGHT_TYPE" && value.trim() != "EUC_2D" {
                 return Err(err("only EDGE_WEIGHT_TYPE EUC_2D is read"));
             }
@@ -216,7 +221,9 @@ fn main() {
     }
     if files.is_empty() {
         for name in CVRPLIB {
-            let local = repo_root().join("tools/data/cvrp").join(format!("{name}.vrp"));
+            let local = repo_root()
+                .join("tools/data/cvrp")
+                .join(format!("{name}.vrp"));
             let shared = repo_root()
                 .join("../shared/benchmarks/cvrp")
                 .join(format!("{name}.vrp"));

@@ -96,21 +96,27 @@ fn pr(r: usize, i: usize, j: usize) -> Piece {
     Piece { r, i, j, rev: true }
 }
 
+/// Prefix sums at one position of a route.
+#[derive(Clone, Copy, Debug, Default)]
+struct Prefix {
+    /// Σ of arcs `nodes[t] -> nodes[t+1]` for t < p; `cb` the arcs
+    /// `nodes[t+1] -> nodes[t]`.
+    cf: f64,
+    cb: f64,
+    /// Σ of demand and service of `nodes[t]`, t < p.
+    ld: f64,
+    sv: f64,
+    /// Σ of node items of `nodes[t]`, t < p; arc items like `cf`, `cb`.
+    ni: u64,
+    af: u64,
+    ab: u64,
+}
+
 #[derive(Clone, Debug, Default)]
 struct Route {
     nodes: Vec<usize>,
-    /// `cf[p]`: Σ of arcs `nodes[t] -> nodes[t+1]`, t < p; `cb` the arcs
-    /// `nodes[t+1] -> nodes[t]`.
-    cf: Vec<f64>,
-    cb: Vec<f64>,
-    /// `ld[p]`: Σ of demand of `nodes[t]`, t < p (length len + 1); the same
-    /// for service and node items.
-    ld: Vec<f64>,
-    sv: Vec<f64>,
-    ni: Vec<u64>,
-    /// Arc items, forward and reversed, like `cf` and `cb`.
-    af: Vec<u64>,
-    ab: Vec<u64>,
+    /// `pre[p]` for p in 0..=len (`pre[len]` closes the node sums).
+    pre: Vec<Prefix>,
     value: f64,
 }
 
@@ -131,6 +137,8 @@ pub(super) struct LocalSearch<'a> {
     order: Vec<usize>,
     /// Moves applied (work counter).
     pub moves: u64,
+    pub evals: u64,
+    pub full: u64,
 }
 
 impl<'a> LocalSearch<'a> {
@@ -156,6 +164,8 @@ impl<'a> LocalSearch<'a> {
             clock: 1,
             order: (1..inst.n).collect(),
             moves: 0,
+            evals: 0,
+            full: 0,
         }
     }
 
@@ -178,7 +188,9 @@ impl<'a> LocalSearch<'a> {
                     improved = true;
                 }
             }
-            if !improved {
+            // The first pass leaves out the moves into an empty route:
+            // always make a second one.
+            if !improved && loop_id > 0 {
                 break;
             }
             loop_id += 1;
@@ -217,42 +229,30 @@ impl<'a> LocalSearch<'a> {
         let inst = self.inst;
         let len = nodes.len();
         let mut route = std::mem::take(&mut self.routes[r]);
-        route.cf.clear();
-        route.cb.clear();
-        route.af.clear();
-        route.ab.clear();
-        route.ld.clear();
-        route.sv.clear();
-        route.ni.clear();
-        let (mut cf, mut cb, mut af, mut ab) = (0.0, 0.0, 0u64, 0u64);
-        let (mut ld, mut sv, mut ni) = (0.0, 0.0, 0u64);
-        route.ld.push(0.0);
-        route.sv.push(0.0);
-        route.ni.push(0);
+        route.pre.clear();
+        let mut acc = Prefix::default();
         for p in 0..len {
-            route.cf.push(cf);
-            route.cb.push(cb);
-            route.af.push(af);
-            route.ab.push(ab);
             let v = nodes[p];
+            let mut at = acc;
+            if p > 0 {
+                let u = nodes[p - 1];
+                at.cf += inst.c(u, v);
+                at.cb += inst.c(v, u);
+                at.af += inst.arc_items_of(u, v);
+                at.ab += inst.arc_items_of(v, u);
+            }
+            // Node sums of this entry cover t < p: keep them from `acc`.
+            route.pre.push(at);
+            acc = at;
             if v != 0 {
-                ld += inst.demand[v];
-                sv += inst.service[v];
-                ni += u64::from(inst.node_items[v]);
+                acc.ld += inst.demand[v];
+                acc.sv += inst.service[v];
+                acc.ni += u64::from(inst.node_items[v]);
                 self.route_of[v] = r;
                 self.pos_of[v] = p;
             }
-            route.ld.push(ld);
-            route.sv.push(sv);
-            route.ni.push(ni);
-            if p + 1 < len {
-                let w = nodes[p + 1];
-                cf += inst.c(v, w);
-                cb += inst.c(w, v);
-                af += inst.arc_items_of(v, w);
-                ab += inst.arc_items_of(w, v);
-            }
         }
+        route.pre.push(acc);
         route.nodes = nodes;
         self.routes[r] = route;
         let whole = self.seg(pc(r, 0, len - 1));
@@ -268,38 +268,23 @@ impl<'a> LocalSearch<'a> {
         let last_customer = r.nodes.len() - 2;
         let lo = i.max(1);
         let hi = j.min(last_customer);
-        let nodes = r.ni[j + 1] - r.ni[i];
+        let (a, b, b1) = (&r.pre[i], &r.pre[j], &r.pre[j + 1]);
+        let nodes = b1.ni - a.ni;
         let s = Seg {
             first: r.nodes[i],
             last: r.nodes[j],
             count: if hi >= lo { hi - lo + 1 } else { 0 },
-            cost: r.cf[j] - r.cf[i],
-            rcost: r.cb[j] - r.cb[i],
-            load: r.ld[j + 1] - r.ld[i],
-            serv: r.sv[j + 1] - r.sv[i],
-            items: nodes + (r.af[j] - r.af[i]),
-            ritems: nodes + (r.ab[j] - r.ab[i]),
+            cost: b.cf - a.cf,
+            rcost: b.cb - a.cb,
+            load: b1.ld - a.ld,
+            serv: b1.sv - a.sv,
+            items: nodes + (b.af - a.af),
+            ritems: nodes + (b.ab - a.ab),
         };
         if p.rev {
             s.reversed()
         } else {
             s
-        }
-    }
-
-    #[inline]
-    fn concat(&self, a: Seg, b: Seg) -> Seg {
-        let inst = self.inst;
-        Seg {
-            first: a.first,
-            last: b.last,
-            count: a.count + b.count,
-            cost: a.cost + inst.c(a.last, b.first) + b.cost,
-            rcost: a.rcost + inst.c(b.first, a.last) + b.rcost,
-            load: a.load + b.load,
-            serv: a.serv + b.serv,
-            items: a.items + inst.arc_items_of(a.last, b.first) + b.items,
-            ritems: a.ritems + inst.arc_items_of(b.first, a.last) + b.ritems,
         }
     }
 
@@ -318,6 +303,8 @@ impl<'a> LocalSearch<'a> {
     }
 
     fn side_value(&self, pieces: &[Piece]) -> f64 {
+        let inst = self.inst;
+        let items_matter = inst.max_items.is_some();
         let mut acc: Option<Seg> = None;
         for &p in pieces {
             if p.i > p.j {
@@ -326,10 +313,54 @@ impl<'a> LocalSearch<'a> {
             let s = self.seg(p);
             acc = Some(match acc {
                 None => s,
-                Some(a) => self.concat(a, s),
+                Some(mut a) => {
+                    a.cost += inst.c(a.last, s.first) + s.cost;
+                    if items_matter {
+                        a.items += inst.arc_items_of(a.last, s.first) + s.items;
+                    }
+                    a.last = s.last;
+                    a.count += s.count;
+                    a.load += s.load;
+                    a.serv += s.serv;
+                    a
+                }
             });
         }
         acc.map_or(0.0, |s| self.value(&s))
+    }
+
+    /// A lower bound of [`Self::side_value`]: arcs, service and gap, no
+    /// penalties (they are never negative).
+    #[inline]
+    fn side_bound(&self, pieces: &[Piece]) -> f64 {
+        let inst = self.inst;
+        let mut cost = 0.0;
+        let mut count = 0usize;
+        let mut prev: Option<usize> = None;
+        for &p in pieces {
+            if p.i > p.j {
+                continue;
+            }
+            let r = &self.routes[p.r];
+            let (a, b) = (&r.pre[p.i], &r.pre[p.j]);
+            let (first, last, inner) = if p.rev {
+                (r.nodes[p.j], r.nodes[p.i], b.cb - a.cb)
+            } else {
+                (r.nodes[p.i], r.nodes[p.j], b.cf - a.cf)
+            };
+            if let Some(l) = prev {
+                cost += inst.c(l, first);
+            }
+            cost += inner + (r.pre[p.j + 1].sv - a.sv);
+            count += p.j - p.i + 1;
+            prev = Some(last);
+        }
+        // Every side has its two depots; more is a customer.
+        if count > 2 {
+            cost + inst.route_gap
+        } else {
+            0.0
+        }
     }
 
     fn build(&self, pieces: &[Piece]) -> Vec<usize> {
@@ -351,10 +382,19 @@ impl<'a> LocalSearch<'a> {
     /// Applies the move when it improves: route `ra` becomes `a`, and route
     /// `rb` (another route) becomes `b`.
     fn attempt(&mut self, ra: usize, a: &[Piece], b: Option<(usize, &[Piece])>) -> bool {
+        self.evals += 1;
         let mut old = self.routes[ra].value;
-        let mut new = self.side_value(a);
+        let mut bound = self.side_bound(a);
         if let Some((rb, pb)) = b {
             old += self.routes[rb].value;
+            bound += self.side_bound(pb);
+        }
+        if bound >= old - self.eps {
+            return false;
+        }
+        self.full += 1;
+        let mut new = self.side_value(a);
+        if let Some((_, pb)) = b {
             new += self.side_value(pb);
         }
         if new >= old - self.eps {
@@ -480,10 +520,18 @@ impl<'a> LocalSearch<'a> {
                 }
                 if self.attempt(
                     ru,
-                    &[pc(ru, 0, pu - 1), pc(rv, pv, pv + lv - 1), pc(ru, pu + lu, eu)],
+                    &[
+                        pc(ru, 0, pu - 1),
+                        pc(rv, pv, pv + lv - 1),
+                        pc(ru, pu + lu, eu),
+                    ],
                     Some((
                         rv,
-                        &[pc(rv, 0, pv - 1), pc(ru, pu, pu + lu - 1), pc(rv, pv + lv, ev)],
+                        &[
+                            pc(rv, 0, pv - 1),
+                            pc(ru, pu, pu + lu - 1),
+                            pc(rv, pv + lv, ev),
+                        ],
                     )),
                 ) {
                     return true;
@@ -578,18 +626,10 @@ impl<'a> LocalSearch<'a> {
         // 2-opt: reverse the path between u and v so that they meet.
         let (a, b) = if pu < pv { (pu, pv) } else { (pv, pu) };
         if b > a + 1 {
-            if self.attempt(
-                r,
-                &[pc(r, 0, a), pr(r, a + 1, b), pc(r, b + 1, e)],
-                None,
-            ) {
+            if self.attempt(r, &[pc(r, 0, a), pr(r, a + 1, b), pc(r, b + 1, e)], None) {
                 return true;
             }
-            if self.attempt(
-                r,
-                &[pc(r, 0, a - 1), pr(r, a, b - 1), pc(r, b, e)],
-                None,
-            ) {
+            if self.attempt(r, &[pc(r, 0, a - 1), pr(r, a, b - 1), pc(r, b, e)], None) {
                 return true;
             }
         }

@@ -186,79 +186,65 @@ pub(super) fn run(
         x.push(keys);
         v.push(vel);
     }
-    let mut pbest = x.clone();
-    let mut pbest_cost = vec![f64::INFINITY; particles];
-    let mut gbest = x[0].clone();
-    let mut best_routes: Vec<Vec<usize>> = Vec::new();
-    let mut best_cost = f64::INFINITY;
-    let consider = |i: usize,
-                        keys: &[f64],
-                        routes: Vec<Vec<usize>>,
-                        cost: f64,
-                        pbest: &mut [Vec<f64>],
-                        pbest_cost: &mut [f64],
-                        gbest: &mut Vec<f64>,
-                        best_routes: &mut Vec<Vec<usize>>,
-                        best_cost: &mut f64| {
-        if cost < pbest_cost[i] {
-            pbest_cost[i] = cost;
-            pbest[i].copy_from_slice(keys);
-        }
-        if cost < *best_cost {
-            *best_cost = cost;
-            gbest.copy_from_slice(keys);
-            *best_routes = routes;
-        }
+    let mut bests = Bests {
+        pbest: x.clone(),
+        pbest_cost: vec![f64::INFINITY; particles],
+        gbest: x[0].clone(),
+        routes: Vec::new(),
+        cost: f64::INFINITY,
     };
-    for i in 0..particles {
-        let (routes, cost) = edu.educate(&mut x[i], &mut rng);
-        consider(
-            i,
-            &x[i],
-            routes,
-            cost,
-            &mut pbest,
-            &mut pbest_cost,
-            &mut gbest,
-            &mut best_routes,
-            &mut best_cost,
-        );
+    for (i, keys) in x.iter_mut().enumerate() {
+        let (routes, cost) = edu.educate(keys, &mut rng);
+        bests.consider(i, keys, routes, cost);
     }
     let mut convergence = Vec::with_capacity(iterations + 1);
-    convergence.push(best_cost);
+    convergence.push(bests.cost);
     progress(0, iterations);
     for t in 1..=iterations {
         let w = inertia(cfg, t);
         let step = ((1.0 - t as f64) * cfg.beta).exp();
-        for i in 0..particles {
+        for (i, (keys, vel)) in x.iter_mut().zip(v.iter_mut()).enumerate() {
             move_particle(
-                &mut x[i],
-                &mut v[i],
-                &pbest[i],
-                &gbest,
+                keys,
+                vel,
+                &bests.pbest[i],
+                &bests.gbest,
                 cfg,
                 (w, step),
                 &mut rng,
             );
-            let (routes, cost) = edu.educate(&mut x[i], &mut rng);
-            consider(
-                i,
-                &x[i],
-                routes,
-                cost,
-                &mut pbest,
-                &mut pbest_cost,
-                &mut gbest,
-                &mut best_routes,
-                &mut best_cost,
-            );
+            let (routes, cost) = edu.educate(keys, &mut rng);
+            bests.consider(i, keys, routes, cost);
         }
-        convergence.push(best_cost);
+        convergence.push(bests.cost);
         progress(t, iterations);
     }
     Solution {
-        routes: best_routes,
-        cost: best_cost,
+        routes: bests.routes,
+        cost: bests.cost,
         convergence,
+    }
+}
+
+/// Personal and global bests (feasible solutions).
+struct Bests {
+    pbest: Vec<Vec<f64>>,
+    pbest_cost: Vec<f64>,
+    gbest: Vec<f64>,
+    routes: Vec<Vec<usize>>,
+    cost: f64,
+}
+
+impl Bests {
+    fn consider(&mut self, i: usize, keys: &[f64], routes: Vec<Vec<usize>>, cost: f64) {
+        if cost < self.pbest_cost[i] {
+            self.pbest_cost[i] = cost;
+            self.pbest[i].copy_from_slice(keys);
+        }
+        if cost < self.cost {
+            self.cost = cost;
+            self.gbest.copy_from_slice(keys);
+            self.routes = routes;
+        }
     }
 }
