@@ -15,11 +15,11 @@
 
 #![allow(deprecated)] // the legacy MISSION_REQUEST and MISSION_ITEM are answered on purpose
 
-use super::wire::{item_to_wire, mav_type, result_words, type_name};
+use super::wire::{mav_type, result_words, type_name, wire_item, WireItem};
 use crate::mission::{MissionItem, MissionType};
 use mavlink::dialects::ardupilotmega::{
     MavMessage, MavMissionResult, MavState, MISSION_ACK_DATA, MISSION_CLEAR_ALL_DATA,
-    MISSION_COUNT_DATA, MISSION_ITEM_INT_DATA, MISSION_REQUEST_INT_DATA, MISSION_REQUEST_LIST_DATA,
+    MISSION_COUNT_DATA, MISSION_REQUEST_INT_DATA, MISSION_REQUEST_LIST_DATA,
 };
 use std::collections::VecDeque;
 use std::time::Duration;
@@ -250,8 +250,9 @@ pub struct Transfer {
     out: VecDeque<MavMessage>,
     deadline: Option<Time>,
     outcome: Option<Result<Summary, TransferError>>,
-    /// Upload: the wire messages; download: what came in.
-    up: Vec<MISSION_ITEM_INT_DATA>,
+    /// Upload: the wire messages (PX4 gets `DO_SET_ACTUATOR` as a float
+    /// `MISSION_ITEM`, see [`super::wire::needs_float_item`]); download: what came in.
+    up: Vec<WireItem>,
     down: Vec<MissionItem>,
     /// Download: number the vehicle announced.
     down_count: u16,
@@ -315,7 +316,7 @@ impl Transfer {
                     current: u8::from(item.current == 1),
                     ..*item
                 };
-                match item_to_wire(&item, seq, mission_type, target) {
+                match wire_item(cfg.flavour, &item, seq, mission_type, target) {
                     Some(w) => up.push(w),
                     None => {
                         return Err(TransferError::NotInDialect {
@@ -741,7 +742,7 @@ impl Transfer {
                 let command = self
                     .up
                     .get(usize::from(seq))
-                    .map_or(0, |w| w.command as u32 as u16);
+                    .map_or(0, WireItem::command);
                 self.fail(TransferError::Rejected {
                     kind,
                     mission_type: tname,
@@ -851,7 +852,7 @@ impl Transfer {
 
     fn finish_with(&mut self, now: Time, acknowledged: bool) {
         let items = match self.kind {
-            Kind::Upload => self.up.iter().map(super::wire::item_from_wire).collect(),
+            Kind::Upload => self.up.iter().map(WireItem::item).collect(),
             Kind::Download => std::mem::take(&mut self.down),
             Kind::Clear => Vec::new(),
         };
@@ -905,7 +906,7 @@ impl Transfer {
         let Some(w) = self.up.get(usize::from(seq)) else {
             return;
         };
-        let msg = MavMessage::MISSION_ITEM_INT(w.clone());
+        let msg = w.message();
         if let Some(slot @ None) = self.sent_at.get_mut(usize::from(seq)) {
             *slot = Some(now);
         }

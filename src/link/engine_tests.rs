@@ -505,10 +505,8 @@ fn round_trip(
     };
     assert_eq!(compare(flavour, MissionType::Mission, &wire, &held), Ok(()));
     if flavour == Flavour::Px4 {
-        assert_eq!(
-            from_vehicle(flavour, MissionType::Mission, &held, file.first()),
-            file
-        );
+        let rows = from_vehicle(flavour, MissionType::Mission, &held, file.first());
+        assert_eq!(compare(flavour, MissionType::Mission, file, &rows), Ok(()));
     }
     (upload_time, h)
 }
@@ -530,6 +528,77 @@ fn px4_upload_skips_home() {
     let stored = h.vehicle.stored(MissionType::Mission);
     assert_eq!(stored.len(), 5);
     assert_eq!(stored.first().map(|s| s.x), file.get(1).map(|f| f.x));
+}
+
+/// A PX4 spraying mission with the actuator pump: home, waypoint, pump on
+/// (actuator 1 = 1, actuators 2-6 unchanged), loiter, pump off, RTL.
+fn px4_actuator_mission() -> Vec<MissionItem> {
+    use crate::mission::pump::INT_UNSET;
+    let act = |v: f32| MissionItem {
+        param1: v,
+        param2: f32::NAN,
+        param3: f32::NAN,
+        param4: f32::NAN,
+        x: INT_UNSET,
+        y: INT_UNSET,
+        ..MissionItem::new(2, 187)
+    };
+    let loiter = MissionItem {
+        command: 19,
+        param1: 2.0,
+        param4: f32::NAN,
+        ..wp(2)
+    };
+    let mut m = vec![wp(0), wp(1), act(1.0), loiter, act(-1.0), MissionItem::new(2, 20)];
+    for (i, it) in m.iter_mut().enumerate() {
+        it.seq = i as u16;
+    }
+    m
+}
+
+#[test]
+fn px4_actuator_items_go_as_float_mission_item_with_nan_and_verify() {
+    let file = px4_actuator_mission();
+    for faults in [Faults::default(), lossy()] {
+        let (_, h) = round_trip(Flavour::Px4, &file, faults, 5, true);
+        let mut floats = 0;
+        for (_, _, m) in &h.trace {
+            match m {
+                MavMessage::MISSION_ITEM(d) => {
+                    floats += 1;
+                    assert_eq!(d.command as u32, 187, "{d:?}");
+                    assert!(d.x.is_nan() && d.y.is_nan() && d.param2.is_nan(), "{d:?}");
+                }
+                MavMessage::MISSION_ITEM_INT(d) if d.target_system == 1 => {
+                    assert_ne!(d.command as u32, 187, "an actuator item went as MISSION_ITEM_INT")
+                }
+                _ => {}
+            }
+        }
+        assert!(floats >= 2, "{floats} float items");
+        // PX4 read back the unset actuators 5/6 as INT32_MIN, and that verified.
+        let back: Vec<MissionItem> = h
+            .trace
+            .iter()
+            .filter_map(|(_, _, m)| match m {
+                MavMessage::MISSION_ITEM_INT(d) if d.target_system == 255 && d.command as u32 == 187 => {
+                    Some(crate::link::wire::item_from_wire(d))
+                }
+                _ => None,
+            })
+            .collect();
+        assert!(!back.is_empty() && back.iter().all(|b| b.x == i32::MIN && b.y == i32::MIN));
+    }
+}
+
+#[test]
+fn ardupilot_gets_every_item_as_mission_item_int() {
+    let file = mission(12);
+    let (_, h) = round_trip(Flavour::ArduPilot, &file, Faults::default(), 5, true);
+    assert!(!h
+        .trace
+        .iter()
+        .any(|(_, _, m)| matches!(m, MavMessage::MISSION_ITEM(_))));
 }
 
 #[test]

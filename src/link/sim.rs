@@ -6,8 +6,8 @@
 #![allow(deprecated)] // the vehicle asks with the legacy MISSION_REQUEST like ArduPilot
 
 use super::engine::{Flavour, Peer, Time, Transfer};
-use super::verify::ardupilot_stores;
-use super::wire::{item_from_wire, item_to_wire, mav_type};
+use super::verify::{ardupilot_stores, px4_stores};
+use super::wire::{item_from_legacy, item_from_wire, item_to_wire, mav_type};
 use crate::mission::{MissionItem, MissionType};
 use mavlink::dialects::ardupilotmega::{
     MavAutopilot, MavMessage, MavMissionResult, MavMissionType, MavModeFlag, MavState, MavType,
@@ -294,7 +294,13 @@ impl SimVehicle {
                 });
                 self.request(from, t, 0);
             }
-            MavMessage::MISSION_ITEM_INT(d) => self.on_item(now, from, d),
+            MavMessage::MISSION_ITEM_INT(d) => {
+                self.on_item(now, from, d.mission_type, item_from_wire(d));
+            }
+            // PX4 takes the float MISSION_ITEM in reply to MISSION_REQUEST_INT.
+            MavMessage::MISSION_ITEM(d) if !self.ardupilot() => {
+                self.on_item(now, from, d.mission_type, item_from_legacy(d));
+            }
             MavMessage::PARAM_REQUEST_READ(r) => {
                 let name = r
                     .param_id
@@ -385,24 +391,22 @@ impl SimVehicle {
                 _ => return,
             }
         }
-        let Some(item) = self.stored(t).get(usize::from(seq)).copied() else {
+        let Some(mut item) = self.stored(t).get(usize::from(seq)).copied() else {
             return;
         };
+        if !self.ardupilot() {
+            item = px4_stores(&item); // format_mavlink_mission_item
+        }
         if let Some(w) = item_to_wire(&item, seq, t, (from.system, from.component)) {
             self.send(from, MavMessage::MISSION_ITEM_INT(w));
         }
     }
 
-    fn on_item(
-        &mut self,
-        now: Time,
-        from: Peer,
-        d: &mavlink::dialects::ardupilotmega::MISSION_ITEM_INT_DATA,
-    ) {
+    fn on_item(&mut self, now: Time, from: Peer, wire_type: MavMissionType, d: MissionItem) {
         let Some(mut r) = self.receiving.clone() else {
             return;
         };
-        if from_wire_type(d.mission_type) != Some(r.mission_type) {
+        if from_wire_type(wire_type) != Some(r.mission_type) {
             return;
         }
         if d.seq != r.next {
@@ -422,7 +426,7 @@ impl SimVehicle {
                 return self.ack(from, r.mission_type, result);
             }
         }
-        let cmd = d.command as u32 as u16;
+        let cmd = d.command;
         if !self.ardupilot() && matches!(cmd, 181 | 183 | 216) {
             self.receiving = None;
             return self.ack(
@@ -431,7 +435,7 @@ impl SimVehicle {
                 MavMissionResult::MAV_MISSION_UNSUPPORTED,
             );
         }
-        let mut item = item_from_wire(d);
+        let mut item = d;
         if self.ardupilot() {
             item = ardupilot_stores(&item);
             if r.mission_type == MissionType::Mission && d.seq == 0 {

@@ -2,10 +2,12 @@
 
 #![allow(deprecated)] // the legacy MISSION_REQUEST and MISSION_ITEM are answered on purpose
 
+use super::engine::Flavour;
 use crate::mission::pump::INT_UNSET;
-use crate::mission::{MissionItem, MissionType};
+use crate::mission::{cmd, frame, MissionItem, MissionType};
 use mavlink::dialects::ardupilotmega::{
-    MavCmd, MavFrame, MavMissionResult, MavMissionType, MISSION_ITEM_DATA, MISSION_ITEM_INT_DATA,
+    MavCmd, MavFrame, MavMessage, MavMissionResult, MavMissionType, MISSION_ITEM_DATA,
+    MISSION_ITEM_INT_DATA,
 };
 use num_traits::FromPrimitive;
 
@@ -52,6 +54,95 @@ pub fn item_to_wire(
         autocontinue: item.autocontinue,
         mission_type: mav_type(mission_type),
     })
+}
+
+/// One mission item as it goes on the wire: `MISSION_ITEM_INT`, or the float
+/// `MISSION_ITEM` where only a float can say what the item means.
+#[derive(Clone, Debug, PartialEq)]
+pub enum WireItem {
+    Int(MISSION_ITEM_INT_DATA),
+    Float(MISSION_ITEM_DATA),
+}
+
+impl WireItem {
+    /// The message that carries it.
+    pub fn message(&self) -> MavMessage {
+        match self {
+            WireItem::Int(d) => MavMessage::MISSION_ITEM_INT(d.clone()),
+            WireItem::Float(d) => MavMessage::MISSION_ITEM(d.clone()),
+        }
+    }
+
+    pub fn command(&self) -> u16 {
+        match self {
+            WireItem::Int(d) => d.command as u32 as u16,
+            WireItem::Float(d) => d.command as u32 as u16,
+        }
+    }
+
+    /// The plain item it carries.
+    pub fn item(&self) -> MissionItem {
+        match self {
+            WireItem::Int(d) => item_from_wire(d),
+            WireItem::Float(d) => item_from_legacy(d),
+        }
+    }
+}
+
+/// Whether `flavour` must get `item` as a float `MISSION_ITEM`: PX4 keeps x/y
+/// of a `MAV_FRAME_MISSION` item in a float, and only a float message can
+/// carry NaN ("leave unchanged") there. Through `MISSION_ITEM_INT` the
+/// "unset" `INT32_MAX` is stored as 2.1e9 and would drive actuators 5 and 6 of
+/// a `DO_SET_ACTUATOR` to their maximum. PX4 accepts a `MISSION_ITEM` in reply
+/// to its `MISSION_REQUEST_INT`.
+pub fn needs_float_item(flavour: Flavour, item: &MissionItem) -> bool {
+    flavour == Flavour::Px4
+        && (item.command == cmd::DO_SET_ACTUATOR
+            || (item.frame == frame::MISSION && (item.x == INT_UNSET || item.y == INT_UNSET)))
+}
+
+/// A float `MISSION_ITEM` for a non-position item (`MAV_FRAME_MISSION`):
+/// x/y as plain numbers, [`INT_UNSET`] as NaN. `None` when the command or
+/// frame is not in the dialect.
+pub fn float_item_to_wire(
+    item: &MissionItem,
+    seq: u16,
+    mission_type: MissionType,
+    target: (u8, u8),
+) -> Option<MISSION_ITEM_DATA> {
+    let plain = |v: i32| if v == INT_UNSET { f32::NAN } else { v as f32 };
+    Some(MISSION_ITEM_DATA {
+        param1: item.param1,
+        param2: item.param2,
+        param3: item.param3,
+        param4: item.param4,
+        x: plain(item.x),
+        y: plain(item.y),
+        z: item.z,
+        seq,
+        command: MavCmd::from_u16(item.command)?,
+        target_system: target.0,
+        target_component: target.1,
+        frame: MavFrame::from_u8(item.frame)?,
+        current: item.current,
+        autocontinue: item.autocontinue,
+        mission_type: mav_type(mission_type),
+    })
+}
+
+/// The wire form of `item` for `flavour` (see [`needs_float_item`]).
+pub fn wire_item(
+    flavour: Flavour,
+    item: &MissionItem,
+    seq: u16,
+    mission_type: MissionType,
+    target: (u8, u8),
+) -> Option<WireItem> {
+    if needs_float_item(flavour, item) {
+        float_item_to_wire(item, seq, mission_type, target).map(WireItem::Float)
+    } else {
+        item_to_wire(item, seq, mission_type, target).map(WireItem::Int)
+    }
 }
 
 /// The plain item a `MISSION_ITEM_INT` carries.
@@ -253,6 +344,50 @@ mod tests {
     }
 
     use super::*;
+
+    #[test]
+    fn px4_actuator_items_go_as_float_with_nan_and_the_rest_as_int() {
+        let act = MissionItem {
+            param1: 1.0,
+            param2: f32::NAN,
+            param3: f32::NAN,
+            param4: f32::NAN,
+            x: INT_UNSET,
+            y: -1,
+            ..MissionItem::new(frame::MISSION, cmd::DO_SET_ACTUATOR)
+        };
+        let w = wire_item(Flavour::Px4, &act, 4, MissionType::Mission, (1, 1));
+        let Some(WireItem::Float(d)) = &w else {
+            panic!("not a float item: {w:?}");
+        };
+        assert!(d.x.is_nan());
+        assert_eq!((d.y, d.seq, d.param1), (-1.0, 4, 1.0));
+        // NaN != NaN: compare the printed items
+        assert_eq!(
+            format!("{:?}", w.as_ref().map(WireItem::item)),
+            format!("{:?}", Some(MissionItem { seq: 4, ..act }))
+        );
+        for flavour in [Flavour::ArduPilot, Flavour::Generic] {
+            assert!(matches!(
+                wire_item(flavour, &act, 4, MissionType::Mission, (1, 1)),
+                Some(WireItem::Int(_))
+            ));
+        }
+        let speed = MissionItem {
+            param2: 5.0,
+            ..MissionItem::new(frame::MISSION, cmd::DO_CHANGE_SPEED)
+        };
+        assert!(matches!(
+            wire_item(Flavour::Px4, &speed, 1, MissionType::Mission, (1, 1)),
+            Some(WireItem::Int(_))
+        ));
+        // Any MAV_FRAME_MISSION item whose x/y must be NaN goes as a float.
+        let jump = MissionItem {
+            x: INT_UNSET,
+            ..MissionItem::new(frame::MISSION, 177)
+        };
+        assert!(needs_float_item(Flavour::Px4, &jump));
+    }
 
     #[test]
     fn item_survives_the_wire() {
