@@ -24,6 +24,13 @@
 //! DO_SET_SERVO), `corrupt_ardupilot` (spray20, `--personality ardupilot
 //! --corrupt-item 5`: the read-back catches it). Update `CASES` with the line
 //! `sprayplan` printed if a re-recorded end differs.
+//!
+//! `real_px4_sih` and `real_arducopter` are exchanges with real firmware
+//! (`sprayplan upload --tlog` against PX4 main 02e73e3b6f SIH and ArduPilot
+//! Copter 4.7.0-dev 90700977c5), with the `.waypoints` that was sent; they
+//! cannot be re-recorded here.
+
+#![allow(deprecated)] // the legacy MISSION_ITEM is what sprayplan sends PX4 for actuator items
 
 use mavlink::dialects::ardupilotmega::{MavAutopilot, MavMessage, MavState};
 use mavlink::{MavlinkVersion, Message};
@@ -139,9 +146,41 @@ enum End {
     Failed(TransferError),
 }
 
+/// Whether the engine's `sent` stands for the recorded `recorded`: the same
+/// message, or (with `float_items`) the float `MISSION_ITEM` sprayplan now
+/// sends where the recording, made before, has a `MISSION_ITEM_INT` carrying
+/// the same item (NaN x/y there as the "unset" INT32_MAX).
+fn same_message(sent: &MavMessage, recorded: &MavMessage, float_items: bool) -> bool {
+    if format!("{sent:?}") == format!("{recorded:?}") {
+        return true;
+    }
+    match (sent, recorded) {
+        (MavMessage::MISSION_ITEM(f), MavMessage::MISSION_ITEM_INT(i)) if float_items => {
+            let a = sprayplan::link::wire::item_from_legacy(f);
+            let b = sprayplan::link::wire::item_from_wire(i);
+            format!("{a:?}") == format!("{b:?}")
+                && (f.target_system, f.target_component, f.mission_type)
+                    == (i.target_system, i.target_component, i.mission_type)
+        }
+        _ => false,
+    }
+}
+
 /// Feeds `records` to fresh engines, one per transfer the ground station
 /// started, checking each message the engine sends against the recording.
 fn replay(records: &[Record], set: &MissionSet, timing: Timing) -> Vec<End> {
+    replay_with(records, set, timing, false).0
+}
+
+/// [`replay`]; with `float_items` a recorded `MISSION_ITEM_INT` may be
+/// answered by the same item as a float `MISSION_ITEM` (counted in the second value).
+fn replay_with(
+    records: &[Record],
+    set: &MissionSet,
+    timing: Timing,
+    float_items: bool,
+) -> (Vec<End>, usize) {
+    let mut floats = 0;
     let vehicle_hb = records.iter().find_map(|r| match &r.msg {
         MavMessage::HEARTBEAT(hb) if r.from != GCS => Some((r, hb.clone())),
         _ => None,
@@ -214,11 +253,14 @@ fn replay(records: &[Record], set: &MissionSet, timing: Timing) -> Vec<End> {
                     r.msg.message_name()
                 )
             });
-            assert_eq!(
-                format!("{sent:?}"),
-                format!("{:?}", r.msg),
-                "record {i} at {:?}",
-                r.at
+            if float_items && matches!(sent, MavMessage::MISSION_ITEM(_)) {
+                floats += 1;
+            }
+            assert!(
+                same_message(&sent, &r.msg, float_items),
+                "record {i} at {:?}: the engine sent {sent:?}, the recording has {:?}",
+                r.at,
+                r.msg
             );
         } else if let Some(e) = engine.as_mut() {
             // The driver sends all the engine gives before it reads again, and a
@@ -257,7 +299,7 @@ fn replay(records: &[Record], set: &MissionSet, timing: Timing) -> Vec<End> {
         }
         end_if_done(&mut Some(e), &mut ends, &produced);
     }
-    ends
+    (ends, floats)
 }
 
 fn end_if_done(
@@ -304,7 +346,11 @@ fn cli_end(flavour_of: &[Record], set: &MissionSet, ends: &[End]) -> Option<Stri
                         if let Err(m) = verify::compare(flavour, t, &wire, &s.items) {
                             return Some(m.to_string());
                         }
-                        assert_eq!(wire, items::to_wire(flavour, t, of_type(set, t)));
+                        // (printed: NaN params are not == themselves)
+                        assert_eq!(
+                            format!("{wire:?}"),
+                            format!("{:?}", items::to_wire(flavour, t, of_type(set, t)))
+                        );
                     }
                 }
                 sprayplan::link::engine::Kind::Clear => {}
@@ -407,4 +453,73 @@ fn a_later_or_less_eager_engine_would_be_caught() {
         }));
         assert!(r.is_err(), "{timing:?} replayed without a difference");
     }
+}
+
+/// A real PX4 (main 02e73e3b6f, 2026-03, SIH quadrotor) took the actuator
+/// mission and read it back with its own normalisations (frames as `_INT`,
+/// loiter param4 NaN as 0, unset actuators 5/6 as INT32_MIN). sprayplan
+/// panicked in verify then; replayed now it verifies. The engine answers the
+/// vehicle's requests for the `DO_SET_ACTUATOR` items with float
+/// `MISSION_ITEM`s (NaN x/y), not the recorded `MISSION_ITEM_INT`s: the
+/// replay accepts those where they carry the same item.
+#[test]
+fn real_px4_upload_replays_and_its_readback_verifies() {
+    let records = read_tlog(&dir().join("real_px4_sih.tlog"));
+    let set = load("real_px4_sih.waypoints");
+    let (ends, floats) = replay_with(&records, &set, Timing::default(), true);
+    let actuators = set.mission.iter().filter(|m| m.command == 187).count();
+    assert_eq!((actuators, floats), (8, 8));
+    assert!(
+        matches!(ends.as_slice(), [End::Done(u), End::Done(d)]
+            if u.acknowledged && d.items.len() == 21 && d.kind == sprayplan::link::engine::Kind::Download),
+        "{ends:?}"
+    );
+    // What PX4 returned, against the file that was sent.
+    if let Some(End::Done(d)) = ends.get(1) {
+        let held = &d.items;
+        assert!(held
+            .iter()
+            .filter(|h| h.command == 187)
+            .all(|h| (h.x, h.y) == (i32::MIN, i32::MIN)));
+        let wire = items::to_wire(Flavour::Px4, MissionType::Mission, &set.mission);
+        assert_eq!(
+            verify::compare(Flavour::Px4, MissionType::Mission, &wire, held),
+            Ok(())
+        );
+        let rows = items::from_vehicle(Flavour::Px4, MissionType::Mission, held, set.mission.first());
+        assert_eq!(
+            verify::compare(Flavour::Px4, MissionType::Mission, &set.mission, &rows),
+            Ok(())
+        );
+    }
+    assert_eq!(cli_end(&records, &set, &ends), None);
+}
+
+#[test]
+fn real_px4_readback_with_a_switched_pump_would_fail() {
+    // The same read-back with one pump-off turned into pump-on must not verify.
+    let records = read_tlog(&dir().join("real_px4_sih.tlog"));
+    let set = load("real_px4_sih.waypoints");
+    let (ends, _) = replay_with(&records, &set, Timing::default(), true);
+    let Some(End::Done(d)) = ends.get(1) else {
+        panic!("{ends:?}");
+    };
+    let mut held = d.items.clone();
+    if let Some(h) = held.iter_mut().find(|h| h.command == 187 && h.param1 == -1.0) {
+        h.param1 = 1.0;
+    }
+    let wire = items::to_wire(Flavour::Px4, MissionType::Mission, &set.mission);
+    let e = verify::compare(Flavour::Px4, MissionType::Mission, &wire, &held).map_err(|e| e.to_string());
+    assert_eq!(
+        e,
+        Err("verify mission: item 7 (command 187) param1 is 1 on the vehicle, -1 was sent".into())
+    );
+}
+
+/// A real ArduPilot Copter (4.7.0-dev 90700977c5) asked with the legacy
+/// MISSION_REQUEST, accepted, and read back its own normalisation (loiter
+/// direction 0 as 1, DO items in frame 0): it still replays and verifies.
+#[test]
+fn real_arducopter_upload_replays_and_verifies() {
+    check("real_arducopter.tlog", "real_arducopter.waypoints", None);
 }
