@@ -6,6 +6,7 @@
 //! - `DO_CHANGE_SPEED` (178): param1 1 (ground speed), param2 `vehicle.speed`, param3 -1 (throttle unchanged);
 //! - `NAV_WAYPOINT` (16) per detour vertex: hold 0, acceptance radius 0 (the autopilot's default), pass radius 0;
 //! - at each spray point: `NAV_WAYPOINT`, pump ON, `NAV_LOITER_TIME` (19) for `hover_s`, pump OFF;
+//!   on PX4 that `NAV_WAYPOINT` has param2 (acceptance radius) `vehicle.point_accept_radius`;
 //! - `NAV_RETURN_TO_LAUNCH` (20), or `NAV_LAND` (21) at home.
 //!
 //! A DO item runs when the NAV item before it completes, on both autopilots,
@@ -224,6 +225,13 @@ pub fn build(
         None,
     );
     let wp = [0.0, 0.0, 0.0, yaw];
+    // PX4 accepts a waypoint within NAV_ACC_RAD (2 m): a spray point gets its
+    // own acceptance radius so the pump starts over the point, standing.
+    // ArduPilot Copter ignores param2 (it uses WPNAV_RADIUS).
+    let spray_wp = match v.autopilot {
+        Autopilot::Px4 => [0.0, v.point_accept_radius as f32, 0.0, yaw],
+        Autopilot::ArduPilot => wp,
+    };
     for leg in &plan.legs {
         let n = leg.path.len();
         for p in leg.path.iter().take(n.saturating_sub(1)).skip(1) {
@@ -238,7 +246,7 @@ pub fn build(
                     .ok_or_else(|| MissionError::PlanMismatch(format!("no spray point {i}")))?;
                 // the loiter follows the waypoint and the pump ON
                 let hover = hover_seconds(problem, i, b.items.len() + 2, &mut notes)?;
-                b.nav(cmd::NAV_WAYPOINT, at, alt, wp)?;
+                b.nav(cmd::NAV_WAYPOINT, at, alt, spray_wp)?;
                 b.push(pump::switch_item(&v.pump, true), None);
                 // param2 0: no heading required, param3 0: radius (fixed wing), param4 yaw/xtrack
                 b.nav(cmd::NAV_LOITER_TIME, at, alt, [hover, 0.0, 0.0, yaw])?;

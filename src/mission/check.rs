@@ -13,7 +13,11 @@
 //!   item that goes somewhere else) and at the end;
 //! - every spray point has exactly one dwell with the pump on (a NAV item
 //!   that stays where the vehicle is), lasting at least its `hover_s`, and
-//!   the pump is never on anywhere else.
+//!   the pump is never on anywhere else;
+//! - on PX4, every `NAV_WAYPOINT` at a spray point has an acceptance radius
+//!   (param2) above 0 and at most `vehicle.point_accept_radius`: PX4 accepts a
+//!   waypoint within `NAV_ACC_RAD` (2 m) otherwise, and the pump would start
+//!   while the vehicle still brakes toward the point.
 //!
 //! [`check_file`] runs the same walk on a mission file alone (`show`): the
 //! pump's on/off values are inferred ([`PumpModel::infer`]) and positions are
@@ -26,7 +30,7 @@ use super::pump::{PumpEffect, PumpModel, INT_UNSET};
 use crate::geodesy::LocalFrame;
 use crate::geom;
 use crate::plan::world::World;
-use crate::scenario::model::{Geodetic, Obstacle, Problem, Pt, Shape};
+use crate::scenario::model::{Autopilot, Geodetic, Obstacle, Problem, Pt, Shape};
 
 /// Two positions closer than this (metres) are the same place.
 const SAME_PLACE_M: f64 = 0.05;
@@ -228,6 +232,9 @@ pub fn check_built(problem: &Problem, built: &BuiltMission) -> Result<(), Missio
     }
     let w = walk(items, &built.enu, problem.home, &model)?;
     check_geometry(&world, &w, problem.vehicle.waypoint_radius)?;
+    if problem.vehicle.autopilot == Autopilot::Px4 {
+        check_px4_accept_radius(problem, built)?;
+    }
     for sp in &problem.spray_points {
         let here: Vec<&Dwell> = w.dwells.iter().filter(|d| close(d.at, sp.at)).collect();
         match here.as_slice() {
@@ -268,6 +275,37 @@ pub fn check_built(problem: &Problem, built: &BuiltMission) -> Result<(), Missio
                 d.at.x, d.at.y
             ),
         ));
+    }
+    Ok(())
+}
+
+/// PX4: each spray point's `NAV_WAYPOINT` carries its acceptance radius.
+fn check_px4_accept_radius(problem: &Problem, built: &BuiltMission) -> Result<(), MissionError> {
+    let limit = problem.vehicle.point_accept_radius;
+    for (seq, (it, at)) in built.set.mission.iter().zip(&built.enu).enumerate().skip(1) {
+        if it.command != cmd::NAV_WAYPOINT {
+            continue;
+        }
+        let Some(at) = at else { continue };
+        let Some(sp) = problem.spray_points.iter().find(|sp| close(*at, sp.at)) else {
+            continue;
+        };
+        let r = f64::from(it.param2);
+        // f32 rounding of the radius itself is no excess
+        if !(r > 0.0 && r <= limit + 1e-6) {
+            let what = if r > 0.0 {
+                format!("{r} m")
+            } else {
+                "missing".to_string()
+            };
+            return Err(fail(
+                seq,
+                format!(
+                    "spray point {}: the waypoint's acceptance radius (param2) is {what}, not at most vehicle.point_accept_radius {limit} m: px4 would accept it within NAV_ACC_RAD and spray while still moving",
+                    sp.id
+                ),
+            ));
+        }
     }
     Ok(())
 }

@@ -9,15 +9,16 @@
 //! | actuator | PX4 | `DO_SET_ACTUATOR` (187): param1-4 and x/y are actuators 1-6, z the set index 0 |
 //!
 //! `DO_SET_ACTUATOR` wants NaN ("no change") in the five actuators it does
-//! not set. `MISSION_ITEM_INT` carries actuators 5 and 6 in the integer
-//! fields `x`/`y`, which cannot hold NaN: there we use [`INT_UNSET`]
-//! (`INT32_MAX`, MAVLink's "unset" for integer params), written as NaN in
-//! `.waypoints` and `null` in `.plan`. PX4 reads `x`/`y` of a
-//! `MAV_FRAME_MISSION` item as plain numbers (`mavlink_mission.cpp`), so a
-//! pump on actuator 5 or 6 needs a whole on/off value (-1, 0 or 1), and an
-//! unset actuator 5 or 6 arrives as 2147483647: the mission's parameter
-//! list then requires that no output is on that actuator function
-//! (`--check-params` checks it before anything is sent).
+//! not set. A mission item holds actuators 5 and 6 in `x`/`y`, integers in
+//! this model: there [`INT_UNSET`] (`INT32_MAX`, MAVLink's "unset" for
+//! integer params) stands for NaN, written as NaN in `.waypoints` and `null`
+//! in `.plan`. PX4 keeps `x`/`y` of a `MAV_FRAME_MISSION` item in a float
+//! (`mavlink_mission.cpp`): through `MISSION_ITEM_INT` an `INT32_MAX` would be
+//! stored as 2.1e9 and drive actuators 5 and 6 to their maximum, so the link
+//! sends these items to PX4 as float `MISSION_ITEM`s with NaN x/y
+//! (`link::wire::needs_float_item`), and outputs on "Peripheral via Actuator
+//! Set 5/6" stay untouched. A PX4 actuator value of -1 is 1000 µs, 0 the
+//! centre (1500 µs, not "off"), +1 is 2000 µs.
 
 use super::error::MissionError;
 use super::item::{cmd, frame, MissionItem, ParamRequirement, ParamRule};
@@ -258,33 +259,13 @@ fn actuator_req(set: u32) -> ParamRequirement {
     )
 }
 
-/// PX4 reads actuators 5 and 6 of a mission `DO_SET_ACTUATOR` from the
-/// integer `x`/`y`, where "unset" ([`INT_UNSET`]) arrives as a number: an
-/// output on that actuator function would be driven to its maximum.
-fn actuator_unset_req(set: u32) -> ParamRequirement {
-    px4_outputs_req(
-        ParamRule::NoneEq(300.0 + set as f32),
-        format!(
-            "no PWM_MAIN_FUNCn or PWM_AUX_FUNCn = {} (PX4 reads this mission's unset actuator {set} as {INT_UNSET}, which would drive \"Peripheral via Actuator Set {set}\" to its maximum)",
-            300 + set
-        ),
-    )
-}
-
 /// The vehicle parameters the pump method relies on.
 pub fn required_params(pump: &Pump) -> Vec<ParamRequirement> {
     match *pump {
         Pump::Servo { channel, .. } => vec![servo_req(channel)],
         Pump::Relay { relay } => vec![relay_req(relay)],
         Pump::Sprayer => sprayer_reqs(),
-        Pump::Actuator { index, .. } => std::iter::once(actuator_req(u32::from(index)))
-            .chain(
-                [5, 6]
-                    .into_iter()
-                    .filter(|&i| i != u32::from(index))
-                    .map(actuator_unset_req),
-            )
-            .collect(),
+        Pump::Actuator { index, .. } => vec![actuator_req(u32::from(index))],
     }
 }
 
@@ -322,11 +303,6 @@ pub fn required_params_for_items(items: &[MissionItem]) -> Vec<ParamRequirement>
                     for (i, set_param) in actuator_values(it).iter().enumerate() {
                         if set_param.is_some() {
                             push(actuator_req(base + i as u32 + 1), &mut out);
-                        }
-                    }
-                    for (i, v) in [(5, it.x), (6, it.y)] {
-                        if v == INT_UNSET {
-                            push(actuator_unset_req(base + i), &mut out);
                         }
                     }
                 }

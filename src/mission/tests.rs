@@ -269,24 +269,19 @@ fn required_params_name_the_vehicle_settings_of_each_method() {
     assert!(spray.iter().any(|t| t.contains("SERVOn_FUNCTION = 22")));
     assert!(spray.iter().any(|t| t.starts_with("SPRAY_SPEED_MIN = 0")));
     assert!(spray.iter().any(|t| t.starts_with("SPRAY_PUMP_MIN > 0")));
-    let act = texts(&actuator(2));
-    assert!(act[0].contains("= 302"));
-    // PX4 reads unset actuators 5 and 6 (integer x/y) as 2147483647
-    assert!(
-        act[1].starts_with("no PWM_MAIN_FUNCn or PWM_AUX_FUNCn = 305"),
-        "{act:?}"
-    );
-    assert!(
-        act[2].starts_with("no PWM_MAIN_FUNCn or PWM_AUX_FUNCn = 306"),
-        "{act:?}"
+    // Only the pump's own output: unset actuators 5 and 6 go to PX4 as NaN
+    // (float MISSION_ITEM), so outputs on Actuator Set 5/6 are no concern.
+    assert_eq!(
+        texts(&actuator(2)),
+        vec!["some PWM_MAIN_FUNCn or PWM_AUX_FUNCn = 302 (\"Peripheral via Actuator Set 2\")"]
     );
     let act5 = texts(&actuator(5));
-    assert_eq!(act5.len(), 2, "{act5:?}");
-    assert!(act5[1].contains("= 306"), "{act5:?}");
+    assert_eq!(act5.len(), 1, "{act5:?}");
+    assert!(act5[0].contains("= 305"), "{act5:?}");
 }
 
 #[test]
-fn an_output_on_an_unset_px4_actuator_breaks_the_requirements() {
+fn an_output_on_actuator_set_5_or_6_does_not_break_the_requirements() {
     let reqs = required_params(&actuator(1));
     let vehicle = |extra: &'static [(&'static str, f32)]| {
         move |n: &str| match n {
@@ -296,13 +291,8 @@ fn an_output_on_an_unset_px4_actuator_breaks_the_requirements() {
         }
     };
     assert!(reqs.iter().all(|r| r.holds(vehicle(&[]))));
-    let bad = vehicle(&[("PWM_AUX_FUNC2", 306.0)]);
-    let broken: Vec<&ParamRequirement> = reqs.iter().filter(|r| !r.holds(bad)).collect();
-    assert_eq!(broken.len(), 1);
-    assert_eq!(
-        broken[0].offending(bad),
-        vec!["PWM_AUX_FUNC2 = 306".to_string()]
-    );
+    let set6 = vehicle(&[("PWM_AUX_FUNC2", 306.0)]);
+    assert!(reqs.iter().all(|r| r.holds(set6)));
     // the pump's own output missing is shown with what the vehicle has
     let none = |n: &str| (n == "PWM_MAIN_FUNC1").then_some(101.0);
     assert!(!reqs[0].holds(none));
@@ -335,6 +325,50 @@ fn check_fails(p: &Problem, b: &BuiltMission, want: &str) {
         Err(MissionError::Check { reason, .. }) => assert!(reason.contains(want), "{reason}"),
         other => panic!("expected a check failure containing {want:?}, got {other:?}"),
     }
+}
+
+#[test]
+fn px4_spray_waypoints_carry_the_point_acceptance_radius_and_the_check_requires_it() {
+    let (p, b) = built(Autopilot::Px4, actuator(1));
+    let spray_wps: Vec<usize> = b
+        .set
+        .mission
+        .iter()
+        .enumerate()
+        .filter(|(i, it)| {
+            it.command == cmd::NAV_WAYPOINT
+                && b.set.mission.get(i + 1).map(|n| n.command) == Some(cmd::DO_SET_ACTUATOR)
+        })
+        .map(|(i, _)| i)
+        .collect();
+    assert_eq!(spray_wps.len(), p.spray_points.len());
+    for &i in &spray_wps {
+        assert_eq!(b.set.mission[i].param2, 0.3, "item {i}");
+    }
+    // detour corners keep PX4's default (0)
+    assert!(b
+        .set
+        .mission
+        .iter()
+        .enumerate()
+        .filter(|(i, it)| *i > 0 && it.command == cmd::NAV_WAYPOINT && !spray_wps.contains(i))
+        .all(|(_, it)| it.param2 == 0.0));
+    assert_eq!(check_built(&p, &b), Ok(()));
+    let first = spray_wps[0];
+    for (bad, word) in [(0.0, "missing"), (f32::NAN, "missing"), (2.0, "2 m")] {
+        let mut b2 = b.clone();
+        b2.set.mission[first].param2 = bad;
+        check_fails(&p, &b2, &format!("acceptance radius (param2) is {word}"));
+    }
+    // the vehicle's own radius
+    let mut p2 = p.clone();
+    p2.vehicle.point_accept_radius = 0.5;
+    let b3 = build(&p2, &plan(&p2), None).expect("build");
+    assert_eq!(b3.set.mission[first].param2, 0.5);
+    // ArduPilot ignores param2: its spray waypoints keep 0
+    let (pa, ba) = built(Autopilot::ArduPilot, servo());
+    assert!(ba.set.mission.iter().all(|it| it.command != cmd::NAV_WAYPOINT || it.param2 == 0.0));
+    assert_eq!(check_built(&pa, &ba), Ok(()));
 }
 
 fn remove(b: &mut BuiltMission, k: usize) {
