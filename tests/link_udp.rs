@@ -224,7 +224,12 @@ fn no_heartbeat_names_the_url_and_the_wait() {
     o.heartbeat_timeout = Duration::from_millis(300);
     let started = Instant::now();
     let e = rt().block_on(Link::connect(o)).err().map(|e| e.to_string());
-    assert_eq!(e, Some(format!("no heartbeat from {url} within 0.3 s")));
+    let e = e.unwrap_or_default();
+    assert!(
+        e.starts_with(&format!("no heartbeat from {url} within 0.3 s: ")),
+        "{e}"
+    );
+    assert!(e.contains("another program") && e.contains("PX4 answers only the first ground station"), "{e}");
     assert!(started.elapsed() < Duration::from_secs(2));
 }
 
@@ -427,12 +432,12 @@ fn cli_bad_input_exits_2_and_a_dead_link_exits_1() {
         "--heartbeat-timeout",
         "0.3",
     ]);
-    assert_eq!(
-        (code, stderr.trim_end()),
-        (
-            1,
-            format!("error: no heartbeat from {url} within 0.3 s").as_str()
-        )
+    assert_eq!(code, 1, "{stderr}");
+    assert_eq!(stderr.trim_end().lines().count(), 1, "{stderr}");
+    assert!(
+        stderr.starts_with(&format!("error: no heartbeat from {url} within 0.3 s: "))
+            && stderr.contains("another program"),
+        "{stderr}"
     );
 }
 

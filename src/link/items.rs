@@ -5,6 +5,7 @@
 //! back on download.
 
 use super::engine::Flavour;
+use crate::mission::pump::INT_UNSET;
 use crate::mission::{cmd, frame, MissionItem, MissionType};
 
 /// The items to upload for one type, seq renumbered from 0.
@@ -26,7 +27,10 @@ pub fn to_wire(
 
 /// The rows of a file for what a vehicle holds: for a PX4 mission, `home`
 /// (the file's, when known) is put back at row 0, else a home row at the
-/// first located item with altitude 0.
+/// first located item with altitude 0. PX4 reads a NaN x/y of a
+/// `MAV_FRAME_MISSION` item (an actuator left unchanged) back as
+/// `INT32_MIN`: the file gets NaN there again ([`INT_UNSET`]), so uploading
+/// it again does not drive actuators 5 and 6 to their minimum.
 pub fn from_vehicle(
     flavour: Flavour,
     mission_type: MissionType,
@@ -46,6 +50,15 @@ pub fn from_vehicle(
         rows.push(home);
     }
     rows.extend_from_slice(held);
+    if flavour == Flavour::Px4 {
+        for r in rows.iter_mut().filter(|r| r.frame == frame::MISSION) {
+            for v in [&mut r.x, &mut r.y] {
+                if *v == i32::MIN {
+                    *v = INT_UNSET;
+                }
+            }
+        }
+    }
     for (i, r) in rows.iter_mut().enumerate() {
         r.seq = u16::try_from(i).unwrap_or(u16::MAX);
     }
@@ -76,6 +89,19 @@ mod tests {
         );
         let back = from_vehicle(Flavour::Px4, MissionType::Mission, &wire, file.first());
         assert_eq!(back, file);
+    }
+
+    #[test]
+    fn px4_int32_min_actuators_come_back_as_unset() {
+        let act = MissionItem {
+            x: i32::MIN,
+            y: 1,
+            ..MissionItem::new(frame::MISSION, cmd::DO_SET_ACTUATOR)
+        };
+        let rows = from_vehicle(Flavour::Px4, MissionType::Mission, &[act], None);
+        assert_eq!(rows.get(1).map(|r| (r.x, r.y)), Some((INT_UNSET, 1)));
+        let rows = from_vehicle(Flavour::ArduPilot, MissionType::Mission, &[act], None);
+        assert_eq!(rows.first().map(|r| r.x), Some(i32::MIN));
     }
 
     #[test]
