@@ -5,7 +5,7 @@ use super::{bad_input, failure, fsio, CliResult, Failure};
 use anyhow::anyhow;
 use clap::Args;
 use sprayplan::formats::{read_mission, write_mission, MissionFormat};
-use sprayplan::link::driver::{Link, LinkError, LinkOptions};
+use sprayplan::link::driver::{Link, LinkError, LinkOptions, PositionSource};
 use sprayplan::link::engine::{Flavour, Operation, Summary, Timing, TransferError};
 use sprayplan::link::{items, verify};
 use sprayplan::mission::{required_params_for_items, MissionItem, MissionSet, MissionType};
@@ -404,9 +404,33 @@ pub fn download(args: DownloadArgs) -> CliResult {
                 MissionType::Rally => set.rally = got,
             }
         }
+        // Nothing on board (ArduPilot after `clear` returns no items at all,
+        // not even its home): the file's home row comes from the vehicle's
+        // HOME_POSITION, as QGroundControl takes it, or else its position.
+        let mut home_note = None;
+        if set.mission.is_empty() {
+            let (at, source) = link.vehicle_home().await.map_err(link_failure)?.ok_or_else(|| {
+                failure(anyhow!(
+                    "{}: the vehicle holds no mission items and sent neither HOME_POSITION nor GLOBAL_POSITION_INT for the file's home row",
+                    args.output.display()
+                ))
+            })?;
+            set.mission = vec![MissionItem {
+                current: 1,
+                x: at.lat_e7,
+                y: at.lon_e7,
+                z: at.alt_m,
+                ..MissionItem::new(0, 16)
+            }];
+            home_note = Some(match source {
+                PositionSource::Home => "home row from the vehicle's HOME_POSITION",
+                PositionSource::Current => "home row from the vehicle's position (GLOBAL_POSITION_INT: it sent no HOME_POSITION)",
+            });
+        }
         let report = serde_json::json!({
             "ok": true,
             "command": "download",
+            "home_from": home_note,
             "file": args.output.display().to_string(),
             "vehicle": vehicle_json(&link),
             "transfers": rows,
@@ -419,6 +443,9 @@ pub fn download(args: DownloadArgs) -> CliResult {
     if args.link.json {
         say!("{report}");
     } else if !quiet {
+        if let Some(note) = report["home_from"].as_str() {
+            eprintln!("{}: the vehicle holds no mission items; {note}", args.output.display());
+        }
         eprintln!(
             "{}: {} mission, {} fence, {} rally items written",
             args.output.display(),

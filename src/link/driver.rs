@@ -47,6 +47,23 @@ pub struct VehicleInfo {
     pub booting: bool,
 }
 
+/// A position the vehicle reported: degrees × 1e7 and metres AMSL.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Position {
+    pub lat_e7: i32,
+    pub lon_e7: i32,
+    pub alt_m: f32,
+}
+
+/// Where a [`Position`] came from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PositionSource {
+    /// `HOME_POSITION`: the vehicle's home.
+    Home,
+    /// `GLOBAL_POSITION_INT`: where it is now.
+    Current,
+}
+
 #[derive(Debug, thiserror::Error)]
 pub enum LinkError {
     #[error("{url}: cannot connect: {error}")]
@@ -104,6 +121,9 @@ pub struct Link {
     tlog: SharedTlog,
     pub vehicle: VehicleInfo,
     opts: LinkOptions,
+    /// The vehicle's last HOME_POSITION and GLOBAL_POSITION_INT seen.
+    home: Option<Position>,
+    position: Option<Position>,
 }
 
 impl Drop for Link {
@@ -293,6 +313,8 @@ impl Link {
                 booting: false,
             },
             opts,
+            home: None,
+            position: None,
         };
         link.vehicle = link.wait_heartbeat().await?;
         link.v1.store(link.vehicle.mavlink1, Ordering::Relaxed);
@@ -352,6 +374,101 @@ impl Link {
 
     fn now(&self) -> Duration {
         micros_since(self.origin)
+    }
+
+    /// Remembers the vehicle's home and position when they pass by.
+    fn note(&mut self, header: &MavHeader, msg: &MavMessage) {
+        if u8::try_from(header.system_id).ok() != Some(self.vehicle.peer.system) {
+            return;
+        }
+        match msg {
+            MavMessage::HOME_POSITION(h) => {
+                self.home = Some(Position {
+                    lat_e7: h.latitude,
+                    lon_e7: h.longitude,
+                    alt_m: h.altitude as f32 / 1000.0,
+                })
+            }
+            MavMessage::GLOBAL_POSITION_INT(g) if g.lat != 0 || g.lon != 0 => {
+                self.position = Some(Position {
+                    lat_e7: g.lat,
+                    lon_e7: g.lon,
+                    alt_m: g.alt as f32 / 1000.0,
+                })
+            }
+            _ => {}
+        }
+    }
+
+    /// The vehicle's home (`HOME_POSITION`, asked for with
+    /// `MAV_CMD_REQUEST_MESSAGE` as QGroundControl does), or else where it is
+    /// (`GLOBAL_POSITION_INT`); `None` when it sends neither. Bounded: at
+    /// most 3 asks of `timeout` (at least 300 ms) each.
+    pub async fn vehicle_home(&mut self) -> Result<Option<(Position, PositionSource)>, LinkError> {
+        use mavlink::dialects::ardupilotmega::{MavCmd, COMMAND_LONG_DATA};
+        let wait = self.opts.timing.timeout.max(Duration::from_millis(300));
+        for (id, source) in [(242.0, PositionSource::Home), (33.0, PositionSource::Current)] {
+            for _ in 0..3 {
+                let got = match source {
+                    PositionSource::Home => self.home,
+                    PositionSource::Current => self.position,
+                };
+                if let Some(p) = got {
+                    return Ok(Some((p, source)));
+                }
+                let ask = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                    param1: id,
+                    param2: 0.0,
+                    param3: 0.0,
+                    param4: 0.0,
+                    param5: 0.0,
+                    param6: 0.0,
+                    param7: 0.0,
+                    command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
+                    target_system: self.vehicle.peer.system,
+                    target_component: self.vehicle.peer.component,
+                    confirmation: 0,
+                });
+                self.send(&ask, self.now()).await?;
+                let until = Instant::now() + wait;
+                loop {
+                    let seen = match source {
+                        PositionSource::Home => self.home.is_some(),
+                        PositionSource::Current => self.position.is_some(),
+                    };
+                    if seen {
+                        break;
+                    }
+                    match tokio::time::timeout_at(until, self.rx.recv()).await {
+                        Err(_) => break,
+                        Ok(None) => {
+                            return Err(LinkError::Lost {
+                                url: self.url.clone(),
+                                error: "connection closed".into(),
+                            })
+                        }
+                        Ok(Some(Err(error))) => {
+                            return Err(LinkError::Lost {
+                                url: self.url.clone(),
+                                error,
+                            })
+                        }
+                        Ok(Some(Ok((header, msg, _, bytes)))) => {
+                            record(&self.tlog, self.now(), &bytes);
+                            self.note(&header, &msg);
+                        }
+                    }
+                }
+            }
+            let got = match source {
+                PositionSource::Home => self.home,
+                PositionSource::Current => self.position,
+            };
+            if let Some(p) = got {
+                return Ok(Some((p, source)));
+            }
+        }
+        Ok(None)
     }
 
     async fn send(&self, msg: &MavMessage, now: Duration) -> Result<(), LinkError> {
@@ -415,6 +532,7 @@ impl Link {
                         };
                         now = self.now();
                         record(&self.tlog, now, &bytes);
+                        self.note(&header, &msg);
                         engine.handle_message(now, from, &msg);
                     }
                     Some(Err(error)) => return Err(LinkError::Lost { url: self.url.clone(), error }),
@@ -483,8 +601,9 @@ impl Link {
                             error,
                         })
                     }
-                    Ok(Some(Ok((_, msg, _, bytes)))) => {
+                    Ok(Some(Ok((header, msg, _, bytes)))) => {
                         record(&self.tlog, self.now(), &bytes);
+                        self.note(&header, &msg);
                         if let MavMessage::PARAM_VALUE(p) = msg {
                             let id = p.param_id.to_str().unwrap_or("").trim_end_matches('\0');
                             if let Some(slot) = out.get_mut(id) {

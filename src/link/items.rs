@@ -27,7 +27,7 @@ pub fn to_wire(
 
 /// The rows of a file for what a vehicle holds: for a PX4 mission, `home`
 /// (the file's, when known) is put back at row 0, else a home row at the
-/// first located item with altitude 0. PX4 reads a NaN x/y of a
+/// first located item with altitude 0 (no rows when it holds nothing). PX4 reads a NaN x/y of a
 /// `MAV_FRAME_MISSION` item (an actuator left unchanged) back as
 /// `INT32_MIN`: the file gets NaN there again ([`INT_UNSET`]), so uploading
 /// it again does not drive actuators 5 and 6 to their minimum.
@@ -38,7 +38,11 @@ pub fn from_vehicle(
     home: Option<&MissionItem>,
 ) -> Vec<MissionItem> {
     let mut rows = Vec::with_capacity(held.len() + 1);
-    if flavour == Flavour::Px4 && mission_type == MissionType::Mission {
+    // An empty PX4 mission gives no rows: nothing tells where home is.
+    if flavour == Flavour::Px4
+        && mission_type == MissionType::Mission
+        && (home.is_some() || !held.is_empty())
+    {
         let home = home.copied().unwrap_or_else(|| {
             let at = held.iter().find(|h| h.x != 0 || h.y != 0);
             MissionItem {
