@@ -156,7 +156,12 @@ def item_differences(got: dict, want: dict, keys=("frame", "command", "autoconti
     out = []
     for k in keys:
         g, w = got[k], want[k]
-        ok = same_value(g, w) if isinstance(w, float) or isinstance(g, float) else g == w
+        if k in ("x", "y") and w == INT_UNSET and isinstance(g, float):
+            # PX4 keeps a mission-frame x/y in a float: the file's "unset" must
+            # be held as NaN (2147483648.0 would drive the actuator to its maximum)
+            ok = math.isnan(g)
+        else:
+            ok = same_value(g, w) if isinstance(w, float) or isinstance(g, float) else g == w
         if not ok:
             out.append(f"{k}: vehicle {g!r}, file {w!r}")
     return out

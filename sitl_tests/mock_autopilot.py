@@ -24,6 +24,18 @@ PX4 (src/modules/mavlink/mavlink_mission.cpp):
   DO_SET_RELAY, DO_SPRAYER with UNSUPPORTED; a repeated last item after the
   final ack gets the ack again; a download request that is neither the
   expected nor the previous item aborts the download with MISSION_ACK ERROR.
+  PX4 keeps x/y of a MAV_FRAME_MISSION item (DO_SET_ACTUATOR's actuators 5
+  and 6) in a float: a MISSION_ITEM_INT's INT32_MAX is stored as 2.1e9, a
+  float MISSION_ITEM's NaN as NaN (it takes MISSION_ITEM in reply to its
+  MISSION_REQUEST_INT). Read back with MISSION_REQUEST_INT it returns what
+  format_mavlink_mission_item makes of the stored item: frames 0/3 as 5/6,
+  NAV_WAYPOINT param3 0 and param4 wrapped into [0, 360), NAV_LOITER_TIME
+  param2/param4 as 0/1, NAV_TAKEOFF params 1-3 0, NAV_LAND params 1 and 3 0,
+  mission-frame x/y rounded, NaN or out of range as INT32_MIN.
+ArduPilot after MISSION_CLEAR_ALL of the mission holds nothing, not even its
+home (a real Copter then returns count 0) until a mission comes again.
+MAV_CMD_REQUEST_MESSAGE for HOME_POSITION / GLOBAL_POSITION_INT is answered
+with the --home position (--no-home-position: HOME_POSITION is refused).
 
 Transports (127.0.0.1 only): --udp 127.0.0.1:PORT (answers the last sender),
 --tcp 127.0.0.1:PORT (one client at a time; a new one replaces the old),
@@ -136,12 +148,82 @@ def trunc_u(v: float, hi: int) -> float:
 
 def item_from_msg(msg) -> dict:
     """A stored item (MISSION_ITEM_INT layout) from MISSION_ITEM or MISSION_ITEM_INT."""
+    def whole(v):  # a C cast: NaN and what does not fit give 0 here
+        return int(round(v)) if math.isfinite(v) and abs(v) < 2 ** 31 else 0
     if msg.get_type() == "MISSION_ITEM_INT":
         x, y = int(msg.x), int(msg.y)
     elif msg.frame in GLOBAL_FRAMES:
-        x, y = int(round(msg.x * 1e7)), int(round(msg.y * 1e7))
+        x, y = whole(msg.x * 1e7), whole(msg.y * 1e7)
     else:
-        x, y = int(round(msg.x)), int(round(msg.y))
+        x, y = whole(msg.x), whole(msg.y)
+    return {
+        "seq": int(msg.seq), "frame": int(msg.frame), "command": int(msg.command),
+        "current": int(msg.current), "autocontinue": int(msg.autocontinue),
+        "param1": f32(msg.param1), "param2": f32(msg.param2),
+        "param3": f32(msg.param3), "param4": f32(msg.param4),
+        "x": x, "y": y, "z": f32(msg.z),
+    }
+
+
+INT32_MIN = -2 ** 31
+
+
+def px4_float_xy(v) -> float:
+    """What PX4 keeps of a mission-frame x/y: a float32 (NaN survives)."""
+    return f32(v)
+
+
+def px4_int_xy(v: float) -> int:
+    """PX4's read-back of a float x/y into MISSION_ITEM_INT: round(), and what
+    does not fit an int32 (NaN, 2147483648.0) as INT32_MIN (the C cast on x86)."""
+    if not math.isfinite(v):
+        return INT32_MIN
+    r = round(v)
+    return r if -2 ** 31 <= r < 2 ** 31 else INT32_MIN
+
+
+def wrap360(v: float) -> float:
+    if not math.isfinite(v):
+        return math.nan
+    w = f32(math.fmod(math.fmod(v, 360.0) + 360.0, 360.0))
+    return 0.0 if w >= 360.0 else w
+
+
+def px4_readback(item: dict) -> dict:
+    """What PX4 (format_mavlink_mission_item) returns for a stored item when
+    asked with MISSION_REQUEST_INT."""
+    out = dict(item)
+    out["current"] = 0
+    fr = item["frame"]
+    out["frame"] = {0: 5, 3: 6}.get(fr, fr)
+    p = [item["param1"], item["param2"], item["param3"], item["param4"]]
+    if fr == 2:
+        out["x"], out["y"] = px4_int_xy(item["x"]), px4_int_xy(item["y"])
+    elif out["frame"] in (5, 6):
+        cmd = item["command"]
+        flag = lambda v: 1.0 if v > 0 else 0.0  # noqa: E731 (NaN > 0 is False)
+        if cmd == CMD_NAV_WAYPOINT:
+            p = [p[0], p[1], 0.0, wrap360(p[3])]
+        elif cmd == CMD_NAV_LOITER_TIME:
+            p = [p[0], flag(p[1]), p[2], flag(p[3])]
+        elif cmd == CMD_NAV_TAKEOFF:
+            p = [0.0, 0.0, 0.0, wrap360(p[3])]
+        elif cmd == CMD_NAV_LAND:
+            p = [0.0, p[1], 0.0, wrap360(p[3])]
+    out["param1"], out["param2"], out["param3"], out["param4"] = (f32(v) for v in p)
+    return out
+
+
+def px4_item_from_msg(msg) -> dict:
+    """What PX4 stores of a received item: a mission-frame item's x/y as float32."""
+    if msg.frame != 2:
+        return item_from_msg(msg)
+    item = item_from_msg_xy(msg, 0, 0)
+    item["x"], item["y"] = px4_float_xy(float(msg.x)), px4_float_xy(float(msg.y))
+    return item
+
+
+def item_from_msg_xy(msg, x, y) -> dict:
     return {
         "seq": int(msg.seq), "frame": int(msg.frame), "command": int(msg.command),
         "current": int(msg.current), "autocontinue": int(msg.autocontinue),
@@ -431,6 +513,7 @@ class Vehicle:
         self.upload = None
         self.download = None
         self.px4_last_done = None  # (mtype, count, partner) of the last completed upload
+        self.ap_cleared = False  # ArduPilot: mission cleared, not even home held
         self.params = dict(args.param_table)
         self.start = None
         self.silent = False
@@ -469,10 +552,14 @@ class Vehicle:
         n = len(self.stores[mtype])
         if self.px4 or mtype != MT_MISSION:
             return n
-        return max(1, n)  # ArduPilot always holds its home
+        if n == 0 and self.ap_cleared:
+            return 0  # a real Copter after MISSION_CLEAR_ALL: nothing, not even home
+        return max(1, n)  # ArduPilot otherwise holds its home
 
     def readback_item(self, mtype, seq):
         items = self.stores[mtype]
+        if self.px4 and mtype == MT_MISSION:
+            return dict(px4_readback(items[seq]), seq=seq)
         if self.px4 or mtype != MT_MISSION:
             return dict(items[seq], seq=seq)
         if seq == 0:
@@ -640,7 +727,7 @@ class Vehicle:
         up.last_recv = now
         if msg.seq != up.seq:
             return  # PX4 ignores it; its timer asks again
-        item = item_from_msg(msg)
+        item = px4_item_from_msg(msg)
         if mtype == MT_MISSION and item["command"] in PX4_UNSUPPORTED:
             self.statustext(mavlink.MAV_SEVERITY_CRITICAL, "IGN MISSION_ITEM: Invalid item")
             self.upload = None
@@ -751,6 +838,12 @@ class Vehicle:
                 self.ack(partner, INVALID_SEQUENCE, mtype)
             return
         it = self.readback_item(mtype, msg.seq)
+        if self.px4 and not as_int and mtype == MT_MISSION:
+            # float mode: the stored float x/y as they are (NaN stays NaN)
+            raw = self.stores[mtype][msg.seq]
+            it = dict(it, frame=raw["frame"])
+            if raw["frame"] == 2:
+                it = dict(it, x=raw["x"], y=raw["y"])
         if as_int:
             out = mavlink.MAVLink_mission_item_int_message(
                 partner[0], partner[1], msg.seq, it["frame"], it["command"], it["current"],
@@ -791,6 +884,8 @@ class Vehicle:
             return
         for t in types:
             self.stores[t] = []
+        if not self.px4 and MT_MISSION in types:
+            self.ap_cleared = True
         self.mark(now, "clear " + ",".join(TYPE_NAMES[t] for t in types))
         self.flush_store()
         self.ack(partner, ACCEPTED, mtype)
@@ -833,11 +928,31 @@ class Vehicle:
             cap |= mavlink.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
         wants_version = msg.command == mavlink.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES or (
             msg.command == mavlink.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) == mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+        if msg.command == mavlink.MAV_CMD_REQUEST_MESSAGE and int(msg.param1) in (
+                mavlink.MAVLINK_MSG_ID_HOME_POSITION, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT):
+            self.send_position(int(msg.param1), partner)
+            return
         result = mavlink.MAV_RESULT_ACCEPTED if wants_version else mavlink.MAV_RESULT_UNSUPPORTED
         self.emit(mavlink.MAVLink_command_ack_message(msg.command, result, 0, 0, partner[0], partner[1]))
         if wants_version:
             self.emit(mavlink.MAVLink_autopilot_version_message(
                 cap, 0x04050000, 0, 0, 0, [0] * 8, [0] * 8, [0] * 8, 0, 0, 1, [0] * 18))
+
+    def send_position(self, msg_id, partner):
+        """HOME_POSITION or GLOBAL_POSITION_INT at --home, on the ground."""
+        lat, lon, alt = self.args.home
+        lat7, lon7, alt_mm = int(round(lat * 1e7)), int(round(lon * 1e7)), int(round(alt * 1000))
+        cmd = mavlink.MAV_CMD_REQUEST_MESSAGE
+        if msg_id == mavlink.MAVLINK_MSG_ID_HOME_POSITION:
+            if self.args.no_home_position:
+                self.emit(mavlink.MAVLink_command_ack_message(cmd, mavlink.MAV_RESULT_FAILED, 0, 0, *partner))
+                return
+            self.emit(mavlink.MAVLink_command_ack_message(cmd, mavlink.MAV_RESULT_ACCEPTED, 0, 0, *partner))
+            self.emit(mavlink.MAVLink_home_position_message(
+                lat7, lon7, alt_mm, 0.0, 0.0, 0.0, [1.0, 0.0, 0.0, 0.0], 0.0, 0.0, 0.0, 0))
+        else:
+            self.emit(mavlink.MAVLink_command_ack_message(cmd, mavlink.MAV_RESULT_ACCEPTED, 0, 0, *partner))
+            self.emit(mavlink.MAVLink_global_position_int_message(0, lat7, lon7, alt_mm, 0, 0, 0, 0, 0))
 
     # ---- timers
     def tick(self, now):
@@ -1123,6 +1238,8 @@ def build_parser():
     p.add_argument("--mavlink1", action="store_true", help="send MAVLink 1 packets")
     p.add_argument("--boot-s", type=float, default=0.0, help="seconds in MAV_STATE_BOOT after start")
     p.add_argument("--home", type=float, nargs=3, default=DEFAULT_HOME, metavar=("LAT", "LON", "ALT"))
+    p.add_argument("--no-home-position", action="store_true",
+                   help="refuse MAV_CMD_REQUEST_MESSAGE for HOME_POSITION (no home set yet)")
     p.add_argument("--capacity", type=int, default=None, help="mission items (ArduPilot 700, PX4 500)")
     p.add_argument("--fence-capacity", type=int, default=None)
     p.add_argument("--rally-capacity", type=int, default=None)

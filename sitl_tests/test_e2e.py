@@ -19,7 +19,7 @@ import pytest
 
 from missionlib import (assert_same_items, fence_rows, plan_fence_and_rally, rally_rows, read_waypoints,
                         spray_mission, waypoint_mission, write_plan, write_waypoints)
-from mock_autopilot import ardupilot_readback
+from mock_autopilot import ardupilot_readback, px4_readback
 
 ROOT = Path(__file__).resolve().parent.parent
 SCENARIOS = sorted(p for p in (ROOT / "missions").glob("*")
@@ -173,8 +173,14 @@ def test_download_gives_back_what_the_vehicle_holds(sprayplan_bin, mock, tmp_pat
     readback = m.store()["readback"]["mission"]
     if personality == "px4":
         assert len(got) == len(rows)  # home put back at row 0
-        assert_same_items(got[1:], readback, "download")
-        assert_same_items(got[1:], rows[1:], "download")
+        # PX4's INT32_MIN for an unset actuator comes back as NaN (unset) in the file
+        unset = [dict(r, x=INT_UNSET if r["frame"] == 2 and r["x"] == -2 ** 31 else r["x"],
+                      y=INT_UNSET if r["frame"] == 2 and r["y"] == -2 ** 31 else r["y"]) for r in readback]
+        assert_same_items(got[1:], unset, "download")
+        # the file modulo what a real PX4 keeps
+        want = [dict(px4_readback(r), x=r["x"], y=r["y"]) if r["frame"] == 2
+                else px4_readback(r) for r in rows[1:]]
+        assert_same_items(got[1:], want, "download")
     else:
         assert_same_items(got, readback, "download")
         # the file modulo what a real ArduPilot Copter keeps

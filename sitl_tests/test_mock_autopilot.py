@@ -17,6 +17,8 @@ import pytest
 
 os.environ.setdefault("MAVLINK20", "1")
 from pymavlink import mavutil  # noqa: E402
+import math  # noqa: E402
+
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 
 from mavproxy_like_upload import UploadError  # noqa: E402
@@ -126,7 +128,7 @@ def test_ardupilot_stores_what_came_and_reads_back_normalised_with_its_own_home(
     assert store["readback"]["mission"][2]["param1"] == 2.0
 
 
-def test_px4_keeps_no_home_and_reads_back_what_it_stored(mock, gcs):
+def test_px4_keeps_no_home_and_reads_back_what_it_stored_as_px4_formats_it(mock, gcs):
     m = mock("--personality", "px4")
     g = gcs(m.url)
     g.wait_vehicle()
@@ -135,8 +137,9 @@ def test_px4_keeps_no_home_and_reads_back_what_it_stored(mock, gcs):
     g.upload(rows)
     back = g.download()
     assert len(back) == 4
+    assert [b["frame"] for b in back] == [6, 6, 6, 6]  # frame 3 comes back as its _INT twin
     for b, row in zip(back, rows):
-        same_item(b, row)
+        same_item(b, dict(row, frame=6))
 
 
 @pytest.mark.parametrize("personality,period", [("ardupilot", 1.0), ("px4", 0.25)])
@@ -370,8 +373,7 @@ def test_clear_all_and_count_zero_empty_the_store(mock, gcs, personality):
     g.send(mavlink.MAVLink_mission_clear_all_message(VEHICLE, 1, 0))
     assert ack_of(g).type == mavlink.MAV_MISSION_ACCEPTED
     assert m.store()["mission"] == []
-    home_rows = 1 if personality == "ardupilot" else 0
-    assert len(g.download()) == home_rows
+    assert len(g.download()) == 0  # a real Copter holds not even its home after a clear
     g.upload(mission(3))
     count(g, 0)
     assert ack_of(g).type == mavlink.MAV_MISSION_ACCEPTED
@@ -723,3 +725,85 @@ def test_tlog_timestamps_are_big_endian_microseconds(mock, gcs):
     data = m.tlog_path.read_bytes()
     (ts,) = struct.unpack(">Q", data[:8])
     assert abs(ts / 1e6 - time.time()) < 120
+
+
+# ------------------------------------------------------------ PX4's float x/y and read-back
+
+INT32_MAX, INT32_MIN = 2 ** 31 - 1, -2 ** 31
+NAN = float("nan")
+
+
+def actuator_row(seq, value):
+    return {"seq": seq, "current": 0, "frame": 2, "command": 187, "param1": value, "param2": NAN,
+            "param3": NAN, "param4": NAN, "x": INT32_MAX, "y": INT32_MAX, "z": 0.0, "autocontinue": 1}
+
+
+def float_items_for_frame_2(g):
+    """Make the GCS send MAV_FRAME_MISSION items as float MISSION_ITEM with NaN x/y."""
+    as_int = g.item_msg
+
+    def item_msg(seq, row, mission_type):
+        if row["frame"] != 2:
+            return as_int(seq, row, mission_type)
+        return mavlink.MAVLink_mission_item_message(
+            g.target[0], g.target[1], seq, 2, row["command"], row["current"], row["autocontinue"],
+            row["param1"], row["param2"], row["param3"], row["param4"],
+            NAN if row["x"] == INT32_MAX else float(row["x"]),
+            NAN if row["y"] == INT32_MAX else float(row["y"]), row["z"], mission_type)
+    g.item_msg = item_msg
+
+
+@pytest.mark.parametrize("as_float", [False, True])
+def test_px4_keeps_actuator_x_y_in_a_float_and_reads_them_back_as_int32_min(mock, gcs, as_float):
+    """PX4 (main, 2026-03): an INT32_MAX in a MISSION_ITEM_INT is stored as
+    2.1e9 (actuators 5/6 to their maximum); only a float MISSION_ITEM keeps
+    NaN. Either way MISSION_REQUEST_INT reads it back as INT32_MIN."""
+    m = mock("--personality", "px4")
+    g = gcs(m.url)
+    g.wait_vehicle()
+    if as_float:
+        float_items_for_frame_2(g)
+    rows = [mission(1)[1], actuator_row(1, 1.0), actuator_row(2, -1.0)]
+    g.upload(rows)
+    stored = m.store()["mission"]
+    for s in stored[1:]:
+        if as_float:
+            assert math.isnan(s["x"]) and math.isnan(s["y"]), s
+        else:
+            assert s["x"] == s["y"] == 2147483648.0, s
+    back = g.download()
+    assert [(b["x"], b["y"]) for b in back[1:]] == [(INT32_MIN, INT32_MIN)] * 2
+    assert [b["param1"] for b in back[1:]] == [1.0, -1.0]
+
+
+def test_px4_reads_back_its_normalisations(mock, gcs):
+    m = mock("--personality", "px4")
+    g = gcs(m.url)
+    g.wait_vehicle()
+    lat, lon = 519873000, 56637000
+    rows = [
+        wp(0, lat, lon, frame=3, command=22, p=(1.0, 2.0, 3.0, -90.0)),         # takeoff
+        wp(1, lat + 40, lon, frame=3, command=16, p=(1.5, 0.3, 4.0, -45.0)),    # waypoint
+        wp(2, lat + 40, lon, frame=3, command=19, p=(2.0, 5.0, 0.0, NAN)),      # loiter time
+        wp(3, lat, lon, frame=0, command=21, p=(7.0, 1.0, 9.0, 370.0)),         # land, AMSL
+    ]
+    g.upload(rows)
+    back = g.download()
+    assert [b["frame"] for b in back] == [6, 6, 6, 5]
+    params = [tuple(round(b[k], 4) for k in ("param1", "param2", "param3", "param4")) for b in back]
+    assert params == [(0.0, 0.0, 0.0, 270.0), (1.5, 0.3, 0.0, 315.0), (2.0, 1.0, 0.0, 0.0),
+                      (0.0, 1.0, 0.0, 10.0)]
+
+
+def test_vehicle_home_and_position_are_answered_on_request(mock, gcs):
+    m = mock("--personality", "ardupilot", "--home", "47.5", "8.5", "400")
+    g = gcs(m.url)
+    g.wait_vehicle()
+    for msg_id, kind in ((242, "HOME_POSITION"), (33, "GLOBAL_POSITION_INT")):
+        g.send(mavlink.MAVLink_command_long_message(VEHICLE, 1, mavlink.MAV_CMD_REQUEST_MESSAGE, 0,
+                                                    msg_id, 0, 0, 0, 0, 0, 0))
+        got = g.recv({kind}, 2.0)
+        assert got is not None, kind
+        lat = got.latitude if kind == "HOME_POSITION" else got.lat
+        assert lat == 475000000
+
