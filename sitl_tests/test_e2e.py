@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import json
 import re
+from math import isnan
 import subprocess
 import sys
 import time
@@ -17,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from missionlib import (assert_same_items, fence_rows, plan_fence_and_rally, rally_rows, read_waypoints,
+from missionlib import (INT_UNSET, assert_same_items, fence_rows, plan_fence_and_rally, rally_rows, read_waypoints,
                         spray_mission, waypoint_mission, write_plan, write_waypoints)
 from mock_autopilot import ardupilot_readback, px4_readback
 
@@ -362,17 +363,16 @@ def test_wrong_param_is_refused_before_any_item_is_sent(sprayplan_bin, mock, tmp
     assert m.store()["mission"] == []
 
 
-def test_an_output_on_an_unset_px4_actuator_is_refused(sprayplan_bin, mock, tmp_path):
-    """PX4 reads a mission DO_SET_ACTUATOR's x/y (actuators 5, 6) as numbers:
-    the "unset" INT32_MAX would drive an output on Actuator Set 6 to its maximum."""
+def test_an_output_on_actuator_set_6_is_no_longer_refused_and_stays_untouched(sprayplan_bin, mock, tmp_path):
+    """PX4 keeps a mission DO_SET_ACTUATOR's x/y (actuators 5, 6) in a float:
+    sprayplan sends those items as float MISSION_ITEM with NaN there, so an
+    output on Actuator Set 6 is left alone and --check-params has no reason to
+    refuse it (it used to: INT32_MAX would have driven it to its maximum)."""
     rows = spray_mission("actuator", 1)
     m = mock("--personality", "px4", *PARAMS_OK["actuator"], "--param", "PWM_AUX_FUNC2=306")
-    p = upload(sprayplan_bin, mission_file(tmp_path, rows), m, "--check-params", timeout=120)
-    assert p.returncode == 1, p.stderr
-    err = one_line_error(p)
-    assert "PWM_AUX_FUNC2 = 306" in err and "no PWM_MAIN_FUNCn or PWM_AUX_FUNCn = 306" in err, err
-    m.stop()
-    assert not {"MISSION_COUNT", "MISSION_ITEM_INT"} & set(sent_by_gcs(m))
+    ok(upload(sprayplan_bin, mission_file(tmp_path, rows), m, "--check-params", timeout=120))
+    stored = [r for r in m.store()["mission"] if r["command"] == 187]
+    assert len(stored) == 2 and all(isnan(r["x"]) and isnan(r["y"]) for r in stored), stored
 
 
 # ------------------------------------------------------------ vehicle identity
@@ -465,3 +465,83 @@ def test_benchmark_tool_prints_the_side_by_side_table(sprayplan_bin):
     assert p.returncode == 0, p.stderr
     table = [ln for ln in p.stdout.splitlines() if ln.startswith("| lossless | px4 | 20 |")]
     assert len(table) == 1 and table[0].count("| yes |") == 2, p.stdout
+
+
+# ------------------------------------------------------------ real PX4 and ArduPilot habits (issue 11)
+
+def gcs_items(mock):
+    """(type, command, x) of every mission item the ground station sent."""
+    return [(msg.get_type(), msg.command, msg.x) for _, msg in mock.tlog_messages()
+            if msg.get_srcSystem() != mock.ready["sysid"] and msg.get_type() in ("MISSION_ITEM", "MISSION_ITEM_INT")]
+
+
+def test_px4_actuator_mission_goes_as_float_items_and_verifies(sprayplan_bin, mock, tmp_path):
+    """The bundled PX4 scenario against a mock that keeps x/y as PX4 does and
+    reads back INT32_MIN there: before, this panicked in verify (exit 101)."""
+    scenario = ROOT / "missions" / "px4-field.toml"
+    wps = tmp_path / "px4.waypoints"
+    ok(sp(sprayplan_bin, "plan", scenario, "-o", wps, "--quiet"))
+    rows = read_waypoints(str(wps))
+    m = mock("--personality", "px4")
+    p = ok(upload(sprayplan_bin, wps, m, "--json"))
+    assert json.loads(p.stdout)["transfers"][0]["verified"] is True
+    stored_matches_file(m, rows, "px4")  # NaN held for every unset actuator, nothing at 2.1e9
+    sent = gcs_items(m)
+    assert {t for t, c, _ in sent if c == 187} == {"MISSION_ITEM"}, sent
+    assert all(isnan(x) for t, c, x in sent if c == 187)
+    assert {t for t, c, _ in sent if c != 187} == {"MISSION_ITEM_INT"}, sent
+    back = m.store()["readback"]["mission"]
+    assert all(b["x"] == -2 ** 31 for b in back if b["command"] == 187)
+    # spray waypoints carry the 0.3 m acceptance radius (param2)
+    spray_wps = [r for k, r in enumerate(rows[:-1]) if r["command"] == 16 and rows[k + 1]["command"] == 187]
+    assert spray_wps and all(abs(r["param2"] - 0.3) < 1e-6 for r in spray_wps)
+
+
+def test_px4_download_gives_unset_actuators_back_as_nan(sprayplan_bin, mock, tmp_path):
+    rows = spray_mission("actuator", 2)
+    m = mock("--personality", "px4")
+    ok(upload(sprayplan_bin, mission_file(tmp_path, rows), m))
+    back = tmp_path / "onboard.waypoints"
+    ok(sp(sprayplan_bin, "download", "--connect", m.url, "-o", back, "--quiet", *FAST_LINK))
+    text = back.read_text()
+    assert "-2147483648" not in text
+    act = [ln.split("\t") for ln in text.splitlines()[1:] if ln.split("\t")[3] == "187"]
+    assert len(act) == 4 and all(a[8] == "NaN" and a[9] == "NaN" for a in act), act
+
+
+@pytest.mark.parametrize("home_position", [True, False])
+def test_ardupilot_download_after_clear_all_writes_valid_empty_files(sprayplan_bin, mock, tmp_path, home_position):
+    """A real Copter returns no items at all after `clear --type all`: the
+    .plan has no items and its planned home from HOME_POSITION (or, without
+    one, GLOBAL_POSITION_INT); the .waypoints holds that home row; exit 0."""
+    extra = [] if home_position else ["--no-home-position"]
+    m = mock("--personality", "ardupilot", "--home", "47.3977420", "8.5455940", "488.5", *extra)
+    ok(upload(sprayplan_bin, mission_file(tmp_path, spray_mission("servo", 1)), m))
+    ok(sp(sprayplan_bin, "clear", "--connect", m.url, "--type", "all", "--quiet", *FAST_LINK))
+    plan = tmp_path / "onboard.plan"
+    p = ok(sp(sprayplan_bin, "download", "--connect", m.url, "-o", plan, *FAST_LINK))
+    source = "HOME_POSITION" if home_position else "GLOBAL_POSITION_INT"
+    assert source in p.stderr, p.stderr
+    doc = json.loads(plan.read_text())
+    assert doc["mission"]["items"] == []
+    assert doc["mission"]["plannedHomePosition"] == pytest.approx([47.397742, 8.545594, 488.5])
+    assert doc["geoFence"]["polygons"] == [] and doc["rallyPoints"]["points"] == []
+    wps = tmp_path / "onboard.waypoints"
+    ok(sp(sprayplan_bin, "download", "--connect", m.url, "-o", wps, "--quiet", *FAST_LINK))
+    got = read_waypoints(str(wps))
+    assert len(got) == 1 and (got[0]["x"], got[0]["y"], got[0]["frame"]) == (473977420, 85455940, 0)
+    assert got[0]["z"] == pytest.approx(488.5)
+    # the empty .plan reads back (show exits 0)
+    assert sp(sprayplan_bin, "show", plan).returncode == 0
+
+
+def test_no_heartbeat_says_another_program_may_hold_the_link(sprayplan_bin, mock, tmp_path):
+    m = mock("--personality", "px4")
+    m.stop()
+    p = sp(sprayplan_bin, "download", "--connect", m.url, "-o", tmp_path / "x.plan", "--heartbeat-timeout", "1",
+           timeout=30)
+    assert p.returncode == 1
+    line = one_line_error(p)
+    assert "another program" in line and "PX4 answers only the first ground station" in line, line
+    assert not (tmp_path / "x.plan").exists()
+
