@@ -12,9 +12,8 @@ use crate::scenario::model::Autopilot;
 use std::fmt::Write as _;
 
 fn row(out: &mut String, it: &MissionItem, note: &str) {
-    let name =
-        command_name(it.command).map_or_else(|| format!("CMD_{}", it.command), str::to_string);
-    let frame = frame_name(it.frame).map_or_else(|| format!("FRAME_{}", it.frame), str::to_string);
+    let name = command_name(it.command).unwrap_or_else(|| format!("CMD_{}", it.command));
+    let frame = frame_name(it.frame).unwrap_or_else(|| format!("FRAME_{}", it.frame));
     let _ = writeln!(
         out,
         "{:>4}  {:<34} {:<20} {:>8} {:>8} {:>8} {:>8} {:>13} {:>13} {:>8}  {}",
