@@ -31,13 +31,26 @@ fn format_of(path: &Path) -> Result<MissionFormat, Failure> {
     })
 }
 
-/// Reads a mission file in any supported format; errors name the file.
+/// Prints what a reader or writer of `path` had to assume, one line each on stderr.
+fn print_notes(path: &Path, notes: &[String]) {
+    for n in notes {
+        eprintln!("note: {}: {n}", path.display());
+    }
+}
+
+/// Reads a mission file in any supported format; errors name the file, and
+/// what the reader assumed (e.g. a renumbered seq column) is said on stderr.
 pub fn read_mission_file(path: &Path) -> Result<MissionSet, Failure> {
     let format = format_of(path)?;
     let text = read_text(path).map_err(bad_input)?;
-    formats::read_mission(&text, format).map_err(|e| bad_input(anyhow!("{}: {e}", path.display())))
+    let (set, notes) = formats::read_mission_noted(&text, format)
+        .map_err(|e| bad_input(anyhow!("{}: {e}", path.display())))?;
+    print_notes(path, &notes);
+    Ok(set)
 }
 
+/// A viewer: the table, the vehicle parameters and every check's findings;
+/// exit 0 whenever the file could be read.
 pub fn show(args: ShowArgs) -> CliResult {
     let set = read_mission_file(&args.file)?;
     say!("{}", formats::mission_table(&set).trim_end());
@@ -48,19 +61,26 @@ pub fn show(args: ShowArgs) -> CliResult {
             say!("  {}", p.text);
         }
     }
-    mission::check(&set, None)
-        .map_err(|e| failure(anyhow!("{}: check failed: {e}", args.file.display())))?;
-    say!(
-        "checks: pump off on every move, one dwell per spray point, positions inside the fence: ok"
-    );
+    let findings = mission::file_findings(&set);
+    if findings.is_empty() {
+        say!(
+            "checks: pump off on every move, one dwell per spray point, positions inside the fence: ok"
+        );
+    } else {
+        say!("checks: {} finding(s):", findings.len());
+        for f in &findings {
+            say!("  {f}");
+        }
+    }
     Ok(())
 }
 
 pub fn convert(args: ConvertArgs) -> CliResult {
     let set = read_mission_file(&args.input)?;
     let format = format_of(&args.output)?;
-    let text = formats::write_mission(&set, format)
+    let (text, notes) = formats::write_mission_noted(&set, format)
         .map_err(|e| bad_input(anyhow!("{}: {e}", args.output.display())))?;
     write_atomic(&args.output, text.as_bytes()).map_err(failure)?;
+    print_notes(&args.output, &notes);
     Ok(())
 }

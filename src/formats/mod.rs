@@ -1,6 +1,7 @@
 //! Mission file formats: text in, text out (pure: no I/O, never prints).
 //!
-//! - [`waypoints`]: QGC WPL 110 `.waypoints` (mission items only).
+//! - [`waypoints`]: QGC WPL 110 `.waypoints` (the mission; or a fence alone,
+//!   as MAVProxy saves one).
 //! - [`qgc_plan`]: QGroundControl `.plan` JSON (mission, geofence, rally points).
 //! - [`svg`]: the route map and the convergence chart (pictures, not read back).
 //! - [`geojson`]: an RFC 7946 FeatureCollection of the field, obstacles,
@@ -12,6 +13,9 @@
 //! Writing a [`MissionSet`] and reading it back gives the same items (for
 //! `.plan`: with row 0 rebuilt from `plannedHomePosition`, `current` set on
 //! row 0 only, and fence polygons before circles, as QGroundControl keeps them).
+//! A `.waypoints` file holding only fence rows becomes a `.plan` with that
+//! geofence, no mission items and the first fence vertex as planned home,
+//! and that `.plan` becomes the same fence rows again.
 
 pub mod geojson;
 pub mod num;
@@ -99,10 +103,20 @@ impl MissionFormat {
 
 /// Reads a mission file.
 pub fn read_mission(text: &str, format: MissionFormat) -> Result<MissionSet, FormatError> {
+    read_mission_noted(text, format).map(|(set, _)| set)
+}
+
+/// Reads a mission file, with notes on what the reader had to assume (one
+/// line each, for the user: e.g. a renumbered seq column). The formats never
+/// print; the caller shows the notes.
+pub fn read_mission_noted(
+    text: &str,
+    format: MissionFormat,
+) -> Result<(MissionSet, Vec<String>), FormatError> {
     match format {
-        MissionFormat::Waypoints => waypoints::read(text),
-        MissionFormat::Plan => qgc_plan::read(text),
-        MissionFormat::GeoJson => geojson::read(text),
+        MissionFormat::Waypoints => waypoints::read_noted(text),
+        MissionFormat::Plan => qgc_plan::read(text).map(|s| (s, Vec::new())),
+        MissionFormat::GeoJson => geojson::read(text).map(|s| (s, Vec::new())),
     }
 }
 
@@ -111,9 +125,18 @@ pub fn read_mission(text: &str, format: MissionFormat) -> Result<MissionSet, For
 /// `DO_CHANGE_SPEED`; GeoJSON cannot be written without the problem and plan
 /// (use [`write_geojson`]).
 pub fn write_mission(set: &MissionSet, format: MissionFormat) -> Result<String, FormatError> {
+    write_mission_noted(set, format).map(|(text, _)| text)
+}
+
+/// [`write_mission`], with notes on what the file could not hold as it was
+/// or had to assume (e.g. a fence file's planned home), one line each.
+pub fn write_mission_noted(
+    set: &MissionSet,
+    format: MissionFormat,
+) -> Result<(String, Vec<String>), FormatError> {
     match format {
-        MissionFormat::Waypoints => Ok(waypoints::write(set)),
-        MissionFormat::Plan => qgc_plan::write(set),
+        MissionFormat::Waypoints => Ok(waypoints::write_noted(set)),
+        MissionFormat::Plan => qgc_plan::write_noted(set),
         MissionFormat::GeoJson => Err(FormatError::Unsupported(
             "geojson is written from a plan (`sprayplan plan --geojson`), not from a mission file"
                 .to_string(),

@@ -8,13 +8,18 @@
 //!   `command`, `doJumpId` (= seq), `frame`, `params` (7: p1-p4, lat, lon,
 //!   alt; NaN as `null`), and for NAV items with a position `Altitude`,
 //!   `AltitudeMode` (1 relative, 2 AMSL) and `AMSLAltAboveTerrain` `null`.
-//! - `geoFence` (version 2): `polygons` `[{inclusion, polygon: [[lat, lon]...], version 1}]`
-//!   and `circles` `[{circle: {center: [lat, lon], radius}, inclusion, version 1}]`.
+//! - `geoFence` (version 2): `polygons` `[{inclusion, polygon: [[lat, lon]...], version 1}]`,
+//!   `circles` `[{circle: {center: [lat, lon], radius}, inclusion, version 1}]`
+//!   and, when the fence has one, `breachReturn` `[lat, lon, alt]` (the
+//!   `FENCE_RETURN_POINT` item).
+//! - A fence file (fence items, no mission: a `.waypoints` of fence rows) has
+//!   no home: its planned home is the first fence vertex, said in a note.
 //! - `rallyPoints` (version 2): `points` `[[lat, lon, alt]]` (altitude relative to home).
 //!
 //! Keys are written sorted (as QGroundControl writes them), indented by 4.
 
-use super::num::{param_to_xy, xy_to_param};
+use super::num::{param_to_xy, xy_text, xy_to_param};
+use super::waypoints::FENCE_RETURN_POINT;
 use super::FormatError;
 use crate::mission::build::BuiltMission;
 use crate::mission::check::is_nav;
@@ -121,7 +126,53 @@ fn fence_json(fence: &[MissionItem]) -> Value {
             _ => i += 1,
         }
     }
-    json!({"circles": circles, "polygons": polygons, "version": 2})
+    let mut g = json!({"circles": circles, "polygons": polygons, "version": 2});
+    if let Some(r) = fence.iter().find(|it| it.command == FENCE_RETURN_POINT) {
+        g["breachReturn"] = json!([deg(r.x), deg(r.y), num32(r.z)]);
+    }
+    g
+}
+
+/// Where a fence item goes in a `.plan`: polygons, circles, the return point.
+fn fence_rank(command: u16) -> Option<u8> {
+    match command {
+        cmd::NAV_FENCE_POLYGON_VERTEX_INCLUSION | cmd::NAV_FENCE_POLYGON_VERTEX_EXCLUSION => {
+            Some(0)
+        }
+        cmd::NAV_FENCE_CIRCLE_INCLUSION | cmd::NAV_FENCE_CIRCLE_EXCLUSION => Some(1),
+        FENCE_RETURN_POINT => Some(2),
+        _ => None,
+    }
+}
+
+/// What a `.plan` geofence cannot keep of `fence` as it is: items it has no
+/// place for, a second return point, an order other than its own.
+fn fence_notes(fence: &[MissionItem]) -> Vec<String> {
+    let mut notes = Vec::new();
+    for it in fence.iter().filter(|it| fence_rank(it.command).is_none()) {
+        notes.push(format!(
+            "fence item {} (command {}) is left out: a .plan geofence holds polygons, circles and one return point",
+            it.seq, it.command
+        ));
+    }
+    let returns: Vec<&MissionItem> = fence
+        .iter()
+        .filter(|it| it.command == FENCE_RETURN_POINT)
+        .collect();
+    if let [_, second, ..] = returns.as_slice() {
+        notes.push(format!(
+            "fence item {} is a second return point and is left out: a .plan holds one",
+            second.seq
+        ));
+    }
+    let ranks: Vec<u8> = fence.iter().filter_map(|it| fence_rank(it.command)).collect();
+    if ranks.windows(2).any(|w| w[0] > w[1]) {
+        notes.push(
+            "fence items reordered: a .plan keeps polygons, then circles, then the return point"
+                .to_string(),
+        );
+    }
+    notes
 }
 
 fn firmware(a: Option<Autopilot>) -> u64 {
@@ -209,9 +260,38 @@ fn mission_speed(set: &MissionSet) -> Option<f64> {
 
 /// A `.plan` from a mission set alone (see the module docs).
 pub fn write(set: &MissionSet) -> Result<String, FormatError> {
+    write_noted(set).map(|(text, _)| text)
+}
+
+/// [`write`], with notes: for a fence file (a fence and no mission, as a
+/// `.waypoints` of fence rows reads) the planned home it takes, the first
+/// fence vertex at altitude 0; and what the geofence could not keep.
+pub fn write_noted(set: &MissionSet) -> Result<(String, Vec<String>), FormatError> {
     check_writable(set)?;
     let speed = mission_speed(set).unwrap_or(DEFAULT_SPEED);
-    render(set, speed, speed)
+    let mut notes = fence_notes(&set.fence);
+    let text = match (set.mission.is_empty(), set.fence.first()) {
+        (true, Some(first)) => {
+            let home = MissionItem {
+                current: 1,
+                x: first.x,
+                y: first.y,
+                ..MissionItem::new(frame::GLOBAL, cmd::NAV_WAYPOINT)
+            };
+            notes.push(format!(
+                "no home row (a fence file): planned home is the first fence vertex ({}, {}) at altitude 0",
+                xy_text(frame::GLOBAL, first.x),
+                xy_text(frame::GLOBAL, first.y)
+            ));
+            let with_home = MissionSet {
+                mission: vec![home],
+                ..set.clone()
+            };
+            render(&with_home, speed, speed)?
+        }
+        _ => render(set, speed, speed)?,
+    };
+    Ok((text, notes))
 }
 
 /// The full `.plan` for `sprayplan plan --plan`: mission, fence and rally of
@@ -478,6 +558,7 @@ pub fn read(text: &str) -> Result<MissionSet, FormatError> {
                 }
             }
         }
+        let breach = g.opt("breachReturn");
         if let Some(circles) = g.opt("circles") {
             for cc in circles.array()? {
                 let inclusion = cc.key("inclusion")?.boolean()?;
@@ -492,6 +573,12 @@ pub fn read(text: &str) -> Result<MissionSet, FormatError> {
                 };
                 fence.push(geo_item(&center, command, frame::GLOBAL, &ll, radius, 0.0)?);
             }
+        }
+        if let Some(rc) = breach {
+            let ll = latlon(&rc, 3)?;
+            let z = ll.get(2).copied().unwrap_or(0.0);
+            let z = if z.is_nan() { 0.0 } else { z as f32 };
+            fence.push(geo_item(&rc, FENCE_RETURN_POINT, frame::GLOBAL, &ll, 0.0, z)?);
         }
     }
     let mut rally = Vec::new();

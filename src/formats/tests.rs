@@ -32,6 +32,18 @@ fn keys(items: &[MissionItem]) -> Vec<Key> {
     items.iter().map(key).collect()
 }
 
+/// Fence items as MAVProxy saves them: current 0, autocontinue 0.
+fn mavproxy_rows(fence: &[MissionItem]) -> Vec<MissionItem> {
+    fence
+        .iter()
+        .map(|it| MissionItem {
+            current: 0,
+            autocontinue: 0,
+            ..*it
+        })
+        .collect()
+}
+
 fn home(x: i32, y: i32, z: f32) -> MissionItem {
     MissionItem {
         current: 1,
@@ -460,7 +472,13 @@ proptest! {
     fn waypoints_write_then_read_gives_the_same_items(set in set_any()) {
         let text = write_mission(&set, MissionFormat::Waypoints).map_err(|e| TestCaseError::fail(e.to_string()))?;
         let back = read_mission(&text, MissionFormat::Waypoints).map_err(|e| TestCaseError::fail(e.to_string()))?;
-        prop_assert_eq!(keys(&back.mission), keys(&set.mission));
+        if waypoints::is_fence_file(&set) {
+            // no mission beyond home: the file holds the fence rows, as MAVProxy saves them
+            prop_assert!(back.mission.is_empty());
+            prop_assert_eq!(keys(&back.fence), keys(&mavproxy_rows(&set.fence)));
+        } else {
+            prop_assert_eq!(keys(&back.mission), keys(&set.mission));
+        }
     }
 
     #[test]

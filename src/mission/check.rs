@@ -15,9 +15,14 @@
 //!   that stays where the vehicle is), lasting at least its `hover_s`, and
 //!   the pump is never on anywhere else.
 //!
-//! [`check_file`] runs the same walk on a mission file alone (`show`): the
-//! pump's on/off values are inferred ([`PumpModel::infer`]) and positions are
+//! [`check_file`] runs the same walk on a mission file alone: the pump's
+//! on/off values are inferred ([`PumpModel::infer`]) and positions are
 //! checked against the file's fence when it has one.
+//!
+//! Every check reports what it finds to a [`Findings`]: a strict one (the
+//! checks that guard writing sprayplan's own files) turns the first finding
+//! into an error; a collecting one (`show`, a viewer: [`file_findings`])
+//! records every finding and the walk goes on. One walk serves both.
 
 use super::build::BuiltMission;
 use super::error::MissionError;
@@ -35,6 +40,72 @@ fn fail(seq: usize, reason: impl Into<String>) -> MissionError {
     MissionError::Check {
         seq,
         reason: reason.into(),
+    }
+}
+
+/// One thing a check found wrong, at item `seq`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Finding {
+    pub seq: usize,
+    pub reason: String,
+}
+
+impl std::fmt::Display for Finding {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "item {}: {}", self.seq, self.reason)
+    }
+}
+
+/// Where the checks report what they find: strict (the first finding is an
+/// error, the check stops) or collecting (every finding is kept and the
+/// check goes on).
+#[derive(Debug, Default)]
+pub struct Findings {
+    collect: bool,
+    found: Vec<Finding>,
+}
+
+impl Findings {
+    /// The first finding is the check's error.
+    pub fn strict() -> Findings {
+        Findings::default()
+    }
+
+    /// Every finding is kept; the check goes on after each.
+    pub fn collecting() -> Findings {
+        Findings {
+            collect: true,
+            found: Vec::new(),
+        }
+    }
+
+    /// Reports a finding at item `seq`: `Err` when strict, kept otherwise.
+    pub fn report(&mut self, seq: usize, reason: impl Into<String>) -> Result<(), MissionError> {
+        if self.collect {
+            self.found.push(Finding {
+                seq,
+                reason: reason.into(),
+            });
+            Ok(())
+        } else {
+            Err(fail(seq, reason))
+        }
+    }
+
+    /// Ends a collecting run: its findings, and the error that stopped it
+    /// (a check that cannot go on, e.g. no home row) as the last finding.
+    pub fn finish(mut self, outcome: Result<(), MissionError>) -> Vec<Finding> {
+        if let Err(e) = outcome {
+            let f = match e {
+                MissionError::Check { seq, reason } => Finding { seq, reason },
+                other => Finding {
+                    seq: 0,
+                    reason: other.to_string(),
+                },
+            };
+            self.found.push(f);
+        }
+        self.found
     }
 }
 
@@ -81,16 +152,30 @@ fn close(a: Pt, b: Pt) -> bool {
 
 /// Walks `items` (row 0 = home at `home`), with `pos_of(seq)` giving each
 /// item's position (`None`: no position: stays where it is, except RTL,
-/// which goes home).
+/// which goes home). Strict: the first finding is the error.
 pub fn walk(
     items: &[MissionItem],
     pos: &[Option<Pt>],
     home: Pt,
     pump: &PumpModel,
 ) -> Result<Walk, MissionError> {
+    walk_with(items, pos, home, pump, &mut Findings::strict())
+}
+
+/// [`walk`], reporting to `findings`. A pump that stays on over several
+/// moves is reported once, at the first move.
+pub fn walk_with(
+    items: &[MissionItem],
+    pos: &[Option<Pt>],
+    home: Pt,
+    pump: &PumpModel,
+    findings: &mut Findings,
+) -> Result<Walk, MissionError> {
     let mut out = Walk::default();
     let mut here = home;
     let mut on = false;
+    // this pump-on interval already has its "flies with the pump on" finding
+    let mut told = false;
     let mut path: Vec<Pt> = vec![home];
     let mut path_start = 0usize;
     out.positions.push((0, home));
@@ -99,14 +184,17 @@ pub fn walk(
         if !is_nav(it.command) {
             match pump.effect(it) {
                 PumpEffect::None => {}
-                PumpEffect::On => on = true,
-                PumpEffect::Off => on = false,
-                PumpEffect::Unknown => {
-                    return Err(fail(
-                        seq,
-                        "pump command sets a value that is neither the pump's on nor its off value",
-                    ))
+                PumpEffect::On => {
+                    if !on {
+                        told = false;
+                    }
+                    on = true;
                 }
+                PumpEffect::Off => on = false,
+                PumpEffect::Unknown => findings.report(
+                    seq,
+                    "pump command sets a value that is neither the pump's on nor its off value",
+                )?,
             }
             continue;
         }
@@ -123,14 +211,15 @@ pub fn walk(
             cmd::NAV_TAKEOFF | cmd::NAV_LAND | cmd::NAV_RETURN_TO_LAUNCH
         );
         let moves = !close(here, target);
-        if on && (moves || vertical) {
-            return Err(fail(
+        if on && (moves || vertical) && !told {
+            told = true;
+            findings.report(
                 seq,
                 format!(
                     "the pump is on while the vehicle flies (command {})",
                     it.command
                 ),
-            ));
+            )?;
         }
         if moves {
             path.push(target);
@@ -171,28 +260,33 @@ pub fn walk(
         out.paths.push((path_start, path));
     }
     if on {
-        return Err(fail(last, "the pump is still on when the mission ends"));
+        findings.report(last, "the pump is still on when the mission ends")?;
     }
     Ok(out)
 }
 
-fn check_geometry(world: &World, w: &Walk, radius: f64) -> Result<(), MissionError> {
+fn check_geometry(
+    world: &World,
+    w: &Walk,
+    radius: f64,
+    findings: &mut Findings,
+) -> Result<(), MissionError> {
     for &(seq, p) in &w.positions {
         if !world.point_free(p) {
-            return Err(fail(
+            findings.report(
                 seq,
                 format!(
                     "position ({:.2}, {:.2}) m is outside the field or inside a grown obstacle",
                     p.x, p.y
                 ),
-            ));
+            )?;
         }
     }
     for (start, path) in &w.paths {
         for (k, pair) in path.windows(2).enumerate() {
             if let [a, b] = pair {
                 if !world.segment_clear(*a, *b) {
-                    return Err(fail(
+                    findings.report(
                         *start,
                         format!(
                             "segment {} of the path from here, ({:.2}, {:.2}) -> ({:.2}, {:.2}) m, leaves the field or crosses a grown obstacle",
@@ -202,17 +296,17 @@ fn check_geometry(world: &World, w: &Walk, radius: f64) -> Result<(), MissionErr
                             b.x,
                             b.y
                         ),
-                    ));
+                    )?;
                 }
             }
         }
         if !world.flown_path_clear(path, radius) {
-            return Err(fail(
+            findings.report(
                 *start,
                 format!(
                     "the path flown from here, rounding waypoints within {radius} m, touches a grown obstacle or the field edge"
                 ),
-            ));
+            )?;
         }
     }
     Ok(())
@@ -227,7 +321,12 @@ pub fn check_built(problem: &Problem, built: &BuiltMission) -> Result<(), Missio
         return Err(fail(0, "positions do not match the items"));
     }
     let w = walk(items, &built.enu, problem.home, &model)?;
-    check_geometry(&world, &w, problem.vehicle.waypoint_radius)?;
+    check_geometry(
+        &world,
+        &w,
+        problem.vehicle.waypoint_radius,
+        &mut Findings::strict(),
+    )?;
     for sp in &problem.spray_points {
         let here: Vec<&Dwell> = w.dwells.iter().filter(|d| close(d.at, sp.at)).collect();
         match here.as_slice() {
@@ -292,10 +391,33 @@ fn file_position(frame: &LocalFrame, it: &MissionItem) -> Option<Pt> {
 /// Checks a mission file alone (no problem): the pump walk with inferred
 /// on/off values, and, when the set has a fence, that every position is
 /// inside its first inclusion polygon and outside its exclusion polygons and
-/// circles, and no leg crosses them.
+/// circles, and no leg crosses them. A fence file (a fence and no mission
+/// item beyond home) has its fence checked alone. Strict: the first finding
+/// is the error.
 pub fn check_file(set: &MissionSet) -> Result<(), MissionError> {
+    file_checks(set, &mut Findings::strict())
+}
+
+/// Every finding of [`check_file`]'s checks on `set` (empty: all passed).
+pub fn file_findings(set: &MissionSet) -> Vec<Finding> {
+    let mut findings = Findings::collecting();
+    let outcome = file_checks(set, &mut findings);
+    findings.finish(outcome)
+}
+
+fn file_checks(set: &MissionSet, findings: &mut Findings) -> Result<(), MissionError> {
     let items = &set.mission;
     let Some(home_item) = items.first() else {
+        if let Some(first) = set.fence.first() {
+            // a fence file: its shapes must be whole
+            let frame = LocalFrame::new(Geodetic {
+                lat: f64::from(first.x) / 1e7,
+                lon: f64::from(first.y) / 1e7,
+                alt: 0.0,
+            });
+            fence_shapes(&frame, &set.fence)?;
+            return Ok(());
+        }
         return Err(fail(0, "the mission has no items (row 0 must be home)"));
     };
     if !is_global_frame(home_item.frame) || home_item.x == INT_UNSET || home_item.y == INT_UNSET {
@@ -312,7 +434,7 @@ pub fn check_file(set: &MissionSet) -> Result<(), MissionError> {
         *p0 = Some(home);
     }
     let model = PumpModel::infer(items);
-    let w = walk(items, &pos, home, &model)?;
+    let w = walk_with(items, &pos, home, &model, findings)?;
     if set.fence.is_empty() {
         return Ok(());
     }
@@ -321,11 +443,16 @@ pub fn check_file(set: &MissionSet) -> Result<(), MissionError> {
         Some(f) => f,
         None => bounding_square(&w),
     };
+    if items.len() <= 1 {
+        // nothing is flown: a planned home alone (a fence file's .plan has
+        // the first fence vertex there) need not be inside the fence
+        return Ok(());
+    }
     let world = World::build(&field, &obstacles, 0.0, 0.0, 0.0);
     if !world.point_free(home) {
-        return Err(fail(0, home_outside_fence(home_item, &field)));
+        findings.report(0, home_outside_fence(home_item, &field))?;
     }
-    check_geometry(&world, &w, 0.0)
+    check_geometry(&world, &w, 0.0, findings)
 }
 
 /// Why row 0 is not inside the fence, in the operator's terms: a mission
