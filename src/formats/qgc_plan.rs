@@ -133,6 +133,30 @@ fn fence_json(fence: &[MissionItem]) -> Value {
     g
 }
 
+/// What a `.plan` loses of row 0: it keeps home as `plannedHomePosition`
+/// (latitude, longitude, altitude) and reads it back as a plain home item.
+fn home_note(home: &MissionItem) -> Option<String> {
+    let params = [home.param1, home.param2, home.param3, home.param4];
+    let plain = home.frame == frame::GLOBAL
+        && home.command == cmd::NAV_WAYPOINT
+        && params.iter().all(|p| p.to_bits() == 0)
+        && home.autocontinue == 1
+        && !home.z.is_nan();
+    (!plain).then(|| {
+        format!(
+            "row 0 (home) keeps only its position in a .plan: frame {}, command {}, params [{}, {}, {}, {}], autocontinue {}, alt {} read back as frame 0, command 16, params 0, autocontinue 1",
+            home.frame,
+            home.command,
+            home.param1,
+            home.param2,
+            home.param3,
+            home.param4,
+            home.autocontinue,
+            home.z
+        )
+    })
+}
+
 /// Where a fence item goes in a `.plan`: polygons, circles, the return point.
 fn fence_rank(command: u16) -> Option<u8> {
     match command {
@@ -270,6 +294,9 @@ pub fn write_noted(set: &MissionSet) -> Result<(String, Vec<String>), FormatErro
     check_writable(set)?;
     let speed = mission_speed(set).unwrap_or(DEFAULT_SPEED);
     let mut notes = fence_notes(&set.fence);
+    if let Some(home) = set.mission.first() {
+        notes.extend(home_note(home));
+    }
     let text = match (set.mission.is_empty(), set.fence.first()) {
         (true, Some(first)) => {
             let home = MissionItem {

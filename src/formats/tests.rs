@@ -675,3 +675,306 @@ proptest! {
         }
     }
 }
+
+// ---------------------------------------------------------------- files from other tools
+
+/// A `.waypoints` file from rows of 12 columns given as text with spaces.
+fn wpl(rows: &[&str]) -> String {
+    let mut s = String::from("QGC WPL 110\n");
+    for r in rows {
+        s.push_str(&r.split_whitespace().collect::<Vec<_>>().join("\t"));
+        s.push('\n');
+    }
+    s
+}
+
+/// Items compare without `current` (a `.plan` sets it on row 0 only).
+fn keys_but_current(items: &[MissionItem]) -> Vec<Key> {
+    items
+        .iter()
+        .map(|it| key(&MissionItem { current: 0, ..*it }))
+        .collect()
+}
+
+/// What a `.waypoints` file holds, in file order: its mission, or its fence rows.
+fn file_rows(set: &MissionSet) -> Vec<MissionItem> {
+    if set.mission.is_empty() {
+        set.fence.clone()
+    } else {
+        set.mission.clone()
+    }
+}
+
+/// `.waypoints` -> `.plan` -> `.waypoints`: the rows of the first file and
+/// of the last, and the notes of the `.plan` writer.
+fn through_plan(text: &str) -> Result<(Vec<MissionItem>, Vec<MissionItem>, Vec<String>), String> {
+    let first = read_mission(text, MissionFormat::Waypoints).map_err(|e| e.to_string())?;
+    let (plan, notes) =
+        write_mission_noted(&first, MissionFormat::Plan).map_err(|e| e.to_string())?;
+    let mid = read_mission(&plan, MissionFormat::Plan).map_err(|e| e.to_string())?;
+    let again = write_mission(&mid, MissionFormat::Waypoints).map_err(|e| e.to_string())?;
+    let last = read_mission(&again, MissionFormat::Waypoints).map_err(|e| e.to_string())?;
+    Ok((file_rows(&first), file_rows(&last), notes))
+}
+
+const HOME_MP: &str = "0 1 0 16 0 0 0 0 47.39774180 8.54559390 488.5 1";
+const HOME_MAVPROXY: &str = "0 0 0 16 0 0 0 0 -35.36326200 149.16523000 584.08 1";
+
+#[test]
+fn a_skipping_seq_column_is_renumbered_in_file_order_with_one_note_naming_the_line() {
+    let text = wpl(&[
+        HOME_MP,
+        "1 0 3 22 0 0 0 0 0 0 10 1",
+        "2 0 3 16 0 0 0 0 47.39784180 8.54559390 10 1",
+        "4 0 3 16 0 0 0 0 47.39794180 8.54569390 10 1",
+        "5 0 3 16 0 0 0 0 47.39794180 8.54579390 10 1",
+        "9 0 3 20 0 0 0 0 0 0 0 1",
+    ]);
+    let (set, notes) = read_mission_noted(&text, MissionFormat::Waypoints).expect("read");
+    let seqs: Vec<u16> = set.mission.iter().map(|i| i.seq).collect();
+    assert_eq!(seqs, vec![0, 1, 2, 3, 4, 5]);
+    assert_eq!(set.mission[3].x, 473_979_418, "row order kept");
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert!(
+        notes[0].starts_with("line 5: seq 4 renumbered to 3"),
+        "{}",
+        notes[0]
+    );
+    // written back numbered 0..5
+    let back = write_mission(&set, MissionFormat::Waypoints).expect("write");
+    let firsts: Vec<&str> = back
+        .lines()
+        .skip(1)
+        .filter_map(|l| l.split('\t').next())
+        .collect();
+    assert_eq!(firsts, vec!["0", "1", "2", "3", "4", "5"]);
+    // a file in order says nothing
+    let (_, quiet) = read_mission_noted(&back, MissionFormat::Waypoints).expect("read");
+    assert!(quiet.is_empty(), "{quiet:?}");
+}
+
+#[test]
+fn out_of_order_and_repeated_seqs_are_renumbered_too() {
+    let text = wpl(&[
+        HOME_MP,
+        "2 0 3 16 0 0 0 0 47.39784180 8.54559390 10 1",
+        "1 0 3 16 0 0 0 0 47.39794180 8.54569390 10 1",
+        "1 0 3 16 0 0 0 0 47.39794180 8.54579390 10 1",
+    ]);
+    let (set, notes) = read_mission_noted(&text, MissionFormat::Waypoints).expect("read");
+    let ys: Vec<i32> = set.mission.iter().map(|i| i.y).collect();
+    assert_eq!(ys, vec![85_455_939, 85_455_939, 85_456_939, 85_457_939]);
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert!(
+        notes[0].starts_with("line 3: seq 2 renumbered to 1"),
+        "{}",
+        notes[0]
+    );
+}
+
+#[test]
+fn a_do_jump_whose_target_row_moved_gets_its_own_note() {
+    let text = wpl(&[
+        HOME_MP,
+        "1 0 3 22 0 0 0 0 0 0 10 1",
+        "3 0 3 16 0 0 0 0 47.39784180 8.54559390 10 1",
+        "4 0 2 177 3 2 0 0 0 0 0 1",
+    ]);
+    let (set, notes) = read_mission_noted(&text, MissionFormat::Waypoints).expect("read");
+    assert_eq!(set.mission[3].param1, 3.0, "the jump keeps its number");
+    assert_eq!(notes.len(), 2, "{notes:?}");
+    assert!(
+        notes[1].starts_with("line 5: DO_JUMP to 3") && notes[1].contains("line 4, now item 2"),
+        "{}",
+        notes[1]
+    );
+}
+
+#[test]
+fn a_fence_only_file_becomes_a_plan_geofence_with_no_items_and_back_the_same_rows() {
+    // as MAVProxy saves a fence: no home row, current 0, autocontinue 0
+    let text = wpl(&[
+        "0 0 0 5001 4 0 0 0 47.39700000 8.54500000 0 0",
+        "1 0 0 5001 4 0 0 0 47.39700000 8.54700000 0 0",
+        "2 0 0 5001 4 0 0 0 47.39900000 8.54700000 0 0",
+        "3 0 0 5001 4 0 0 0 47.39900000 8.54500000 0 0",
+        "4 0 0 5002 3 0 0 0 47.39800000 8.54550000 0 0",
+        "5 0 0 5002 3 0 0 0 47.39810000 8.54560000 0 0",
+        "6 0 0 5002 3 0 0 0 47.39800000 8.54570000 0 0",
+        "7 0 0 5003 250 0 0 0 47.39800000 8.54600000 0 0",
+        "8 0 0 5004 12.5 0 0 0 47.39850000 8.54650000 0 0",
+    ]);
+    let set = read_mission(&text, MissionFormat::Waypoints).expect("read");
+    assert!(set.mission.is_empty(), "fence rows are not mission items");
+    assert_eq!(set.fence.len(), 9);
+    let (plan, notes) = write_mission_noted(&set, MissionFormat::Plan).expect("plan");
+    let v: serde_json::Value = serde_json::from_str(&plan).expect("json");
+    assert_eq!(v["mission"]["items"].as_array().map(Vec::len), Some(0));
+    assert_eq!(
+        v["mission"]["plannedHomePosition"],
+        serde_json::json!([47.397, 8.545, 0.0])
+    );
+    let polys = &v["geoFence"]["polygons"];
+    assert_eq!(polys[0]["inclusion"], true);
+    assert_eq!(polys[0]["polygon"].as_array().map(Vec::len), Some(4));
+    assert_eq!(polys[1]["inclusion"], false);
+    assert_eq!(polys[1]["polygon"][1], serde_json::json!([47.3981, 8.5456]));
+    let circles = &v["geoFence"]["circles"];
+    assert_eq!(circles[0]["inclusion"], true);
+    assert_eq!(circles[0]["circle"]["radius"], 250.0);
+    assert_eq!(circles[1]["inclusion"], false);
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert!(
+        notes[0].contains("planned home is the first fence vertex (47.39700000, 8.54500000)"),
+        "{}",
+        notes[0]
+    );
+    // and back: the same rows, with no home row
+    let back_set = read_mission(&plan, MissionFormat::Plan).expect("read plan");
+    let (again, notes) = write_mission_noted(&back_set, MissionFormat::Waypoints).expect("wpl");
+    assert_eq!(again, text);
+    assert!(notes.is_empty(), "home is the first vertex: {notes:?}");
+}
+
+#[test]
+fn a_fence_file_keeps_its_return_point_as_breach_return() {
+    let text = wpl(&[
+        "0 0 0 5000 0 0 0 0 47.39800000 8.54600000 20 0",
+        "1 0 0 5001 3 0 0 0 47.39700000 8.54500000 0 0",
+        "2 0 0 5001 3 0 0 0 47.39700000 8.54700000 0 0",
+        "3 0 0 5001 3 0 0 0 47.39900000 8.54700000 0 0",
+    ]);
+    let set = read_mission(&text, MissionFormat::Waypoints).expect("read");
+    let (plan, notes) = write_mission_noted(&set, MissionFormat::Plan).expect("plan");
+    let v: serde_json::Value = serde_json::from_str(&plan).expect("json");
+    assert_eq!(
+        v["geoFence"]["breachReturn"],
+        serde_json::json!([47.398, 8.546, 20.0])
+    );
+    assert!(
+        notes.iter().any(|n| n.contains("reordered")),
+        "the return point moves after the polygon: {notes:?}"
+    );
+    let back = read_mission(&plan, MissionFormat::Plan).expect("read plan");
+    let cmds: Vec<u16> = back.fence.iter().map(|i| i.command).collect();
+    assert_eq!(cmds, vec![5001, 5001, 5001, 5000]);
+    assert_eq!(back.fence[3].z, 20.0);
+}
+
+#[test]
+fn a_plan_of_a_mission_without_a_fence_return_point_has_no_breach_return() {
+    let text = write_mission(&sample(), MissionFormat::Plan).expect("plan");
+    let v: serde_json::Value = serde_json::from_str(&text).expect("json");
+    assert!(v["geoFence"].get("breachReturn").is_none());
+}
+
+#[test]
+fn a_plan_says_what_it_cannot_keep_of_an_unusual_home_row() {
+    let mut set = sample();
+    set.mission[0].frame = frame::GLOBAL_RELATIVE_ALT;
+    let (_, notes) = write_mission_noted(&set, MissionFormat::Plan).expect("plan");
+    assert_eq!(notes.len(), 1, "{notes:?}");
+    assert!(notes[0].starts_with("row 0 (home) keeps only its position"));
+    let (_, notes) = write_mission_noted(&sample(), MissionFormat::Plan).expect("plan");
+    assert!(notes.is_empty(), "{notes:?}");
+}
+
+/// Small files as Mission Planner, MAVProxy and people write them: each
+/// survives `.waypoints` -> `.plan` -> `.waypoints` item for item (the
+/// `current` column aside), and the `.plan` writer reports no loss.
+#[test]
+fn varied_small_files_survive_waypoints_plan_waypoints_item_for_item() {
+    let files: Vec<(&str, String)> = vec![
+        ("home only", wpl(&[HOME_MP])),
+        (
+            "mission planner survey with speed, servo and loiter",
+            wpl(&[
+                HOME_MP,
+                "1 0 3 22 15 0 0 0 0 0 20 1",
+                "2 0 3 178 1 7.5 -1 0 0 0 0 1",
+                "3 0 3 16 2 0.3 0 NaN 47.39784180 8.54559390 20 1",
+                "4 0 0 183 9 1900 0 0 0 0 0 1",
+                "5 0 3 19 3 0 1 0 47.39784180 8.54559390 20 1",
+                "6 0 0 183 9 1100 0 0 0 0 0 1",
+                "7 0 3 20 0 0 0 0 0 0 0 1",
+            ]),
+        ),
+        (
+            "mavproxy home, commands other tools use, terrain and AMSL frames",
+            wpl(&[
+                HOME_MAVPROXY,
+                "1 0 3 84 0 0 0 0 0 0 30 1",
+                "2 0 10 16 0 0 0 0 -35.36200000 149.16500000 25 1",
+                "3 0 0 31 0 1 0 0 -35.36250000 149.16550000 610.5 1",
+                "4 0 3 115 90 20 1 0 0 0 0 1",
+                "5 0 3 211 1 1 0 0 0 0 0 1",
+                "6 0 3 189 0 0 0 0 -35.36300000 149.16500000 0 1",
+                "7 0 3 82 0 0 0 0 -35.36310000 149.16510000 15 1",
+                "8 0 2 177 2 3 0 0 0 0 0 1",
+                "9 0 3 21 0 0 0 0 -35.36326200 149.16523000 0 1",
+            ]),
+        ),
+        (
+            "rover sprayer pattern with DO items in frame 0 and autocontinue 0",
+            wpl(&[
+                "0 0 0 16 0 0 0 0 40.07137500 -105.22978900 -0.02 1",
+                "1 0 3 16 0 0 0 0 40.07136400 -105.23044000 100 1",
+                "2 0 0 216 1 0 0 0 0 0 0 1",
+                "3 0 3 16 0 0 0 0 40.07131900 -105.23033100 100 0",
+                "4 0 0 216 0 0 0 0 0 0 0 1",
+            ]),
+        ),
+        (
+            "px4 actuator with NaN and a local frame item",
+            wpl(&[
+                HOME_MP,
+                "1 0 3 22 0 0 0 NaN 47.39774180 8.54559390 5 1",
+                "2 0 2 187 1 NaN NaN NaN NaN NaN 0 1",
+                "3 0 1 16 0 0 0 0 12.50000 -3.25000 -5 1",
+                "4 0 2 187 -1 NaN NaN NaN NaN NaN 0 1",
+                "5 0 6 21 0 0 0 0 47.39774180 8.54559390 0 1",
+            ]),
+        ),
+        (
+            "seq column that skips numbers",
+            wpl(&[
+                HOME_MP,
+                "1 0 3 22 0 0 0 0 0 0 10 1",
+                "3 0 3 16 0 0 0 0 47.39784180 8.54559390 10 1",
+                "7 0 3 20 0 0 0 0 0 0 0 1",
+            ]),
+        ),
+        (
+            "mavproxy fence: inclusion polygon and circle",
+            wpl(&[
+                "0 0 0 5001 3 0 0 0 -35.36000000 149.16000000 0 0",
+                "1 0 0 5001 3 0 0 0 -35.36000000 149.17000000 0 0",
+                "2 0 0 5001 3 0 0 0 -35.37000000 149.17000000 0 0",
+                "3 0 0 5003 300 0 0 0 -35.36300000 149.16500000 0 0",
+            ]),
+        ),
+        (
+            "mavproxy fence: one exclusion circle",
+            wpl(&["0 0 0 5004 20 0 0 0 40.07243000 -105.22800400 0 0"]),
+        ),
+    ];
+    for (name, text) in &files {
+        let (first, last, notes) = through_plan(text).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert!(!first.is_empty(), "{name}: read nothing");
+        assert_eq!(keys_but_current(&last), keys_but_current(&first), "{name}");
+        let losses: Vec<&String> = notes
+            .iter()
+            .filter(|n| !n.contains("planned home is the first fence vertex"))
+            .collect();
+        assert!(losses.is_empty(), "{name}: {losses:?}");
+    }
+}
+
+proptest! {
+    #[test]
+    fn every_waypoints_file_survives_a_plan_item_for_item(set in set_any()) {
+        let text = write_mission(&set, MissionFormat::Waypoints).map_err(|e| TestCaseError::fail(e.to_string()))?;
+        let (first, last, _) = through_plan(&text).map_err(TestCaseError::fail)?;
+        prop_assert_eq!(keys_but_current(&last), keys_but_current(&first));
+    }
+}
