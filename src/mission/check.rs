@@ -564,3 +564,167 @@ pub fn fence_shapes(
     }
     Ok((field, obstacles))
 }
+
+#[cfg(test)]
+mod findings_tests {
+    use super::*;
+    use crate::mission::build::build;
+    use crate::mission::fixture::{plan, problem, servo};
+    use crate::scenario::model::{Autopilot, Pump};
+    use proptest::prelude::*;
+
+    fn built_set(pump: Pump) -> MissionSet {
+        let p = problem(Autopilot::ArduPilot, pump);
+        build(&p, &plan(&p), None).expect("build").set
+    }
+
+    #[test]
+    fn a_built_mission_has_no_findings() {
+        for pump in [servo(), Pump::Sprayer] {
+            assert_eq!(file_findings(&built_set(pump)), vec![]);
+        }
+    }
+
+    #[test]
+    fn collecting_lists_every_finding_where_strict_stops_at_the_first() {
+        let mut set = built_set(Pump::Sprayer);
+        let is_sprayer = |it: &MissionItem, v: f32| it.command == cmd::DO_SPRAYER && it.param1 == v;
+        let on = set
+            .mission
+            .iter()
+            .position(|it| is_sprayer(it, 1.0))
+            .expect("pump on");
+        // no pump OFF at all: on while flying after P1, and still on at the end
+        set.mission.retain(|it| !is_sprayer(it, 0.0));
+        // and a sprayer command that is neither on nor off
+        let mut odd = set.mission[on];
+        odd.param1 = 0.5;
+        set.mission.insert(on + 1, odd);
+        for (i, it) in set.mission.iter_mut().enumerate() {
+            it.seq = i as u16;
+        }
+        let found = file_findings(&set);
+        let reasons: Vec<&str> = found.iter().map(|f| f.reason.as_str()).collect();
+        assert!(
+            reasons
+                .iter()
+                .any(|r| r.starts_with("pump command sets a value")),
+            "{reasons:?}"
+        );
+        assert_eq!(
+            reasons
+                .iter()
+                .filter(|r| r.starts_with("the pump is on while the vehicle flies"))
+                .count(),
+            1,
+            "one finding for one pump-on interval, however many moves: {reasons:?}"
+        );
+        assert!(
+            reasons.iter().any(|r| r.contains("still on when the mission ends")),
+            "{reasons:?}"
+        );
+        let first = found.first().expect("findings");
+        match check_file(&set) {
+            Err(MissionError::Check { seq, reason }) => {
+                assert_eq!((seq, reason.as_str()), (first.seq, first.reason.as_str()))
+            }
+            other => panic!("strict check: {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_fence_file_has_its_fence_checked_alone() {
+        let vertex = |x: i32, y: i32, n: f32| MissionItem {
+            param1: n,
+            x,
+            y,
+            ..MissionItem::new(frame::GLOBAL, cmd::NAV_FENCE_POLYGON_VERTEX_INCLUSION)
+        };
+        let fence = vec![
+            vertex(473_970_000, 85_450_000, 3.0),
+            vertex(473_980_000, 85_450_000, 3.0),
+            vertex(473_980_000, 85_460_000, 3.0),
+        ];
+        let set = MissionSet {
+            fence: fence.clone(),
+            ..MissionSet::default()
+        };
+        assert_eq!(file_findings(&set), vec![]);
+        check_file(&set).expect("a whole fence passes");
+        let broken = MissionSet {
+            fence: fence[..2].to_vec(),
+            ..MissionSet::default()
+        };
+        let found = file_findings(&broken);
+        assert_eq!(found.len(), 1, "{found:?}");
+        assert!(found[0].reason.contains("has only 2 items"), "{found:?}");
+        let empty = file_findings(&MissionSet::default());
+        assert!(empty[0].reason.contains("no items"), "{empty:?}");
+    }
+
+    fn item() -> impl Strategy<Value = MissionItem> {
+        (
+            prop_oneof![
+                Just(cmd::NAV_WAYPOINT),
+                Just(cmd::NAV_LOITER_TIME),
+                Just(cmd::NAV_RETURN_TO_LAUNCH),
+                Just(cmd::NAV_TAKEOFF),
+                Just(cmd::DO_SET_SERVO),
+                Just(cmd::DO_SPRAYER),
+                Just(cmd::DO_SET_RELAY),
+            ],
+            prop_oneof![Just(0.0f32), Just(1.0), Just(9.0)],
+            prop_oneof![Just(1100.0f32), Just(1900.0), Just(1500.0), Just(0.0)],
+            473_970_000i32..473_990_000,
+            85_450_000i32..85_470_000,
+        )
+            .prop_map(|(command, p1, p2, x, y)| MissionItem {
+                param1: p1,
+                param2: p2,
+                x,
+                y,
+                z: 5.0,
+                ..MissionItem::new(frame::GLOBAL_RELATIVE_ALT, command)
+            })
+    }
+
+    proptest! {
+        /// One walk: the strict check fails exactly when the collecting one
+        /// finds something, and with its first finding.
+        #[test]
+        fn strict_fails_with_the_first_collected_finding(
+            items in prop::collection::vec(item(), 0..25),
+            with_fence in any::<bool>(),
+        ) {
+            let mut mission = vec![MissionItem {
+                current: 1,
+                x: 473_980_000,
+                y: 85_460_000,
+                z: 488.0,
+                ..MissionItem::new(frame::GLOBAL, cmd::NAV_WAYPOINT)
+            }];
+            mission.extend(items);
+            for (i, it) in mission.iter_mut().enumerate() {
+                it.seq = i as u16;
+            }
+            let fence = if with_fence {
+                [(473_972_000, 85_452_000), (473_988_000, 85_452_000), (473_988_000, 85_468_000), (473_972_000, 85_468_000)]
+                    .iter()
+                    .map(|&(x, y)| MissionItem { param1: 4.0, x, y, ..MissionItem::new(frame::GLOBAL, cmd::NAV_FENCE_POLYGON_VERTEX_INCLUSION) })
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            let set = MissionSet { mission, fence, ..MissionSet::default() };
+            let found = file_findings(&set);
+            match check_file(&set) {
+                Ok(()) => prop_assert!(found.is_empty(), "{:?}", found),
+                Err(MissionError::Check { seq, reason }) => {
+                    let first = found.first().cloned();
+                    prop_assert_eq!(first, Some(Finding { seq, reason }));
+                }
+                Err(e) => prop_assert!(false, "{}", e),
+            }
+        }
+    }
+}
