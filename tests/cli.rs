@@ -274,3 +274,193 @@ fn malformed_waypoints_file_is_bad_input_naming_the_line() {
     let o = run(&["show", repo("Cargo.toml").to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
+
+// ------------------------------------------------- mission files from other tools
+
+/// A `.waypoints` file from rows written with spaces between the 12 columns.
+fn wpl(dir: &Path, name: &str, rows: &[&str]) -> PathBuf {
+    let mut s = String::from("QGC WPL 110\n");
+    for r in rows {
+        s.push_str(&r.split_whitespace().collect::<Vec<_>>().join("\t"));
+        s.push('\n');
+    }
+    write(dir, name, &s)
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
+#[test]
+fn a_skipping_seq_column_is_accepted_renumbered_and_said_once_on_stderr() {
+    let d = tempdir();
+    let wp = wpl(
+        d.path(),
+        "gaps.waypoints",
+        &[
+            "0 1 0 16 0 0 0 0 47.39774180 8.54559390 488 1",
+            "1 0 3 22 0 0 0 0 0 0 10 1",
+            "2 0 3 16 0 0 0 0 47.39784180 8.54559390 10 1",
+            "4 0 3 16 0 0 0 0 47.39794180 8.54569390 10 1",
+            "6 0 3 16 0 0 0 0 47.39794180 8.54579390 10 1",
+            "7 0 3 20 0 0 0 0 0 0 0 1",
+        ],
+    );
+    let o = run(&["show", wp.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let notes: Vec<&str> = err.lines().filter(|l| l.contains("renumbered")).collect();
+    assert_eq!(notes.len(), 1, "said once: {err}");
+    assert!(
+        notes[0].starts_with("note: ") && notes[0].contains("gaps.waypoints: line 5: seq 4"),
+        "{err}"
+    );
+    let table = stdout(&o);
+    assert!(table.contains("mission (6 items)"), "{table}");
+    // convert writes it numbered in file order
+    let out = d.path().join("fixed.waypoints");
+    let o = run(&["convert", wp.to_str().unwrap(), out.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let seqs: Vec<String> = std::fs::read_to_string(&out)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split('\t').next().unwrap_or("").to_string())
+        .collect();
+    assert_eq!(seqs, ["0", "1", "2", "3", "4", "5"]);
+}
+
+#[test]
+fn show_names_the_commands_other_tools_write() {
+    let d = tempdir();
+    let wp = wpl(
+        d.path(),
+        "vtol.waypoints",
+        &[
+            "0 0 0 16 0 0 0 0 -35.36326200 149.16523000 584 1",
+            "1 0 3 84 0 0 0 0 0 0 30 1",
+            "2 0 3 115 90 20 1 0 0 0 0 1",
+            "3 0 3 31 0 1 0 0 -35.36250000 149.16550000 40 1",
+            "4 0 3 211 1 1 0 0 0 0 0 1",
+            "5 0 3 189 0 0 0 0 0 0 0 1",
+            "6 0 3 21 0 0 0 0 -35.36326200 149.16523000 0 1",
+        ],
+    );
+    let o = run(&["show", wp.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let table = stdout(&o);
+    for name in [
+        "NAV_VTOL_TAKEOFF",
+        "CONDITION_YAW",
+        "NAV_LOITER_TO_ALT",
+        "DO_GRIPPER",
+        "DO_LAND_START",
+        "NAV_LAND",
+    ] {
+        assert!(table.contains(name), "{name}: {table}");
+    }
+    assert!(!table.contains("CMD_"), "{table}");
+}
+
+/// Modelled on a rover sprayer test: DO_SPRAYER on, drive to other
+/// waypoints, off. `show` is a viewer: the table, the finding, exit 0.
+#[test]
+fn show_lists_the_findings_of_a_mission_that_sprays_while_moving_and_exits_0() {
+    let d = tempdir();
+    let wp = wpl(
+        d.path(),
+        "rover-spray.waypoints",
+        &[
+            "0 0 0 16 0 0 0 0 47.39774180 8.54559390 488 1",
+            "1 0 3 16 0 0 0 0 47.39774180 8.54569390 5 1",
+            "2 0 0 216 1 0 0 0 0 0 0 1",
+            "3 0 3 16 0 0 0 0 47.39784180 8.54579390 5 1",
+            "4 0 3 16 0 0 0 0 47.39794180 8.54579390 5 1",
+            "5 0 0 216 0 0 0 0 0 0 0 1",
+            "6 0 3 16 0 0 0 0 47.39794180 8.54579390 5 1",
+        ],
+    );
+    let o = run(&["show", wp.to_str().unwrap()]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(out.contains("DO_SPRAYER") && out.contains("pump ON"), "{out}");
+    assert!(out.contains("checks: 1 finding(s):"), "{out}");
+    assert!(
+        out.contains("  item 3: the pump is on while the vehicle flies"),
+        "{out}"
+    );
+    assert!(!out.contains(": ok"), "{out}");
+    // more than one finding: every one is listed (pump never switched off)
+    let wp2 = wpl(
+        d.path(),
+        "never-off.waypoints",
+        &[
+            "0 0 0 16 0 0 0 0 47.39774180 8.54559390 488 1",
+            "1 0 3 16 0 0 0 0 47.39774180 8.54569390 5 1",
+            "2 0 0 216 1 0 0 0 0 0 0 1",
+            "3 0 3 16 0 0 0 0 47.39784180 8.54579390 5 1",
+            "4 0 0 216 0.5 0 0 0 0 0 0 1",
+        ],
+    );
+    let o = run(&["show", wp2.to_str().unwrap()]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(out.contains("checks: 3 finding(s):"), "{out}");
+    for what in [
+        "item 3: the pump is on while the vehicle flies",
+        "item 4: pump command sets a value",
+        "item 4: the pump is still on when the mission ends",
+    ] {
+        assert!(out.contains(what), "{what}: {out}");
+    }
+}
+
+#[test]
+fn a_fence_only_file_converts_to_a_plan_geofence_and_back_to_the_same_rows() {
+    let d = tempdir();
+    let rows = [
+        "0 0 0 5001 4 0 0 0 47.39700000 8.54500000 0 0",
+        "1 0 0 5001 4 0 0 0 47.39700000 8.54700000 0 0",
+        "2 0 0 5001 4 0 0 0 47.39900000 8.54700000 0 0",
+        "3 0 0 5001 4 0 0 0 47.39900000 8.54500000 0 0",
+        "4 0 0 5003 150 0 0 0 47.39800000 8.54600000 0 0",
+    ];
+    let wp = wpl(d.path(), "fence.waypoints", &rows);
+    let plan = d.path().join("fence.plan");
+    let o = run(&["convert", wp.to_str().unwrap(), plan.to_str().unwrap()]);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.starts_with("note: ")
+            && err.contains("fence.plan")
+            && err.contains("planned home is the first fence vertex (47.39700000, 8.54500000)"),
+        "{err}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    assert_eq!(v["mission"]["items"].as_array().map(Vec::len), Some(0));
+    assert_eq!(v["geoFence"]["polygons"][0]["inclusion"], true);
+    assert_eq!(
+        v["geoFence"]["polygons"][0]["polygon"]
+            .as_array()
+            .map(Vec::len),
+        Some(4)
+    );
+    assert_eq!(v["geoFence"]["circles"][0]["inclusion"], true);
+    assert_eq!(v["geoFence"]["circles"][0]["circle"]["radius"], 150.0);
+    // back: the fence rows again, no home row
+    let back = d.path().join("back.waypoints");
+    let o = run(&["convert", plan.to_str().unwrap(), back.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        std::fs::read_to_string(&back).unwrap(),
+        std::fs::read_to_string(&wp).unwrap()
+    );
+    // show reads both, exits 0
+    for f in [&wp, &plan] {
+        let o = run(&["show", f.to_str().unwrap()]);
+        assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+        assert!(stdout(&o).contains("fence (5 items)"), "{}", stdout(&o));
+    }
+}
