@@ -739,10 +739,7 @@ impl Transfer {
             (State::UpItems, MAV_MISSION_ERROR) if self.all_sent() => self.finish_with(now, false),
             (State::UpItems, r) => {
                 let seq = self.highest.unwrap_or(0);
-                let command = self
-                    .up
-                    .get(usize::from(seq))
-                    .map_or(0, WireItem::command);
+                let command = self.up.get(usize::from(seq)).map_or(0, WireItem::command);
                 self.fail(TransferError::Rejected {
                     kind,
                     mission_type: tname,

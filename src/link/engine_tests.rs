@@ -549,7 +549,14 @@ fn px4_actuator_mission() -> Vec<MissionItem> {
         param4: f32::NAN,
         ..wp(2)
     };
-    let mut m = vec![wp(0), wp(1), act(1.0), loiter, act(-1.0), MissionItem::new(2, 20)];
+    let mut m = vec![
+        wp(0),
+        wp(1),
+        act(1.0),
+        loiter,
+        act(-1.0),
+        MissionItem::new(2, 20),
+    ];
     for (i, it) in m.iter_mut().enumerate() {
         it.seq = i as u16;
     }
@@ -570,7 +577,10 @@ fn px4_actuator_items_go_as_float_mission_item_with_nan_and_verify() {
                     assert!(d.x.is_nan() && d.y.is_nan() && d.param2.is_nan(), "{d:?}");
                 }
                 MavMessage::MISSION_ITEM_INT(d) if d.target_system == 1 => {
-                    assert_ne!(d.command as u32, 187, "an actuator item went as MISSION_ITEM_INT")
+                    assert_ne!(
+                        d.command as u32, 187,
+                        "an actuator item went as MISSION_ITEM_INT"
+                    )
                 }
                 _ => {}
             }
@@ -581,7 +591,9 @@ fn px4_actuator_items_go_as_float_mission_item_with_nan_and_verify() {
             .trace
             .iter()
             .filter_map(|(_, _, m)| match m {
-                MavMessage::MISSION_ITEM_INT(d) if d.target_system == 255 && d.command as u32 == 187 => {
+                MavMessage::MISSION_ITEM_INT(d)
+                    if d.target_system == 255 && d.command as u32 == 187 =>
+                {
                     Some(crate::link::wire::item_from_wire(d))
                 }
                 _ => None,

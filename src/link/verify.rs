@@ -625,10 +625,14 @@ mod tests {
         if let Some(a) = held.get_mut(2) {
             a.param1 = -1.0;
         }
-        let e = compare(Flavour::Px4, MissionType::Mission, &sent, &held).map_err(|e| e.to_string());
+        let e =
+            compare(Flavour::Px4, MissionType::Mission, &sent, &held).map_err(|e| e.to_string());
         assert_eq!(
             e,
-            Err("verify mission: item 2 (command 187) param1 is -1 on the vehicle, 1 was sent".into())
+            Err(
+                "verify mission: item 2 (command 187) param1 is -1 on the vehicle, 1 was sent"
+                    .into()
+            )
         );
     }
 
@@ -665,7 +669,10 @@ mod tests {
         h.x = i32::MIN;
         for flavour in [Flavour::Px4, Flavour::Generic, Flavour::ArduPilot] {
             let e = compare(flavour, MissionType::Fence, &[s], &[h]);
-            assert!(matches!(e, Err(Mismatch::Field { field: "x", .. })), "{e:?}");
+            assert!(
+                matches!(e, Err(Mismatch::Field { field: "x", .. })),
+                "{e:?}"
+            );
         }
     }
 
@@ -729,12 +736,7 @@ mod tests {
         }
 
         fn any_i32() -> impl Strategy<Value = i32> {
-            prop_oneof![
-                Just(i32::MAX),
-                Just(i32::MIN),
-                Just(0),
-                any::<i32>(),
-            ]
+            prop_oneof![Just(i32::MAX), Just(i32::MIN), Just(0), any::<i32>(),]
         }
 
         prop_compose! {
@@ -759,7 +761,8 @@ mod tests {
         }
 
         const FLAVOURS: [Flavour; 3] = [Flavour::ArduPilot, Flavour::Px4, Flavour::Generic];
-        const TYPES: [MissionType; 3] = [MissionType::Mission, MissionType::Fence, MissionType::Rally];
+        const TYPES: [MissionType; 3] =
+            [MissionType::Mission, MissionType::Fence, MissionType::Rally];
 
         proptest! {
             #![proptest_config(ProptestConfig::with_cases(2000))]
