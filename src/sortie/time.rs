@@ -618,6 +618,7 @@ mod tests {
     use super::*;
     use crate::geom::pt;
     use crate::plan::testutil;
+    use proptest::prelude::*;
 
     fn model(autopilot: Autopilot) -> TimeModel {
         let mut v = testutil::barn_problem().vehicle;
@@ -667,6 +668,124 @@ mod tests {
         let straight = m.path_s(&[a, c]);
         assert!(through < stopped, "{through} vs {stopped}");
         assert!(through > straight, "{through} vs {straight}");
+    }
+
+    fn model_at(autopilot: Autopilot, speed: f64, finish: Finish) -> TimeModel {
+        let mut v = testutil::barn_problem().vehicle;
+        v.autopilot = autopilot;
+        v.kinematics = Kinematics::defaults(autopilot);
+        v.speed = speed;
+        v.finish = finish;
+        TimeModel::new(&v)
+    }
+
+    /// A mission as the builder lays it out: home, takeoff, speed, then
+    /// per stop its detour waypoints, the spray waypoint, pump on, loiter,
+    /// pump off; then the finish.
+    fn mission(
+        home: Pt,
+        stops: &[(Vec<Pt>, Pt, f64)],
+        last: &[Pt],
+        m: &TimeModel,
+        speed: f64,
+        finish: Finish,
+    ) -> (Vec<MissionItem>, Vec<Option<Pt>>) {
+        use crate::mission::item::frame;
+        let mut items = Vec::new();
+        let mut enu = Vec::new();
+        let mut push = |c: u16, p1: f32, p2: f32, at: Option<Pt>| {
+            items.push(MissionItem {
+                seq: items.len() as u16,
+                param1: p1,
+                param2: p2,
+                ..MissionItem::new(frame::GLOBAL_RELATIVE_ALT, c)
+            });
+            enu.push(at);
+        };
+        push(cmd::NAV_WAYPOINT, 0.0, 0.0, Some(home));
+        push(cmd::NAV_TAKEOFF, 0.0, 0.0, Some(home));
+        push(cmd::DO_CHANGE_SPEED, 1.0, speed as f32, None);
+        for (detours, at, hover) in stops {
+            for d in detours {
+                push(cmd::NAV_WAYPOINT, 0.0, 0.0, Some(*d));
+            }
+            push(cmd::NAV_WAYPOINT, 0.0, 0.0, Some(*at));
+            push(cmd::DO_SET_SERVO, 9.0, 1900.0, None);
+            push(cmd::NAV_LOITER_TIME, m.loiter_param(*hover), 0.0, Some(*at));
+            push(cmd::DO_SET_SERVO, 9.0, 1100.0, None);
+        }
+        for d in last {
+            push(cmd::NAV_WAYPOINT, 0.0, 0.0, Some(*d));
+        }
+        match finish {
+            Finish::Rtl => push(cmd::NAV_RETURN_TO_LAUNCH, 0.0, 0.0, None),
+            Finish::Land => push(cmd::NAV_LAND, 0.0, 0.0, Some(home)),
+        }
+        (items, enu)
+    }
+
+    fn xy() -> impl Strategy<Value = Pt> {
+        (-300.0f64..300.0, -300.0f64..300.0).prop_map(|(x, y)| pt(x, y))
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+
+        /// Never faster than cruising the whole length, corners never dearer
+        /// than stopping at them.
+        #[test]
+        fn a_path_is_between_cruising_and_stopping(
+            path in proptest::collection::vec(xy(), 2..7),
+            speed in 0.5f64..15.0,
+            px4 in proptest::bool::ANY,
+        ) {
+            let ap = if px4 { Autopilot::Px4 } else { Autopilot::ArduPilot };
+            let m = model_at(ap, speed, Finish::Rtl);
+            let t = m.path_s(&path);
+            let len = crate::geom::path_length(&path);
+            prop_assert!(t.is_finite());
+            prop_assert!(t >= len / speed - 1e-9, "{t} s for {len} m at {speed} m/s");
+            let stops: f64 = path.windows(2).map(|w| m.path_s(w)).sum();
+            prop_assert!(t <= stops + 1e-9, "{t} s through, {stops} s stopping");
+        }
+
+        /// `predict` on a mission is the sum of the primitives.
+        #[test]
+        fn predict_is_the_primitives(
+            home in xy(),
+            stops in proptest::collection::vec(
+                (proptest::collection::vec(xy(), 0..3), xy(), 0.0f64..6.0), 1..5),
+            last in proptest::collection::vec(xy(), 0..3),
+            speed in 1.0f64..12.0,
+            px4 in proptest::bool::ANY,
+            land in proptest::bool::ANY,
+        ) {
+            let ap = if px4 { Autopilot::Px4 } else { Autopilot::ArduPilot };
+            let finish = if land { Finish::Land } else { Finish::Rtl };
+            let m = model_at(ap, speed, finish);
+            let (items, enu) = mission(home, &stops, &last, &m, speed, finish);
+            let p = predict(&m, &items, &enu);
+            let mut sum = m.takeoff_s();
+            let mut from = home;
+            for (detours, at, hover) in &stops {
+                let mut path = vec![from];
+                path.extend(detours.iter().copied());
+                path.push(*at);
+                sum += m.path_s(&path) + m.dwell_s(*hover);
+                from = *at;
+            }
+            let mut path = vec![from];
+            path.extend(last.iter().copied());
+            path.push(home);
+            sum += m.return_s(&path);
+            prop_assert!((p.total_s - sum).abs() <= 1e-9 * sum, "predict {} s, primitives {sum} s", p.total_s);
+            // the items are in order and each takes no negative time
+            let mut t = 0.0;
+            for it in &p.items {
+                prop_assert!(it.started_s >= t - 1e-9 && it.reached_s >= it.started_s - 1e-9);
+                t = it.reached_s;
+            }
+        }
     }
 
     #[test]
