@@ -213,7 +213,8 @@ fn every_item_close() {
                 cmd::NAV_WAYPOINT => 0.75,
                 cmd::NAV_LOITER_TIME => 0.15,
                 cmd::NAV_TAKEOFF => 0.25,
-                _ => 1.0,
+                // the RTL and the landing: measured -0.2 and +0.2 s
+                _ => 0.5,
             };
             let err = r.predicted - r.flown;
             assert!(
@@ -238,7 +239,7 @@ fn the_items_reached_match() {
             let flown = t - f.auto_start;
             let predicted = p.items[seq].reached_s;
             assert!(
-                (predicted - flown).abs() < 2.0,
+                (predicted - flown).abs() < 1.0,
                 "{name} item {seq}: reached at {flown:.2} s, predicted {predicted:.2} s"
             );
         }
