@@ -161,7 +161,8 @@ fn comparison_table() -> String {
                 command_name(r.command).unwrap_or("?"),
                 r.flown,
                 r.predicted,
-                r.predicted - r.flown
+                // rounded first so that a tiny negative prints as +0.0
+                ((r.predicted - r.flown) * 10.0).round() / 10.0 + 0.0
             ));
         }
         out.push_str(&format!(
