@@ -383,7 +383,10 @@ fn show_lists_the_findings_of_a_mission_that_sprays_while_moving_and_exits_0() {
     let o = run(&["show", wp.to_str().unwrap()]);
     let out = stdout(&o);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    assert!(out.contains("DO_SPRAYER") && out.contains("pump ON"), "{out}");
+    assert!(
+        out.contains("DO_SPRAYER") && out.contains("pump ON"),
+        "{out}"
+    );
     assert!(out.contains("checks: 1 finding(s):"), "{out}");
     assert!(
         out.contains("  item 3: the pump is on while the vehicle flies"),

@@ -189,7 +189,10 @@ fn fence_notes(fence: &[MissionItem]) -> Vec<String> {
             second.seq
         ));
     }
-    let ranks: Vec<u8> = fence.iter().filter_map(|it| fence_rank(it.command)).collect();
+    let ranks: Vec<u8> = fence
+        .iter()
+        .filter_map(|it| fence_rank(it.command))
+        .collect();
     if ranks.windows(2).any(|w| w[0] > w[1]) {
         notes.push(
             "fence items reordered: a .plan keeps polygons, then circles, then the return point"
@@ -605,7 +608,14 @@ pub fn read(text: &str) -> Result<MissionSet, FormatError> {
             let ll = latlon(&rc, 3)?;
             let z = ll.get(2).copied().unwrap_or(0.0);
             let z = if z.is_nan() { 0.0 } else { z as f32 };
-            fence.push(geo_item(&rc, FENCE_RETURN_POINT, frame::GLOBAL, &ll, 0.0, z)?);
+            fence.push(geo_item(
+                &rc,
+                FENCE_RETURN_POINT,
+                frame::GLOBAL,
+                &ll,
+                0.0,
+                z,
+            )?);
         }
     }
     let mut rally = Vec::new();

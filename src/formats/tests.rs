@@ -705,9 +705,12 @@ fn file_rows(set: &MissionSet) -> Vec<MissionItem> {
     }
 }
 
+/// The rows of a first and a last file, and the notes between.
+type RoundTrip = (Vec<MissionItem>, Vec<MissionItem>, Vec<String>);
+
 /// `.waypoints` -> `.plan` -> `.waypoints`: the rows of the first file and
 /// of the last, and the notes of the `.plan` writer.
-fn through_plan(text: &str) -> Result<(Vec<MissionItem>, Vec<MissionItem>, Vec<String>), String> {
+fn through_plan(text: &str) -> Result<RoundTrip, String> {
     let first = read_mission(text, MissionFormat::Waypoints).map_err(|e| e.to_string())?;
     let (plan, notes) =
         write_mission_noted(&first, MissionFormat::Plan).map_err(|e| e.to_string())?;

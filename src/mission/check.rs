@@ -620,7 +620,9 @@ mod findings_tests {
             "one finding for one pump-on interval, however many moves: {reasons:?}"
         );
         assert!(
-            reasons.iter().any(|r| r.contains("still on when the mission ends")),
+            reasons
+                .iter()
+                .any(|r| r.contains("still on when the mission ends")),
             "{reasons:?}"
         );
         let first = found.first().expect("findings");
