@@ -158,7 +158,7 @@ fn comparison_table() -> String {
             out.push_str(&format!(
                 "| {} | {} | {:.1} | {:.1} | {:+.1} |\n",
                 r.seq,
-                command_name(r.command).unwrap_or("?"),
+                command_name(r.command).unwrap_or_else(|| "?".to_string()),
                 r.flown,
                 r.predicted,
                 // rounded first so that a tiny negative prints as +0.0
