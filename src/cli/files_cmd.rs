@@ -32,7 +32,7 @@ fn format_of(path: &Path) -> Result<MissionFormat, Failure> {
 }
 
 /// Prints what a reader or writer of `path` had to assume, one line each on stderr.
-fn print_notes(path: &Path, notes: &[String]) {
+pub(crate) fn print_notes(path: &Path, notes: &[String]) {
     for n in notes {
         eprintln!("note: {}: {n}", path.display());
     }

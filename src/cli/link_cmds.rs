@@ -4,7 +4,7 @@
 use super::{bad_input, failure, fsio, CliResult, Failure};
 use anyhow::anyhow;
 use clap::Args;
-use sprayplan::formats::{read_mission, write_mission, MissionFormat};
+use sprayplan::formats::{waypoints::is_fence_file, write_mission_noted, MissionFormat};
 use sprayplan::link::driver::{Link, LinkError, LinkOptions, PositionSource};
 use sprayplan::link::engine::{Flavour, Operation, Summary, Timing, TransferError};
 use sprayplan::link::{items, verify};
@@ -236,10 +236,7 @@ async fn run_op(
 
 fn load(path: &Path) -> Result<MissionSet, Failure> {
     match MissionFormat::from_path(path) {
-        Some(format) => {
-            let text = fsio::read_text(path).map_err(bad_input)?;
-            read_mission(&text, format).map_err(|e| bad_input(anyhow!("{}: {e}", path.display())))
-        }
+        Some(_) => super::files_cmd::read_mission_file(path),
         None => super::plan_cmd::mission_from_scenario(path),
     }
 }
@@ -330,7 +327,11 @@ pub fn upload(args: UploadArgs) -> CliResult {
     let set = load(&file)?;
     let todo: Vec<MissionType> = types
         .into_iter()
-        .filter(|t| *t == MissionType::Mission || !type_items(&set, *t).is_empty())
+        // a fence-only file (MAVProxy's fence rows) leaves the vehicle's mission alone
+        .filter(|t| match t {
+            MissionType::Mission => !is_fence_file(&set),
+            _ => !type_items(&set, *t).is_empty(),
+        })
         .collect();
     let quiet = args.link.quiet;
     let rt = runtime()?;
@@ -524,8 +525,11 @@ pub fn download(args: DownloadArgs) -> CliResult {
         });
         Ok::<_, Failure>((set, report))
     })?;
-    let text = write_mission(&set, format)
+    let (text, notes) = write_mission_noted(&set, format)
         .map_err(|e| failure(anyhow!("{}: {e}", args.output.display())))?;
+    if !quiet && !args.link.json {
+        super::files_cmd::print_notes(&args.output, &notes);
+    }
     fsio::write_atomic(&args.output, text.as_bytes()).map_err(failure)?;
     if args.link.json {
         say!("{report}");
