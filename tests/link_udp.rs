@@ -229,7 +229,10 @@ fn no_heartbeat_names_the_url_and_the_wait() {
         e.starts_with(&format!("no heartbeat from {url} within 0.3 s: ")),
         "{e}"
     );
-    assert!(e.contains("another program") && e.contains("PX4 answers only the first ground station"), "{e}");
+    assert!(
+        e.contains("another program") && e.contains("PX4 answers only the first ground station"),
+        "{e}"
+    );
     assert!(started.elapsed() < Duration::from_secs(2));
 }
 

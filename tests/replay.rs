@@ -486,7 +486,12 @@ fn real_px4_upload_replays_and_its_readback_verifies() {
             verify::compare(Flavour::Px4, MissionType::Mission, &wire, held),
             Ok(())
         );
-        let rows = items::from_vehicle(Flavour::Px4, MissionType::Mission, held, set.mission.first());
+        let rows = items::from_vehicle(
+            Flavour::Px4,
+            MissionType::Mission,
+            held,
+            set.mission.first(),
+        );
         assert_eq!(
             verify::compare(Flavour::Px4, MissionType::Mission, &set.mission, &rows),
             Ok(())
@@ -505,11 +510,15 @@ fn real_px4_readback_with_a_switched_pump_would_fail() {
         panic!("{ends:?}");
     };
     let mut held = d.items.clone();
-    if let Some(h) = held.iter_mut().find(|h| h.command == 187 && h.param1 == -1.0) {
+    if let Some(h) = held
+        .iter_mut()
+        .find(|h| h.command == 187 && h.param1 == -1.0)
+    {
         h.param1 = 1.0;
     }
     let wire = items::to_wire(Flavour::Px4, MissionType::Mission, &set.mission);
-    let e = verify::compare(Flavour::Px4, MissionType::Mission, &wire, &held).map_err(|e| e.to_string());
+    let e = verify::compare(Flavour::Px4, MissionType::Mission, &wire, &held)
+        .map_err(|e| e.to_string());
     assert_eq!(
         e,
         Err("verify mission: item 7 (command 187) param1 is 1 on the vehicle, -1 was sent".into())

@@ -444,7 +444,10 @@ pub fn download(args: DownloadArgs) -> CliResult {
         say!("{report}");
     } else if !quiet {
         if let Some(note) = report["home_from"].as_str() {
-            eprintln!("{}: the vehicle holds no mission items; {note}", args.output.display());
+            eprintln!(
+                "{}: the vehicle holds no mission items; {note}",
+                args.output.display()
+            );
         }
         eprintln!(
             "{}: {} mission, {} fence, {} rally items written",

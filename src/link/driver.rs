@@ -407,7 +407,10 @@ impl Link {
     pub async fn vehicle_home(&mut self) -> Result<Option<(Position, PositionSource)>, LinkError> {
         use mavlink::dialects::ardupilotmega::{MavCmd, COMMAND_LONG_DATA};
         let wait = self.opts.timing.timeout.max(Duration::from_millis(300));
-        for (id, source) in [(242.0, PositionSource::Home), (33.0, PositionSource::Current)] {
+        for (id, source) in [
+            (242.0, PositionSource::Home),
+            (33.0, PositionSource::Current),
+        ] {
             for _ in 0..3 {
                 let got = match source {
                     PositionSource::Home => self.home,

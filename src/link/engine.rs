@@ -739,10 +739,7 @@ impl Transfer {
             (State::UpItems, MAV_MISSION_ERROR) if self.all_sent() => self.finish_with(now, false),
             (State::UpItems, r) => {
                 let seq = self.highest.unwrap_or(0);
-                let command = self
-                    .up
-                    .get(usize::from(seq))
-                    .map_or(0, WireItem::command);
+                let command = self.up.get(usize::from(seq)).map_or(0, WireItem::command);
                 self.fail(TransferError::Rejected {
                     kind,
                     mission_type: tname,
@@ -759,6 +756,11 @@ impl Transfer {
                 count: 0,
                 result: result_words(r),
             }),
+            // The upload's ACCEPTED, repeated for a late copy of its last item
+            // (PX4) and overtaken on a reordering link, can arrive during the
+            // read-back: a vehicle never ends a download with ACCEPTED (the
+            // ground station does), so it is no answer to the download.
+            (State::DownItems, MAV_MISSION_ACCEPTED) => {}
             // A late copy of an item re-sent by the upload just before reaches
             // PX4 during the read-back: it answers "IGN MISSION_ITEM: Busy" with
             // MAV_MISSION_ERROR and goes on with the download. Ask again; a

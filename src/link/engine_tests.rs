@@ -549,7 +549,14 @@ fn px4_actuator_mission() -> Vec<MissionItem> {
         param4: f32::NAN,
         ..wp(2)
     };
-    let mut m = vec![wp(0), wp(1), act(1.0), loiter, act(-1.0), MissionItem::new(2, 20)];
+    let mut m = vec![
+        wp(0),
+        wp(1),
+        act(1.0),
+        loiter,
+        act(-1.0),
+        MissionItem::new(2, 20),
+    ];
     for (i, it) in m.iter_mut().enumerate() {
         it.seq = i as u16;
     }
@@ -570,7 +577,10 @@ fn px4_actuator_items_go_as_float_mission_item_with_nan_and_verify() {
                     assert!(d.x.is_nan() && d.y.is_nan() && d.param2.is_nan(), "{d:?}");
                 }
                 MavMessage::MISSION_ITEM_INT(d) if d.target_system == 1 => {
-                    assert_ne!(d.command as u32, 187, "an actuator item went as MISSION_ITEM_INT")
+                    assert_ne!(
+                        d.command as u32, 187,
+                        "an actuator item went as MISSION_ITEM_INT"
+                    )
                 }
                 _ => {}
             }
@@ -581,7 +591,9 @@ fn px4_actuator_items_go_as_float_mission_item_with_nan_and_verify() {
             .trace
             .iter()
             .filter_map(|(_, _, m)| match m {
-                MavMessage::MISSION_ITEM_INT(d) if d.target_system == 255 && d.command as u32 == 187 => {
+                MavMessage::MISSION_ITEM_INT(d)
+                    if d.target_system == 255 && d.command as u32 == 187 =>
+                {
                     Some(crate::link::wire::item_from_wire(d))
                 }
                 _ => None,
@@ -589,6 +601,40 @@ fn px4_actuator_items_go_as_float_mission_item_with_nan_and_verify() {
             .collect();
         assert!(!back.is_empty() && back.iter().all(|b| b.x == i32::MIN && b.y == i32::MIN));
     }
+}
+
+#[test]
+fn a_late_upload_ack_during_the_read_back_is_ignored() {
+    let mut c = cfg();
+    c.flavour = Flavour::Px4;
+    let mut t = Transfer::new(Operation::Download(MissionType::Mission), c, Duration::ZERO)
+        .unwrap_or_else(|e| panic!("{e}"));
+    drain(&mut t);
+    let count = MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        count: 2,
+        target_system: 255,
+        target_component: 190,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    });
+    t.handle_message(ms(1), VEHICLE, &count);
+    drain(&mut t);
+    t.handle_message(ms(2), VEHICLE, &ack(MavMissionResult::MAV_MISSION_ACCEPTED));
+    assert!(t.outcome().is_none(), "{:?}", t.outcome());
+    for seq in 0..2 {
+        let item = crate::link::wire::item_to_wire(&wp(seq), seq, MissionType::Mission, (255, 190));
+        let item = item.unwrap_or_else(|| panic!("wire"));
+        t.handle_message(
+            ms(3 + u64::from(seq)),
+            VEHICLE,
+            &MavMessage::MISSION_ITEM_INT(item),
+        );
+    }
+    assert!(
+        matches!(t.outcome(), Some(Ok(s)) if s.items.len() == 2),
+        "{:?}",
+        t.outcome()
+    );
 }
 
 #[test]

@@ -52,12 +52,12 @@ pub enum Mismatch {
         held: String,
         /// (autopilot, sent, held) after the autopilot's normalisation,
         /// when it changed either value.
-        normalised: Option<(&'static str, String, String)>,
+        normalised: Option<Box<(&'static str, String, String)>>,
     },
 }
 
-fn compared_as(n: &Option<(&'static str, String, String)>) -> String {
-    match n {
+fn compared_as(n: &Option<Box<(&'static str, String, String)>>) -> String {
+    match n.as_deref() {
         Some((who, s, h)) => format!(" (compared as {who} keeps them: {s} sent, {h} held)"),
         None => String::new(),
     }
@@ -169,7 +169,7 @@ pub fn px4_mission_xy(v: i32) -> i32 {
         return i32::MIN;
     }
     let f = f64::from(v as f32).round();
-    if f >= 2_147_483_648.0 || f < -2_147_483_648.0 {
+    if !(-2_147_483_648.0..2_147_483_648.0).contains(&f) {
         i32::MIN
     } else {
         f as i32
@@ -333,7 +333,8 @@ fn compare_item(
         seq,
         command: s.command,
         field: f.name,
-        normalised: (f.norm != f.raw).then(|| (autopilot_word(flavour), f.norm.0, f.norm.1)),
+        normalised: (f.norm != f.raw)
+            .then(|| Box::new((autopilot_word(flavour), f.norm.0, f.norm.1))),
         sent: f.raw.0,
         held: f.raw.1,
     };
@@ -625,10 +626,14 @@ mod tests {
         if let Some(a) = held.get_mut(2) {
             a.param1 = -1.0;
         }
-        let e = compare(Flavour::Px4, MissionType::Mission, &sent, &held).map_err(|e| e.to_string());
+        let e =
+            compare(Flavour::Px4, MissionType::Mission, &sent, &held).map_err(|e| e.to_string());
         assert_eq!(
             e,
-            Err("verify mission: item 2 (command 187) param1 is -1 on the vehicle, 1 was sent".into())
+            Err(
+                "verify mission: item 2 (command 187) param1 is -1 on the vehicle, 1 was sent"
+                    .into()
+            )
         );
     }
 
@@ -665,7 +670,10 @@ mod tests {
         h.x = i32::MIN;
         for flavour in [Flavour::Px4, Flavour::Generic, Flavour::ArduPilot] {
             let e = compare(flavour, MissionType::Fence, &[s], &[h]);
-            assert!(matches!(e, Err(Mismatch::Field { field: "x", .. })), "{e:?}");
+            assert!(
+                matches!(e, Err(Mismatch::Field { field: "x", .. })),
+                "{e:?}"
+            );
         }
     }
 
@@ -729,12 +737,7 @@ mod tests {
         }
 
         fn any_i32() -> impl Strategy<Value = i32> {
-            prop_oneof![
-                Just(i32::MAX),
-                Just(i32::MIN),
-                Just(0),
-                any::<i32>(),
-            ]
+            prop_oneof![Just(i32::MAX), Just(i32::MIN), Just(0), any::<i32>(),]
         }
 
         prop_compose! {
@@ -759,7 +762,8 @@ mod tests {
         }
 
         const FLAVOURS: [Flavour; 3] = [Flavour::ArduPilot, Flavour::Px4, Flavour::Generic];
-        const TYPES: [MissionType; 3] = [MissionType::Mission, MissionType::Fence, MissionType::Rally];
+        const TYPES: [MissionType; 3] =
+            [MissionType::Mission, MissionType::Fence, MissionType::Rally];
 
         proptest! {
             #![proptest_config(ProptestConfig::with_cases(2000))]

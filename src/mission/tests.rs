@@ -367,7 +367,11 @@ fn px4_spray_waypoints_carry_the_point_acceptance_radius_and_the_check_requires_
     assert_eq!(b3.set.mission[first].param2, 0.5);
     // ArduPilot ignores param2: its spray waypoints keep 0
     let (pa, ba) = built(Autopilot::ArduPilot, servo());
-    assert!(ba.set.mission.iter().all(|it| it.command != cmd::NAV_WAYPOINT || it.param2 == 0.0));
+    assert!(ba
+        .set
+        .mission
+        .iter()
+        .all(|it| it.command != cmd::NAV_WAYPOINT || it.param2 == 0.0));
     assert_eq!(check_built(&pa, &ba), Ok(()));
 }
 
