@@ -123,7 +123,7 @@ pub fn validate(pump: &Pump, autopilot: Autopilot) -> Result<(), MissionError> {
                 if index >= 5 && v.fract() != 0.0 {
                     return Err(bad(
                         key,
-                        format!("{v} is not whole: actuator {index} travels in an integer field of MISSION_ITEM_INT, use -1, 0 or 1"),
+                        format!("{v} is not whole: actuator {index} is kept in the item's x/y, which a mission file holds as a whole number; use -1, 0 or 1"),
                     ));
                 }
             }
