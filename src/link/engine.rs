@@ -756,6 +756,11 @@ impl Transfer {
                 count: 0,
                 result: result_words(r),
             }),
+            // The upload's ACCEPTED, repeated for a late copy of its last item
+            // (PX4) and overtaken on a reordering link, can arrive during the
+            // read-back: a vehicle never ends a download with ACCEPTED (the
+            // ground station does), so it is no answer to the download.
+            (State::DownItems, MAV_MISSION_ACCEPTED) => {}
             // A late copy of an item re-sent by the upload just before reaches
             // PX4 during the read-back: it answers "IGN MISSION_ITEM: Busy" with
             // MAV_MISSION_ERROR and goes on with the download. Ask again; a

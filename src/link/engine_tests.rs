@@ -604,6 +604,40 @@ fn px4_actuator_items_go_as_float_mission_item_with_nan_and_verify() {
 }
 
 #[test]
+fn a_late_upload_ack_during_the_read_back_is_ignored() {
+    let mut c = cfg();
+    c.flavour = Flavour::Px4;
+    let mut t = Transfer::new(Operation::Download(MissionType::Mission), c, Duration::ZERO)
+        .unwrap_or_else(|e| panic!("{e}"));
+    drain(&mut t);
+    let count = MavMessage::MISSION_COUNT(MISSION_COUNT_DATA {
+        count: 2,
+        target_system: 255,
+        target_component: 190,
+        mission_type: MavMissionType::MAV_MISSION_TYPE_MISSION,
+        opaque_id: 0,
+    });
+    t.handle_message(ms(1), VEHICLE, &count);
+    drain(&mut t);
+    t.handle_message(ms(2), VEHICLE, &ack(MavMissionResult::MAV_MISSION_ACCEPTED));
+    assert!(t.outcome().is_none(), "{:?}", t.outcome());
+    for seq in 0..2 {
+        let item = crate::link::wire::item_to_wire(&wp(seq), seq, MissionType::Mission, (255, 190));
+        let item = item.unwrap_or_else(|| panic!("wire"));
+        t.handle_message(
+            ms(3 + u64::from(seq)),
+            VEHICLE,
+            &MavMessage::MISSION_ITEM_INT(item),
+        );
+    }
+    assert!(
+        matches!(t.outcome(), Some(Ok(s)) if s.items.len() == 2),
+        "{:?}",
+        t.outcome()
+    );
+}
+
+#[test]
 fn ardupilot_gets_every_item_as_mission_item_int() {
     let file = mission(12);
     let (_, h) = round_trip(Flavour::ArduPilot, &file, Faults::default(), 5, true);

@@ -52,12 +52,12 @@ pub enum Mismatch {
         held: String,
         /// (autopilot, sent, held) after the autopilot's normalisation,
         /// when it changed either value.
-        normalised: Option<(&'static str, String, String)>,
+        normalised: Option<Box<(&'static str, String, String)>>,
     },
 }
 
-fn compared_as(n: &Option<(&'static str, String, String)>) -> String {
-    match n {
+fn compared_as(n: &Option<Box<(&'static str, String, String)>>) -> String {
+    match n.as_deref() {
         Some((who, s, h)) => format!(" (compared as {who} keeps them: {s} sent, {h} held)"),
         None => String::new(),
     }
@@ -169,7 +169,7 @@ pub fn px4_mission_xy(v: i32) -> i32 {
         return i32::MIN;
     }
     let f = f64::from(v as f32).round();
-    if f >= 2_147_483_648.0 || f < -2_147_483_648.0 {
+    if !(-2_147_483_648.0..2_147_483_648.0).contains(&f) {
         i32::MIN
     } else {
         f as i32
@@ -333,7 +333,8 @@ fn compare_item(
         seq,
         command: s.command,
         field: f.name,
-        normalised: (f.norm != f.raw).then(|| (autopilot_word(flavour), f.norm.0, f.norm.1)),
+        normalised: (f.norm != f.raw)
+            .then(|| Box::new((autopilot_word(flavour), f.norm.0, f.norm.1))),
         sent: f.raw.0,
         held: f.raw.1,
     };
