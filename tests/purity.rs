@@ -16,6 +16,8 @@ const PURE: &[&str] = &[
     // `src/link/driver.rs` knows tokio, sockets and the clock
     "src/link/engine.rs",
     "src/link/engine_tests.rs",
+    "src/link/follow.rs",
+    "src/link/follow_tests.rs",
     "src/link/verify.rs",
     "src/link/items.rs",
     "src/link/wire.rs",

@@ -6,10 +6,13 @@
 //!   what each autopilot normalises or drops (pure).
 //! - [`sim`]: a simulated vehicle (ArduPilot or PX4 habits) and a lossy link
 //!   on simulated time, for tests and benchmarks (pure, seeded).
+//! - [`follow`]: following a sortie in flight (pump OFF on an interruption,
+//!   points done) as a pure state machine.
 //! - [`driver`]: the tokio loop that moves the engine's messages over a
 //!   `mavlink` connection (the only part here that does I/O).
 
 pub mod engine;
+pub mod follow;
 pub mod items;
 pub mod sim;
 pub mod verify;

@@ -1,0 +1,1150 @@
+//! Following a sortie in flight: a state machine with no I/O and no clock,
+//! beside the upload engine and in its shape. Messages and the current time
+//! go in ([`Follower::handle_message`], [`Follower::handle_timeout`]);
+//! messages to send, events and the next deadline come out
+//! ([`Follower::poll_transmit`], [`Follower::poll_event`],
+//! [`Follower::poll_timeout`]).
+//!
+//! It tracks the vehicle's heartbeat (mode, armed), `SYS_STATUS` (battery),
+//! `MISSION_CURRENT`, `MISSION_ITEM_REACHED`, `GLOBAL_POSITION_INT`,
+//! `EXTENDED_SYS_STATE` and the pump output:
+//! - servo (`DO_SET_SERVO`): `SERVO_OUTPUT_RAW` (port 0 carries outputs
+//!   1-16, port 1 outputs 17-32);
+//! - relay (`DO_SET_RELAY`): `RELAY_STATUS` (the bitmask ArduPilot 4.5 and
+//!   later sends; older firmware reports no relay state, and the command's
+//!   `COMMAND_ACK` is then the only confirmation);
+//! - sprayer (`DO_SPRAYER`): ArduPilot drives the output whose
+//!   `SERVOn_FUNCTION` is 22 and reports it in `SERVO_OUTPUT_RAW` (off is
+//!   that output's `SERVOn_MIN`): the caller sets a [`PumpProbe::Servo`] when
+//!   it knows the channel;
+//! - actuator (PX4 `DO_SET_ACTUATOR`): `ACTUATOR_OUTPUT_STATUS`, the output
+//!   whose function is "Peripheral via Actuator Set n" (the caller sets a
+//!   [`PumpProbe::Actuator`] when it knows it).
+//!
+//! It asks for the streams it needs with `MAV_CMD_SET_MESSAGE_INTERVAL`, one
+//! at a time until each is acknowledged (ArduPilot sends its heartbeat at
+//! 1 Hz unless asked: too slow to react within a second). When the vehicle
+//! leaves AUTO, disarms, or its heartbeat is lost for more than 2 s while
+//! the pump is on, it sends the pump's OFF command as a `COMMAND_LONG` (the
+//! mission's OFF item: same command, same values) at once (for a lost
+//! heartbeat: when the link returns), and repeats it until the output reads
+//! off or the command is acknowledged. It never changes the mode and never
+//! turns the pump on: it sends nothing but its stream requests and that OFF.
+//!
+//! "Done" and "cut short" are decided here once ([`point_states`]), for
+//! `watch` and a later `resume`.
+
+use super::engine::{Flavour, Peer, Time};
+use crate::mission::pump::{PumpEffect, PumpModel, INT_UNSET};
+use crate::mission::{cmd, MissionItem};
+use mavlink::dialects::ardupilotmega::{
+    MavAutopilot, MavCmd, MavLandedState, MavMessage, MavModeFlag, MavResult, MavType,
+    COMMAND_LONG_DATA,
+};
+use num_traits::FromPrimitive;
+use std::collections::VecDeque;
+use std::time::Duration;
+
+/// One spray point of the mission as the vehicle numbers its items.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct PointSpan {
+    /// The point's id (the scenario's, or `#k` in mission order).
+    pub id: String,
+    /// The pump-ON item.
+    pub on_seq: u16,
+    /// The dwell (the loiter between ON and OFF).
+    pub dwell_seq: u16,
+    /// The pump-OFF item.
+    pub off_seq: u16,
+}
+
+/// The pump's OFF command as a `COMMAND_LONG`: the mission's OFF item.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OffCommand {
+    pub command: u16,
+    /// param1-7 (a mission item's x, y, z are params 5-7; an integer "unset"
+    /// becomes NaN, the float "unset").
+    pub params: [f32; 7],
+}
+
+impl OffCommand {
+    /// The OFF command of a mission's pump-OFF item.
+    pub fn from_item(it: &MissionItem) -> OffCommand {
+        let int = |v: i32| if v == INT_UNSET { f32::NAN } else { v as f32 };
+        OffCommand {
+            command: it.command,
+            params: [
+                it.param1,
+                it.param2,
+                it.param3,
+                it.param4,
+                int(it.x),
+                int(it.y),
+                it.z,
+            ],
+        }
+    }
+
+    /// True when `c` carries exactly this command and these values (NaN matches NaN).
+    pub fn matches(&self, c: &COMMAND_LONG_DATA) -> bool {
+        let same = |a: f32, b: f32| a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan());
+        let got = [
+            c.param1, c.param2, c.param3, c.param4, c.param5, c.param6, c.param7,
+        ];
+        c.command as u16 == self.command && self.params.iter().zip(got).all(|(a, b)| same(*a, b))
+    }
+}
+
+/// Where the pump's output state can be read.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PumpProbe {
+    /// Nothing reports it: only the command's acknowledgement confirms an OFF.
+    None,
+    /// `SERVO_OUTPUT_RAW` output `channel` (1-32), microseconds; on when
+    /// nearer `on` than `off`.
+    Servo { channel: u8, on: f32, off: f32 },
+    /// `RELAY_STATUS` bit `instance` (0-based, as `DO_SET_RELAY` numbers them).
+    Relay { instance: u8 },
+    /// `ACTUATOR_OUTPUT_STATUS` output `output` (1-32); on when nearer `on` than `off`.
+    Actuator { output: u8, on: f32, off: f32 },
+}
+
+/// What the follower needs to know about the sortie.
+#[derive(Clone, Debug, PartialEq)]
+pub struct FollowMission {
+    /// Items the vehicle holds (its numbering: PX4 holds no home row).
+    pub count: u16,
+    pub points: Vec<PointSpan>,
+    pub off: OffCommand,
+    pub probe: PumpProbe,
+}
+
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum FollowError {
+    #[error("the mission has no spray point (no pump ON, dwell, pump OFF items)")]
+    NoPoints,
+    #[error("mission item {seq}: pump ON without a dwell and a pump OFF after it")]
+    Unpaired { seq: u16 },
+    #[error("mission item {seq}: pump command sets a value that is neither on nor off")]
+    UnknownValue { seq: u16 },
+    #[error("{given} point ids given for a mission with {found} spray points")]
+    IdCount { given: usize, found: usize },
+}
+
+impl FollowMission {
+    /// Finds the spray points (pump ON, the dwell, pump OFF) in `items` as
+    /// the vehicle numbers them; the OFF command is the first OFF item's.
+    /// `ids` names the points in mission order (default `#1`, `#2`, ...).
+    pub fn from_items(
+        items: &[MissionItem],
+        ids: Option<&[String]>,
+    ) -> Result<FollowMission, FollowError> {
+        let model = PumpModel::infer(items);
+        let mut points = Vec::new();
+        let mut off: Option<OffCommand> = None;
+        let mut probe = PumpProbe::None;
+        let mut i = 0usize;
+        while i < items.len() {
+            let it = &items[i];
+            match model.effect(it) {
+                PumpEffect::Unknown => return Err(FollowError::UnknownValue { seq: it.seq }),
+                PumpEffect::On => {
+                    let dwell = items
+                        .iter()
+                        .skip(i + 1)
+                        .position(|d| crate::mission::check::is_nav(d.command))
+                        .map(|k| i + 1 + k)
+                        .ok_or(FollowError::Unpaired { seq: it.seq })?;
+                    let off_at = items
+                        .iter()
+                        .skip(dwell + 1)
+                        .take_while(|d| !crate::mission::check::is_nav(d.command))
+                        .position(|d| model.effect(d) == PumpEffect::Off)
+                        .map(|k| dwell + 1 + k)
+                        .ok_or(FollowError::Unpaired { seq: it.seq })?;
+                    let off_item = &items[off_at];
+                    if off.is_none() {
+                        off = Some(OffCommand::from_item(off_item));
+                        probe = match it.command {
+                            cmd::DO_SET_SERVO if (1.0..=32.0).contains(&it.param1) => {
+                                PumpProbe::Servo {
+                                    channel: it.param1 as u8,
+                                    on: it.param2,
+                                    off: off_item.param2,
+                                }
+                            }
+                            cmd::DO_SET_RELAY if (0.0..=15.0).contains(&it.param1) => {
+                                PumpProbe::Relay {
+                                    instance: it.param1 as u8,
+                                }
+                            }
+                            _ => PumpProbe::None,
+                        };
+                    }
+                    points.push(PointSpan {
+                        id: String::new(),
+                        on_seq: it.seq,
+                        dwell_seq: items[dwell].seq,
+                        off_seq: off_item.seq,
+                    });
+                    i = off_at + 1;
+                    continue;
+                }
+                PumpEffect::Off | PumpEffect::None => {}
+            }
+            i += 1;
+        }
+        let off = off.ok_or(FollowError::NoPoints)?;
+        match ids {
+            Some(ids) if ids.len() != points.len() => {
+                return Err(FollowError::IdCount {
+                    given: ids.len(),
+                    found: points.len(),
+                })
+            }
+            Some(ids) => {
+                for (p, id) in points.iter_mut().zip(ids) {
+                    p.id.clone_from(id);
+                }
+            }
+            None => {
+                for (k, p) in points.iter_mut().enumerate() {
+                    p.id = format!("#{}", k + 1);
+                }
+            }
+        }
+        Ok(FollowMission {
+            count: u16::try_from(items.len()).unwrap_or(u16::MAX),
+            points,
+            off,
+            probe,
+        })
+    }
+}
+
+/// A point's state for a vehicle whose current item is known.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum PointState {
+    /// Its pump-OFF item lies before the current item: the dwell completed.
+    Done,
+    /// The current item is its ON, dwell or OFF item: the dwell began and did not complete.
+    CutShort,
+    NotDone,
+}
+
+/// Which points are done or cut short when the vehicle's current item is
+/// `current` (its numbering). The one rule for `watch` and `resume`.
+pub fn point_states(mission: &FollowMission, current: u16) -> Vec<PointState> {
+    mission
+        .points
+        .iter()
+        .map(|p| {
+            if p.off_seq < current {
+                PointState::Done
+            } else if p.on_seq <= current {
+                PointState::CutShort
+            } else {
+                PointState::NotDone
+            }
+        })
+        .collect()
+}
+
+/// Why the follower switched the pump off.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum OffReason {
+    /// The vehicle left AUTO for this mode.
+    LeftAuto {
+        mode: String,
+    },
+    Disarmed,
+    /// Its heartbeat was lost for more than the limit with the pump on.
+    LinkLost {
+        silent: Duration,
+    },
+}
+
+/// How an OFF was confirmed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Confirmation {
+    /// `COMMAND_ACK` ACCEPTED.
+    Ack,
+    /// The output reads off.
+    Output,
+}
+
+/// What happened, with the follower's time.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Event {
+    /// Mode or armed state changed.
+    Vehicle {
+        t: Time,
+        mode: String,
+        auto: bool,
+        armed: bool,
+    },
+    /// `MISSION_CURRENT` changed.
+    Current {
+        t: Time,
+        seq: u16,
+    },
+    Reached {
+        t: Time,
+        seq: u16,
+    },
+    /// A point's dwell completed (the item after its pump-OFF item became current).
+    PointDone {
+        point: usize,
+        id: String,
+        seq: u16,
+        t: Time,
+    },
+    /// A point's dwell began and will not complete as planned.
+    PointCutShort {
+        point: usize,
+        id: String,
+        seq: u16,
+        t: Time,
+        why: String,
+    },
+    /// The pump OFF command went out (attempt 1 is the first).
+    PumpOffSent {
+        t: Time,
+        reason: OffReason,
+        attempt: u32,
+    },
+    PumpOffConfirmed {
+        t: Time,
+        by: Confirmation,
+        /// Since the first OFF of this episode.
+        after: Duration,
+        attempts: u32,
+    },
+    /// The vehicle answered the OFF with something else than ACCEPTED (it is sent again).
+    PumpOffRefused {
+        t: Time,
+        result: String,
+    },
+    /// Once per episode: the OFF is still unconfirmed after [`FollowConfig::unconfirmed_after`].
+    PumpOffUnconfirmed {
+        t: Time,
+        since: Time,
+        attempts: u32,
+    },
+    LinkLost {
+        t: Time,
+        silent: Duration,
+    },
+    LinkBack {
+        t: Time,
+        after: Duration,
+    },
+    /// The vehicle landed and disarmed after having flown; nothing is pending.
+    Finished {
+        t: Time,
+    },
+}
+
+/// Timing of the follower.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FollowConfig {
+    pub own: Peer,
+    pub target: Peer,
+    pub flavour: Flavour,
+    /// A heartbeat gap longer than this is a lost link (2 s).
+    pub heartbeat_loss: Duration,
+    /// Interval between OFF repeats.
+    pub off_repeat: Duration,
+    /// Report an OFF still unconfirmed after this long.
+    pub unconfirmed_after: Duration,
+    /// Wait for a stream request's acknowledgement before the next try.
+    pub stream_wait: Duration,
+    /// Tries per stream request.
+    pub stream_tries: u32,
+}
+
+impl Default for FollowConfig {
+    fn default() -> Self {
+        FollowConfig {
+            own: Peer {
+                system: 255,
+                component: 190,
+            },
+            target: Peer {
+                system: 1,
+                component: 1,
+            },
+            flavour: Flavour::Generic,
+            heartbeat_loss: Duration::from_secs(2),
+            off_repeat: Duration::from_millis(300),
+            unconfirmed_after: Duration::from_secs(3),
+            stream_wait: Duration::from_millis(700),
+            stream_tries: 3,
+        }
+    }
+}
+
+/// The latest figures, for a progress line.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Status {
+    pub mode: Option<String>,
+    pub auto: bool,
+    pub armed: bool,
+    pub current: Option<u16>,
+    pub points_done: usize,
+    pub points_cut: usize,
+    pub points_total: usize,
+    /// Battery volts and percent left, when the vehicle reports them.
+    pub battery_v: Option<f32>,
+    pub battery_pct: Option<u8>,
+    /// Latitude, longitude (degrees) and height above home (m).
+    pub position: Option<(f64, f64, f32)>,
+    /// Time armed so far.
+    pub flown: Duration,
+    /// The pump as the follower believes it (output or mission).
+    pub pump_on: bool,
+    /// An OFF sent and not yet confirmed.
+    pub off_pending: bool,
+    pub link_lost: bool,
+}
+
+/// MAVLink message ids the follower asks for.
+mod msg_id {
+    pub const HEARTBEAT: u32 = 0;
+    pub const SYS_STATUS: u32 = 1;
+    pub const GLOBAL_POSITION_INT: u32 = 33;
+    pub const SERVO_OUTPUT_RAW: u32 = 36;
+    pub const MISSION_CURRENT: u32 = 42;
+    pub const EXTENDED_SYS_STATE: u32 = 245;
+    pub const ACTUATOR_OUTPUT_STATUS: u32 = 375;
+    pub const RELAY_STATUS: u32 = 376;
+}
+
+#[derive(Clone, Debug)]
+struct OffEpisode {
+    reason: OffReason,
+    since: Time,
+    last_sent: Option<Time>,
+    attempts: u32,
+    warned: bool,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct StreamReq {
+    id: u32,
+    interval_us: f32,
+    tries: u32,
+    sent_at: Option<Time>,
+}
+
+/// Follows one sortie.
+#[derive(Debug)]
+pub struct Follower {
+    cfg: FollowConfig,
+    mission: FollowMission,
+    out: VecDeque<MavMessage>,
+    events: VecDeque<Event>,
+    last_hb: Option<Time>,
+    lost: bool,
+    lost_with_pump: bool,
+    mode: Option<String>,
+    custom_mode: Option<u32>,
+    auto: bool,
+    armed: bool,
+    was_armed: bool,
+    armed_since: Option<Time>,
+    flown: Duration,
+    current: Option<u16>,
+    /// A point's dwell began in AUTO (its dwell item was current).
+    states: Vec<PointState>,
+    battery_v: Option<f32>,
+    battery_pct: Option<u8>,
+    position: Option<(f64, f64, f32)>,
+    landed: Option<bool>,
+    output_on: Option<bool>,
+    off: Option<OffEpisode>,
+    streams: VecDeque<StreamReq>,
+    finished: bool,
+    now: Time,
+}
+
+/// ArduPilot mode names (Copter; Plane and Rover where they differ).
+fn ardupilot_mode(vehicle: MavType, m: u32) -> String {
+    let plane = matches!(vehicle, MavType::MAV_TYPE_FIXED_WING);
+    let rover = matches!(
+        vehicle,
+        MavType::MAV_TYPE_GROUND_ROVER | MavType::MAV_TYPE_SURFACE_BOAT
+    );
+    let name = if plane {
+        match m {
+            0 => "MANUAL",
+            5 => "FBWA",
+            10 => "AUTO",
+            11 => "RTL",
+            12 => "LOITER",
+            15 => "GUIDED",
+            _ => "",
+        }
+    } else if rover {
+        match m {
+            0 => "MANUAL",
+            4 => "HOLD",
+            10 => "AUTO",
+            11 => "RTL",
+            12 => "SMART_RTL",
+            15 => "GUIDED",
+            _ => "",
+        }
+    } else {
+        match m {
+            0 => "STABILIZE",
+            1 => "ACRO",
+            2 => "ALT_HOLD",
+            3 => "AUTO",
+            4 => "GUIDED",
+            5 => "LOITER",
+            6 => "RTL",
+            7 => "CIRCLE",
+            9 => "LAND",
+            16 => "POSHOLD",
+            17 => "BRAKE",
+            21 => "SMART_RTL",
+            _ => "",
+        }
+    };
+    if name.is_empty() {
+        format!("mode {m}")
+    } else {
+        name.to_string()
+    }
+}
+
+/// PX4 custom mode: main mode in bits 16-23, sub mode in 24-31.
+fn px4_mode(m: u32) -> String {
+    let main = (m >> 16) & 0xff;
+    let sub = (m >> 24) & 0xff;
+    let name = match (main, sub) {
+        (1, _) => "MANUAL",
+        (2, _) => "ALTCTL",
+        (3, _) => "POSCTL",
+        (4, 1) => "AUTO.READY",
+        (4, 2) => "AUTO.TAKEOFF",
+        (4, 3) => "AUTO.LOITER",
+        (4, 4) => "AUTO.MISSION",
+        (4, 5) => "AUTO.RTL",
+        (4, 6) => "AUTO.LAND",
+        (4, 8) => "AUTO.FOLLOW_TARGET",
+        (4, 9) => "AUTO.PRECLAND",
+        (5, _) => "ACRO",
+        (6, _) => "OFFBOARD",
+        (7, _) => "STABILIZED",
+        _ => "",
+    };
+    if name.is_empty() {
+        format!("mode {main}.{sub}")
+    } else {
+        name.to_string()
+    }
+}
+
+/// The mode's name and whether it flies the mission.
+pub fn mode_of(
+    flavour: Flavour,
+    vehicle: MavType,
+    base: MavModeFlag,
+    custom: u32,
+) -> (String, bool) {
+    match flavour {
+        Flavour::ArduPilot => {
+            let auto_no = if matches!(
+                vehicle,
+                MavType::MAV_TYPE_FIXED_WING
+                    | MavType::MAV_TYPE_GROUND_ROVER
+                    | MavType::MAV_TYPE_SURFACE_BOAT
+            ) {
+                10
+            } else {
+                3
+            };
+            (ardupilot_mode(vehicle, custom), custom == auto_no)
+        }
+        Flavour::Px4 => (px4_mode(custom), custom == (4 << 16 | 4 << 24)),
+        Flavour::Generic => {
+            let auto = base.contains(MavModeFlag::MAV_MODE_FLAG_AUTO_ENABLED);
+            (
+                if auto {
+                    "AUTO".into()
+                } else {
+                    format!("mode {custom}")
+                },
+                auto,
+            )
+        }
+    }
+}
+
+fn servo_value(s: &mavlink::dialects::ardupilotmega::SERVO_OUTPUT_RAW_DATA, i: u8) -> u16 {
+    match i {
+        1 => s.servo1_raw,
+        2 => s.servo2_raw,
+        3 => s.servo3_raw,
+        4 => s.servo4_raw,
+        5 => s.servo5_raw,
+        6 => s.servo6_raw,
+        7 => s.servo7_raw,
+        8 => s.servo8_raw,
+        9 => s.servo9_raw,
+        10 => s.servo10_raw,
+        11 => s.servo11_raw,
+        12 => s.servo12_raw,
+        13 => s.servo13_raw,
+        14 => s.servo14_raw,
+        15 => s.servo15_raw,
+        _ => s.servo16_raw,
+    }
+}
+
+fn nearer_on(v: f32, on: f32, off: f32) -> Option<bool> {
+    if !v.is_finite() || !on.is_finite() || !off.is_finite() {
+        return None;
+    }
+    Some((v - on).abs() < (v - off).abs())
+}
+
+impl Follower {
+    /// Starts following; the stream requests go out at once.
+    pub fn new(mission: FollowMission, cfg: FollowConfig, now: Time) -> Follower {
+        let hz = |ms: u64| (ms * 1000) as f32;
+        let mut wanted = vec![
+            (msg_id::HEARTBEAT, hz(250)),
+            (msg_id::MISSION_CURRENT, hz(250)),
+            (msg_id::SYS_STATUS, hz(1000)),
+            (msg_id::GLOBAL_POSITION_INT, hz(500)),
+            (msg_id::EXTENDED_SYS_STATE, hz(1000)),
+        ];
+        match mission.probe {
+            PumpProbe::Servo { .. } => wanted.push((msg_id::SERVO_OUTPUT_RAW, hz(250))),
+            PumpProbe::Relay { .. } => wanted.push((msg_id::RELAY_STATUS, hz(250))),
+            PumpProbe::Actuator { .. } => wanted.push((msg_id::ACTUATOR_OUTPUT_STATUS, hz(250))),
+            PumpProbe::None => {}
+        }
+        let n = mission.points.len();
+        let mut f = Follower {
+            cfg,
+            mission,
+            out: VecDeque::new(),
+            events: VecDeque::new(),
+            last_hb: None,
+            lost: false,
+            lost_with_pump: false,
+            mode: None,
+            custom_mode: None,
+            auto: false,
+            armed: false,
+            was_armed: false,
+            armed_since: None,
+            flown: Duration::ZERO,
+            current: None,
+            states: vec![PointState::NotDone; n],
+            battery_v: None,
+            battery_pct: None,
+            position: None,
+            landed: None,
+            output_on: None,
+            off: None,
+            streams: wanted
+                .into_iter()
+                .map(|(id, interval_us)| StreamReq {
+                    id,
+                    interval_us,
+                    tries: 0,
+                    sent_at: None,
+                })
+                .collect(),
+            finished: false,
+            now,
+        };
+        f.send_stream_request(now);
+        f
+    }
+
+    pub fn mission(&self) -> &FollowMission {
+        &self.mission
+    }
+
+    pub fn poll_transmit(&mut self) -> Option<MavMessage> {
+        self.out.pop_front()
+    }
+
+    pub fn poll_event(&mut self) -> Option<Event> {
+        self.events.pop_front()
+    }
+
+    /// True once the vehicle landed and disarmed after flying, with no OFF pending.
+    pub fn is_finished(&self) -> bool {
+        self.finished
+    }
+
+    /// Point states as seen so far (sticky: a cut-short point stays cut short).
+    pub fn point_states(&self) -> &[PointState] {
+        &self.states
+    }
+
+    /// An OFF sent and not confirmed.
+    pub fn off_pending(&self) -> bool {
+        self.off.is_some()
+    }
+
+    /// The next time [`Follower::handle_timeout`] wants to run.
+    pub fn poll_timeout(&self) -> Option<Time> {
+        let mut t: Vec<Time> = Vec::new();
+        if let Some(hb) = self.last_hb {
+            if !self.lost {
+                t.push(hb + self.cfg.heartbeat_loss);
+            }
+        }
+        if let Some(ep) = &self.off {
+            if !self.lost {
+                match ep.last_sent {
+                    Some(s) => t.push(s + self.cfg.off_repeat),
+                    None => t.push(self.now),
+                }
+            }
+            if !ep.warned {
+                t.push(ep.since + self.cfg.unconfirmed_after);
+            }
+        }
+        if let Some(s) = self.streams.front().and_then(|s| s.sent_at) {
+            t.push(s + self.cfg.stream_wait);
+        }
+        t.into_iter().min()
+    }
+
+    pub fn status(&self, now: Time) -> Status {
+        let flown = self.flown
+            + self
+                .armed_since
+                .map_or(Duration::ZERO, |s| now.saturating_sub(s));
+        Status {
+            mode: self.mode.clone(),
+            auto: self.auto,
+            armed: self.armed,
+            current: self.current,
+            points_done: self
+                .states
+                .iter()
+                .filter(|s| **s == PointState::Done)
+                .count(),
+            points_cut: self
+                .states
+                .iter()
+                .filter(|s| **s == PointState::CutShort)
+                .count(),
+            points_total: self.states.len(),
+            battery_v: self.battery_v,
+            battery_pct: self.battery_pct,
+            position: self.position,
+            flown,
+            pump_on: self.pump_on(),
+            off_pending: self.off.is_some(),
+            link_lost: self.lost,
+        }
+    }
+
+    /// The point whose dwell the current item is in (ON, dwell or OFF item).
+    fn dwell_point(&self) -> Option<usize> {
+        let c = self.current?;
+        self.mission
+            .points
+            .iter()
+            .position(|p| p.on_seq <= c && c <= p.off_seq)
+    }
+
+    /// The pump as far as the follower can tell: the output says on, or the
+    /// vehicle is in a dwell of the mission.
+    fn pump_on(&self) -> bool {
+        self.output_on == Some(true) || self.dwell_point().is_some()
+    }
+
+    fn command_long(&self, command: MavCmd, p: [f32; 7]) -> MavMessage {
+        MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+            param1: p[0],
+            param2: p[1],
+            param3: p[2],
+            param4: p[3],
+            param5: p[4],
+            param6: p[5],
+            param7: p[6],
+            command,
+            target_system: self.cfg.target.system,
+            target_component: self.cfg.target.component,
+            confirmation: 0,
+        })
+    }
+
+    fn send_stream_request(&mut self, now: Time) {
+        let Some(front) = self.streams.front_mut() else {
+            return;
+        };
+        front.tries += 1;
+        front.sent_at = Some(now);
+        let (id, us) = (front.id, front.interval_us);
+        let m = self.command_long(
+            MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+            [id as f32, us, 0.0, 0.0, 0.0, 0.0, 0.0],
+        );
+        self.out.push_back(m);
+    }
+
+    fn next_stream(&mut self, now: Time) {
+        self.streams.pop_front();
+        self.send_stream_request(now);
+    }
+
+    fn send_off(&mut self, now: Time) {
+        let Some(command) = MavCmd::from_u16(self.mission.off.command) else {
+            return;
+        };
+        let m = self.command_long(command, self.mission.off.params);
+        let Some(ep) = self.off.as_mut() else {
+            return;
+        };
+        ep.attempts += 1;
+        ep.last_sent = Some(now);
+        let (reason, attempt) = (ep.reason.clone(), ep.attempts);
+        self.out.push_back(m);
+        self.events.push_back(Event::PumpOffSent {
+            t: now,
+            reason,
+            attempt,
+        });
+    }
+
+    /// Starts an OFF episode (unless one is under way) and marks the dwell under way cut short.
+    fn trigger_off(&mut self, now: Time, reason: OffReason) {
+        if let Some(k) = self.dwell_point() {
+            self.cut(k, now, format!("{reason:?}"));
+        }
+        if self.off.is_some() {
+            return;
+        }
+        self.off = Some(OffEpisode {
+            reason,
+            since: now,
+            last_sent: None,
+            attempts: 0,
+            warned: false,
+        });
+        if !self.lost {
+            self.send_off(now);
+        }
+    }
+
+    fn cut(&mut self, k: usize, now: Time, why: String) {
+        if let Some(s) = self.states.get_mut(k) {
+            if *s == PointState::NotDone {
+                *s = PointState::CutShort;
+                let p = &self.mission.points[k];
+                self.events.push_back(Event::PointCutShort {
+                    point: k,
+                    id: p.id.clone(),
+                    seq: p.dwell_seq,
+                    t: now,
+                    why,
+                });
+            }
+        }
+    }
+
+    fn confirm(&mut self, now: Time, by: Confirmation) {
+        if let Some(ep) = self.off.take() {
+            self.events.push_back(Event::PumpOffConfirmed {
+                t: now,
+                by,
+                after: now.saturating_sub(ep.since),
+                attempts: ep.attempts,
+            });
+        }
+        self.check_finished(now);
+    }
+
+    fn check_finished(&mut self, now: Time) {
+        if self.finished || self.off.is_some() || !self.was_armed || self.armed {
+            return;
+        }
+        let on_ground =
+            self.landed.unwrap_or(true) || self.position.is_some_and(|(_, _, alt)| alt.abs() < 1.0);
+        if on_ground {
+            self.finished = true;
+            self.events.push_back(Event::Finished { t: now });
+        }
+    }
+
+    fn on_current(&mut self, now: Time, seq: u16) {
+        if self.current == Some(seq) {
+            return;
+        }
+        self.current = Some(seq);
+        self.events.push_back(Event::Current { t: now, seq });
+        if !self.auto {
+            return;
+        }
+        let states = point_states(&self.mission, seq);
+        for (k, s) in states.into_iter().enumerate() {
+            if s == PointState::Done && self.states[k] == PointState::NotDone {
+                self.states[k] = PointState::Done;
+                let p = &self.mission.points[k];
+                self.events.push_back(Event::PointDone {
+                    point: k,
+                    id: p.id.clone(),
+                    seq: p.dwell_seq,
+                    t: now,
+                });
+            }
+        }
+    }
+
+    fn on_output(&mut self, now: Time, on: Option<bool>) {
+        let Some(on) = on else {
+            return;
+        };
+        self.output_on = Some(on);
+        if !on && self.off.as_ref().is_some_and(|ep| ep.attempts > 0) {
+            self.confirm(now, Confirmation::Output);
+        }
+    }
+
+    /// A message from the link.
+    pub fn handle_message(&mut self, now: Time, from: Peer, msg: &MavMessage) {
+        self.now = self.now.max(now);
+        let now = self.now;
+        if from.system != self.cfg.target.system {
+            return;
+        }
+        if let MavMessage::HEARTBEAT(hb) = msg {
+            if from.component != self.cfg.target.component
+                || hb.mavtype == MavType::MAV_TYPE_GCS
+                || hb.autopilot == MavAutopilot::MAV_AUTOPILOT_INVALID
+            {
+                return;
+            }
+        }
+        if self.lost {
+            self.lost = false;
+            let after = self
+                .last_hb
+                .map_or(Duration::ZERO, |h| now.saturating_sub(h));
+            self.events.push_back(Event::LinkBack { t: now, after });
+            // a vehicle that rebooted forgot the stream rates: ask again
+            self.streams.clear();
+            let hz = |ms: u64| (ms * 1000) as f32;
+            let mut again = vec![
+                (msg_id::HEARTBEAT, hz(250)),
+                (msg_id::MISSION_CURRENT, hz(250)),
+            ];
+            match self.mission.probe {
+                PumpProbe::Servo { .. } => again.push((msg_id::SERVO_OUTPUT_RAW, hz(250))),
+                PumpProbe::Relay { .. } => again.push((msg_id::RELAY_STATUS, hz(250))),
+                PumpProbe::Actuator { .. } => again.push((msg_id::ACTUATOR_OUTPUT_STATUS, hz(250))),
+                PumpProbe::None => {}
+            }
+            self.streams
+                .extend(again.into_iter().map(|(id, interval_us)| StreamReq {
+                    id,
+                    interval_us,
+                    tries: 0,
+                    sent_at: None,
+                }));
+            self.send_stream_request(now);
+            if self.lost_with_pump {
+                self.lost_with_pump = false;
+                let silent = after;
+                self.trigger_off(now, OffReason::LinkLost { silent });
+            } else if self.off.is_some() {
+                self.send_off(now);
+            }
+        }
+        match msg {
+            MavMessage::HEARTBEAT(hb) => {
+                self.last_hb = Some(now);
+                let (mode, auto) =
+                    mode_of(self.cfg.flavour, hb.mavtype, hb.base_mode, hb.custom_mode);
+                let armed = hb
+                    .base_mode
+                    .contains(MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED);
+                let changed = self.custom_mode != Some(hb.custom_mode) || self.armed != armed;
+                let was_auto = self.auto;
+                let was_armed_now = self.armed;
+                self.custom_mode = Some(hb.custom_mode);
+                self.auto = auto;
+                if armed && !self.armed {
+                    self.armed_since = Some(now);
+                    self.was_armed = true;
+                }
+                if !armed && self.armed {
+                    if let Some(s) = self.armed_since.take() {
+                        self.flown += now.saturating_sub(s);
+                    }
+                }
+                self.armed = armed;
+                if changed {
+                    self.mode = Some(mode.clone());
+                    self.events.push_back(Event::Vehicle {
+                        t: now,
+                        mode: mode.clone(),
+                        auto,
+                        armed,
+                    });
+                }
+                if was_auto && !auto && (armed || was_armed_now) {
+                    if let Some(k) = self.dwell_point() {
+                        self.cut(k, now, format!("left AUTO for {mode}"));
+                    }
+                    if self.pump_on() {
+                        self.trigger_off(now, OffReason::LeftAuto { mode });
+                    }
+                } else if was_armed_now && !armed {
+                    if let Some(k) = self.dwell_point() {
+                        self.cut(k, now, "disarmed".to_string());
+                    }
+                    if self.pump_on() {
+                        self.trigger_off(now, OffReason::Disarmed);
+                    }
+                }
+                self.check_finished(now);
+            }
+            MavMessage::MISSION_CURRENT(m) => self.on_current(now, m.seq),
+            MavMessage::MISSION_ITEM_REACHED(m) => {
+                self.events.push_back(Event::Reached { t: now, seq: m.seq })
+            }
+            MavMessage::SYS_STATUS(s) => {
+                self.battery_v =
+                    (s.voltage_battery != u16::MAX).then(|| f32::from(s.voltage_battery) / 1000.0);
+                self.battery_pct = u8::try_from(s.battery_remaining).ok().filter(|p| *p <= 100);
+            }
+            MavMessage::GLOBAL_POSITION_INT(p) => {
+                self.position = Some((
+                    f64::from(p.lat) / 1e7,
+                    f64::from(p.lon) / 1e7,
+                    p.relative_alt as f32 / 1000.0,
+                ));
+                self.check_finished(now);
+            }
+            MavMessage::EXTENDED_SYS_STATE(s) => {
+                self.landed = match s.landed_state {
+                    MavLandedState::MAV_LANDED_STATE_ON_GROUND => Some(true),
+                    MavLandedState::MAV_LANDED_STATE_UNDEFINED => None,
+                    _ => Some(false),
+                };
+                self.check_finished(now);
+            }
+            MavMessage::SERVO_OUTPUT_RAW(s) => {
+                if let PumpProbe::Servo { channel, on, off } = self.mission.probe {
+                    let port = (channel.saturating_sub(1)) / 16;
+                    if s.port == port {
+                        let v = servo_value(s, (channel - 1) % 16 + 1);
+                        // 0 or 65535: the output is not reported
+                        if v != 0 && v != u16::MAX {
+                            self.on_output(now, nearer_on(f32::from(v), on, off));
+                        }
+                    }
+                }
+            }
+            MavMessage::RELAY_STATUS(r) => {
+                if let PumpProbe::Relay { instance } = self.mission.probe {
+                    let bit = 1u16.checked_shl(u32::from(instance)).unwrap_or(0);
+                    if bit != 0 && r.present & bit != 0 {
+                        self.on_output(now, Some(r.on & bit != 0));
+                    }
+                }
+            }
+            MavMessage::ACTUATOR_OUTPUT_STATUS(a) => {
+                if let PumpProbe::Actuator { output, on, off } = self.mission.probe {
+                    let i = usize::from(output.saturating_sub(1));
+                    let active = u32::try_from(i).ok().and_then(|i| 1u32.checked_shl(i));
+                    if let (Some(v), Some(bit)) = (a.actuator.get(i), active) {
+                        if a.active & bit != 0 || *v != 0.0 {
+                            self.on_output(now, nearer_on(*v, on, off));
+                        }
+                    }
+                }
+            }
+            MavMessage::COMMAND_ACK(a) => {
+                if a.target_system != 0 && a.target_system != self.cfg.own.system {
+                    return;
+                }
+                let id = a.command as u32;
+                if id == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL as u32 {
+                    if a.result != MavResult::MAV_RESULT_IN_PROGRESS
+                        && self.streams.front().is_some_and(|s| s.sent_at.is_some())
+                    {
+                        self.next_stream(now);
+                    }
+                } else if id == u32::from(self.mission.off.command) {
+                    let attempted = self.off.as_ref().is_some_and(|ep| ep.attempts > 0);
+                    if !attempted {
+                        return;
+                    }
+                    match a.result {
+                        MavResult::MAV_RESULT_ACCEPTED => self.confirm(now, Confirmation::Ack),
+                        MavResult::MAV_RESULT_IN_PROGRESS => {}
+                        other => self.events.push_back(Event::PumpOffRefused {
+                            t: now,
+                            result: format!("{other:?}")
+                                .trim_start_matches("MAV_RESULT_")
+                                .to_lowercase(),
+                        }),
+                    }
+                }
+            }
+            _ => {}
+        }
+    }
+
+    /// Time passed: heartbeat loss, OFF repeats, stream request retries.
+    pub fn handle_timeout(&mut self, now: Time) {
+        self.now = self.now.max(now);
+        let now = self.now;
+        if let Some(hb) = self.last_hb {
+            let silent = now.saturating_sub(hb);
+            if !self.lost && silent > self.cfg.heartbeat_loss {
+                self.lost = true;
+                self.events.push_back(Event::LinkLost { t: now, silent });
+                if self.pump_on() || self.off.is_some() {
+                    self.lost_with_pump = self.off.is_none();
+                }
+            }
+        }
+        if let Some(ep) = self.off.as_mut() {
+            if !ep.warned && now >= ep.since + self.cfg.unconfirmed_after {
+                ep.warned = true;
+                let (since, attempts) = (ep.since, ep.attempts);
+                self.events.push_back(Event::PumpOffUnconfirmed {
+                    t: now,
+                    since,
+                    attempts,
+                });
+            }
+        }
+        let due = self.off.as_ref().is_some_and(|ep| match ep.last_sent {
+            Some(s) => now >= s + self.cfg.off_repeat,
+            None => true,
+        });
+        if due && !self.lost {
+            self.send_off(now);
+        }
+        if let Some(s) = self.streams.front().copied() {
+            if s.sent_at.is_some_and(|at| now >= at + self.cfg.stream_wait) {
+                if s.tries >= self.cfg.stream_tries {
+                    self.next_stream(now);
+                } else {
+                    self.send_stream_request(now);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+#[path = "follow_tests.rs"]
+mod tests;

@@ -1,0 +1,620 @@
+//! The follower on simulated time: what `watch` must do in flight.
+
+use super::*;
+use crate::mission::fixture;
+use crate::mission::{build, MissionItem};
+use crate::scenario::model::{Autopilot, Pump};
+use mavlink::dialects::ardupilotmega::{
+    MavState, MavVtolState, MissionState, COMMAND_ACK_DATA, EXTENDED_SYS_STATE_DATA,
+    HEARTBEAT_DATA, MISSION_CURRENT_DATA, RELAY_STATUS_DATA, SERVO_OUTPUT_RAW_DATA,
+};
+use mavlink::{MavlinkVersion, Message};
+use proptest::prelude::*;
+
+const VEHICLE: Peer = Peer {
+    system: 1,
+    component: 1,
+};
+const COPTER_AUTO: u32 = 3;
+const COPTER_RTL: u32 = 6;
+const COPTER_LOITER: u32 = 5;
+
+fn ms(v: u64) -> Duration {
+    Duration::from_millis(v)
+}
+
+/// The fixture's two-point mission (home, P1, P2) as ArduPilot holds it.
+fn built(pump: Pump, autopilot: Autopilot) -> Vec<MissionItem> {
+    let p = fixture::problem(autopilot, pump);
+    let plan = fixture::plan(&p);
+    let b = build(&p, &plan, None).expect("fixture builds");
+    super::super::items::to_wire(
+        match autopilot {
+            Autopilot::ArduPilot => Flavour::ArduPilot,
+            Autopilot::Px4 => Flavour::Px4,
+        },
+        crate::mission::MissionType::Mission,
+        &b.set.mission,
+    )
+}
+
+fn servo_mission() -> FollowMission {
+    FollowMission::from_items(&built(fixture::servo(), Autopilot::ArduPilot), None).expect("points")
+}
+
+fn cfg() -> FollowConfig {
+    FollowConfig {
+        flavour: Flavour::ArduPilot,
+        ..FollowConfig::default()
+    }
+}
+
+fn hb(custom_mode: u32, armed: bool) -> MavMessage {
+    let mut base = MavModeFlag::MAV_MODE_FLAG_CUSTOM_MODE_ENABLED;
+    if armed {
+        base |= MavModeFlag::MAV_MODE_FLAG_SAFETY_ARMED;
+    }
+    MavMessage::HEARTBEAT(HEARTBEAT_DATA {
+        custom_mode,
+        mavtype: MavType::MAV_TYPE_QUADROTOR,
+        autopilot: MavAutopilot::MAV_AUTOPILOT_ARDUPILOTMEGA,
+        base_mode: base,
+        system_status: MavState::MAV_STATE_ACTIVE,
+        mavlink_version: 3,
+    })
+}
+
+fn current(seq: u16) -> MavMessage {
+    MavMessage::MISSION_CURRENT(MISSION_CURRENT_DATA {
+        seq,
+        total: 20,
+        mission_state: MissionState::MISSION_STATE_ACTIVE,
+        mission_mode: 1,
+        ..MISSION_CURRENT_DATA::DEFAULT
+    })
+}
+
+fn servo(channel: u8, pwm: u16) -> MavMessage {
+    let mut s = SERVO_OUTPUT_RAW_DATA::DEFAULT;
+    let v = [
+        &mut s.servo1_raw,
+        &mut s.servo2_raw,
+        &mut s.servo3_raw,
+        &mut s.servo4_raw,
+        &mut s.servo5_raw,
+        &mut s.servo6_raw,
+        &mut s.servo7_raw,
+        &mut s.servo8_raw,
+        &mut s.servo9_raw,
+    ];
+    for (i, slot) in v.into_iter().enumerate() {
+        *slot = if i + 1 == usize::from(channel) {
+            pwm
+        } else {
+            1500
+        };
+    }
+    MavMessage::SERVO_OUTPUT_RAW(s)
+}
+
+fn ack(command: MavCmd, result: MavResult) -> MavMessage {
+    MavMessage::COMMAND_ACK(COMMAND_ACK_DATA {
+        command,
+        result,
+        progress: 0,
+        result_param2: 0,
+        target_system: 255,
+        target_component: 190,
+    })
+}
+
+fn drain(f: &mut Follower) -> Vec<MavMessage> {
+    std::iter::from_fn(|| f.poll_transmit()).collect()
+}
+
+fn events(f: &mut Follower) -> Vec<Event> {
+    std::iter::from_fn(|| f.poll_event()).collect()
+}
+
+fn first_is_off(f: &mut Follower) -> bool {
+    let out = drain(f);
+    out.first().is_some_and(|m| is_off(f, m))
+}
+
+fn is_off(f: &Follower, m: &MavMessage) -> bool {
+    matches!(m, MavMessage::COMMAND_LONG(c) if f.mission().off.matches(c))
+}
+
+/// Answers every stream request so only the OFF traffic is left.
+fn settle_streams(f: &mut Follower, now: Duration) {
+    for _ in 0..20 {
+        let out = drain(f);
+        if out.is_empty() {
+            break;
+        }
+        for m in out {
+            if let MavMessage::COMMAND_LONG(c) = m {
+                if c.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL {
+                    f.handle_message(
+                        now,
+                        VEHICLE,
+                        &ack(c.command, MavResult::MAV_RESULT_ACCEPTED),
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Armed in AUTO, flown to the first point's dwell (pump on).
+fn in_first_dwell() -> (Follower, FollowMission) {
+    let m = servo_mission();
+    let mut f = Follower::new(m.clone(), cfg(), ms(0));
+    settle_streams(&mut f, ms(0));
+    f.handle_message(ms(100), VEHICLE, &hb(COPTER_LOITER, false));
+    f.handle_message(ms(200), VEHICLE, &hb(COPTER_LOITER, true));
+    f.handle_message(ms(300), VEHICLE, &hb(COPTER_AUTO, true));
+    f.handle_message(ms(400), VEHICLE, &current(1));
+    f.handle_message(ms(5000), VEHICLE, &current(m.points[0].dwell_seq));
+    f.handle_message(ms(5010), VEHICLE, &servo(9, 1900));
+    events(&mut f);
+    (f, m)
+}
+
+#[test]
+fn finds_the_points_and_the_off_command_of_each_pump() {
+    let m = servo_mission();
+    assert_eq!(m.points.len(), 2);
+    let p = &m.points[0];
+    assert_eq!(p.id, "#1");
+    assert_eq!((p.dwell_seq, p.off_seq), (p.on_seq + 1, p.on_seq + 2));
+    assert_eq!(m.off.command, cmd::DO_SET_SERVO);
+    assert_eq!(m.off.params[..2], [9.0, 1100.0]);
+    assert_eq!(
+        m.probe,
+        PumpProbe::Servo {
+            channel: 9,
+            on: 1900.0,
+            off: 1100.0
+        }
+    );
+    let relay = FollowMission::from_items(
+        &built(Pump::Relay { relay: 2 }, Autopilot::ArduPilot),
+        Some(&["P1".to_string(), "P2".to_string()]),
+    )
+    .expect("relay points");
+    assert_eq!(relay.probe, PumpProbe::Relay { instance: 2 });
+    assert_eq!(relay.off.params[..2], [2.0, 0.0]);
+    assert_eq!(relay.points[1].id, "P2");
+    // PX4: no home row, the actuator's unset 5 and 6 become NaN in COMMAND_LONG
+    let px4 = FollowMission::from_items(&built(fixture::actuator(1), Autopilot::Px4), None)
+        .expect("px4 points");
+    assert_eq!(px4.off.command, cmd::DO_SET_ACTUATOR);
+    assert!(px4.off.params[4].is_nan() && px4.off.params[5].is_nan());
+    assert_eq!(px4.off.params[6], 0.0);
+    assert_eq!(px4.points[0].on_seq + 1, m.points[0].on_seq);
+    assert_eq!(
+        FollowMission::from_items(
+            &built(fixture::servo(), Autopilot::ArduPilot),
+            Some(&["P1".to_string()])
+        ),
+        Err(FollowError::IdCount { given: 1, found: 2 })
+    );
+    let no_pump: Vec<MissionItem> = built(fixture::servo(), Autopilot::ArduPilot)
+        .into_iter()
+        .filter(|i| i.command != cmd::DO_SET_SERVO)
+        .collect();
+    assert_eq!(
+        FollowMission::from_items(&no_pump, None),
+        Err(FollowError::NoPoints)
+    );
+}
+
+#[test]
+fn point_states_follow_the_current_item() {
+    let m = servo_mission();
+    let (a, b) = (&m.points[0], &m.points[1]);
+    use PointState::*;
+    assert_eq!(point_states(&m, 1), vec![NotDone, NotDone]);
+    assert_eq!(point_states(&m, a.dwell_seq), vec![CutShort, NotDone]);
+    assert_eq!(point_states(&m, a.off_seq), vec![CutShort, NotDone]);
+    assert_eq!(point_states(&m, a.off_seq + 1), vec![Done, NotDone]);
+    assert_eq!(point_states(&m, b.dwell_seq), vec![Done, CutShort]);
+    assert_eq!(point_states(&m, b.off_seq + 1), vec![Done, Done]);
+}
+
+#[test]
+fn asks_for_each_stream_in_turn_until_acknowledged() {
+    let mut f = Follower::new(servo_mission(), cfg(), ms(0));
+    let first = drain(&mut f);
+    assert_eq!(first.len(), 1, "one request at a time");
+    let MavMessage::COMMAND_LONG(c) = &first[0] else {
+        panic!("a command")
+    };
+    assert_eq!(c.command, MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL);
+    assert_eq!((c.param1, c.param2), (0.0, 250_000.0), "heartbeat at 4 Hz");
+    // unanswered: asked again after the wait, then given up after 3 tries
+    assert_eq!(f.poll_timeout(), Some(ms(700)));
+    f.handle_timeout(ms(700));
+    let again = drain(&mut f);
+    assert!(matches!(&again[..], [MavMessage::COMMAND_LONG(c)] if c.param1 == 0.0));
+    f.handle_timeout(ms(1400));
+    drain(&mut f);
+    f.handle_timeout(ms(2100));
+    let next = drain(&mut f);
+    assert!(matches!(&next[..], [MavMessage::COMMAND_LONG(c)] if c.param1 == 42.0));
+    // an ack moves on at once; the servo output stream is asked for a servo pump
+    let mut ids = vec![42u32];
+    for _ in 0..10 {
+        f.handle_message(
+            ms(2200),
+            VEHICLE,
+            &ack(
+                MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL,
+                MavResult::MAV_RESULT_UNSUPPORTED,
+            ),
+        );
+        for m in drain(&mut f) {
+            if let MavMessage::COMMAND_LONG(c) = m {
+                ids.push(c.param1 as u32);
+            }
+        }
+    }
+    assert_eq!(ids, vec![42, 1, 33, 245, 36]);
+}
+
+#[test]
+fn a_sortie_flown_to_the_end_marks_each_point_done_and_sends_nothing() {
+    let m = servo_mission();
+    let mut f = Follower::new(m.clone(), cfg(), ms(0));
+    settle_streams(&mut f, ms(0));
+    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, false));
+    f.handle_message(ms(200), VEHICLE, &hb(COPTER_AUTO, true));
+    let mut t = 300;
+    for seq in 1..m.count {
+        f.handle_message(ms(t), VEHICLE, &current(seq));
+        let on = m.points.iter().any(|p| p.dwell_seq == seq);
+        f.handle_message(ms(t + 10), VEHICLE, &servo(9, if on { 1900 } else { 1100 }));
+        t += 1000;
+        f.handle_message(ms(t), VEHICLE, &hb(COPTER_AUTO, true));
+    }
+    f.handle_message(ms(t), VEHICLE, &hb(COPTER_AUTO, false));
+    assert!(drain(&mut f).is_empty(), "nothing but stream requests");
+    let ev = events(&mut f);
+    let done: Vec<(String, Duration)> = ev
+        .iter()
+        .filter_map(|e| match e {
+            Event::PointDone { id, t, .. } => Some((id.clone(), *t)),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(done.len(), 2);
+    assert_eq!(done[0].0, "#1");
+    // done when the item after the first OFF became current
+    let after_off = u64::from(m.points[0].off_seq + 1 - 1);
+    assert_eq!(done[0].1, ms(300 + after_off * 1000));
+    assert!(matches!(ev.last(), Some(Event::Finished { .. })));
+    assert!(f.is_finished());
+    assert_eq!(f.status(ms(t)).flown, ms(t - 200));
+}
+
+#[test]
+fn leaving_auto_during_a_dwell_sends_off_at_once_and_repeats_until_acknowledged() {
+    let (mut f, m) = in_first_dwell();
+    f.handle_message(ms(6000), VEHICLE, &hb(COPTER_RTL, true));
+    let out = drain(&mut f);
+    assert_eq!(out.len(), 1);
+    assert!(is_off(&f, &out[0]));
+    let ev = events(&mut f);
+    assert!(ev.iter().any(|e| matches!(e,
+        Event::PointCutShort { point: 0, t, .. } if *t == ms(6000))));
+    assert!(ev.iter().any(|e| matches!(e,
+        Event::PumpOffSent { t, attempt: 1, reason: OffReason::LeftAuto { mode } } if *t == ms(6000) && mode == "RTL")));
+    // repeated every 300 ms while unconfirmed; a refusal does not stop it
+    assert_eq!(f.poll_timeout(), Some(ms(6300)));
+    f.handle_timeout(ms(6300));
+    assert!(first_is_off(&mut f));
+    f.handle_message(
+        ms(6350),
+        VEHICLE,
+        &ack(MavCmd::MAV_CMD_DO_SET_SERVO, MavResult::MAV_RESULT_FAILED),
+    );
+    f.handle_timeout(ms(6600));
+    assert!(first_is_off(&mut f));
+    f.handle_message(
+        ms(6650),
+        VEHICLE,
+        &ack(MavCmd::MAV_CMD_DO_SET_SERVO, MavResult::MAV_RESULT_ACCEPTED),
+    );
+    let ev = events(&mut f);
+    assert!(ev
+        .iter()
+        .any(|e| matches!(e, Event::PumpOffRefused { result, .. } if result == "failed")));
+    assert!(ev.iter().any(|e| matches!(e,
+        Event::PumpOffConfirmed { by: Confirmation::Ack, attempts: 3, after, .. } if *after == ms(650))));
+    f.handle_timeout(ms(8000));
+    assert!(drain(&mut f).is_empty(), "no more OFF once acknowledged");
+    // the vehicle flies home past the point's items: the point stays cut short
+    f.handle_message(ms(9000), VEHICLE, &current(m.points[1].off_seq + 1));
+    assert_eq!(f.point_states()[0], PointState::CutShort);
+    assert!(!events(&mut f)
+        .iter()
+        .any(|e| matches!(e, Event::PointDone { point: 0, .. })));
+}
+
+#[test]
+fn an_output_reading_off_confirms_the_off() {
+    let (mut f, _) = in_first_dwell();
+    f.handle_message(ms(6000), VEHICLE, &hb(COPTER_LOITER, true));
+    assert!(first_is_off(&mut f));
+    f.handle_message(ms(6100), VEHICLE, &servo(9, 1100));
+    assert!(events(&mut f).iter().any(|e| matches!(e,
+        Event::PumpOffConfirmed { by: Confirmation::Output, after, .. } if *after == ms(100))));
+    assert!(!f.off_pending());
+}
+
+#[test]
+fn disarming_with_the_pump_on_sends_off_and_finishes_only_once_confirmed() {
+    let (mut f, _) = in_first_dwell();
+    f.handle_message(ms(6000), VEHICLE, &hb(COPTER_AUTO, false));
+    assert!(first_is_off(&mut f));
+    assert!(!f.is_finished(), "an OFF is pending");
+    let ev = events(&mut f);
+    assert!(ev.iter().any(|e| matches!(
+        e,
+        Event::PumpOffSent {
+            reason: OffReason::Disarmed,
+            ..
+        }
+    )));
+    f.handle_message(ms(6100), VEHICLE, &servo(9, 1100));
+    assert!(f.is_finished());
+}
+
+#[test]
+fn an_unconfirmed_off_is_reported_once_and_never_given_up() {
+    let (mut f, _) = in_first_dwell();
+    f.handle_message(ms(6000), VEHICLE, &hb(COPTER_RTL, true));
+    let mut sent = drain(&mut f).len();
+    let mut t = 6000;
+    for _ in 0..100 {
+        t += 300;
+        f.handle_timeout(ms(t));
+        // the vehicle keeps talking (link alive), the pump stays on
+        f.handle_message(ms(t), VEHICLE, &hb(COPTER_RTL, true));
+        f.handle_message(ms(t), VEHICLE, &servo(9, 1900));
+        sent += drain(&mut f).iter().filter(|m| is_off(&f, m)).count();
+    }
+    assert_eq!(sent, 101);
+    let warned = events(&mut f)
+        .iter()
+        .filter(|e| matches!(e, Event::PumpOffUnconfirmed { .. }))
+        .count();
+    assert_eq!(warned, 1);
+}
+
+#[test]
+fn a_heartbeat_lost_with_the_pump_on_sends_off_when_the_link_returns() {
+    let (mut f, _) = in_first_dwell();
+    f.handle_message(ms(5500), VEHICLE, &hb(COPTER_AUTO, true));
+    assert_eq!(f.poll_timeout(), Some(ms(7500)));
+    f.handle_timeout(ms(7500));
+    assert!(drain(&mut f).is_empty(), "2 s is not yet lost");
+    f.handle_timeout(ms(7501));
+    assert!(
+        drain(&mut f).is_empty(),
+        "nothing goes out to a silent link"
+    );
+    assert!(events(&mut f)
+        .iter()
+        .any(|e| matches!(e, Event::LinkLost { .. })));
+    f.handle_timeout(ms(9000));
+    assert!(drain(&mut f).is_empty());
+    f.handle_message(ms(9500), VEHICLE, &hb(COPTER_AUTO, true));
+    let out = drain(&mut f);
+    assert!(
+        out.iter().any(|m| is_off(&f, m)),
+        "OFF on the link's return"
+    );
+    let ev = events(&mut f);
+    assert!(ev
+        .iter()
+        .any(|e| matches!(e, Event::LinkBack { after, .. } if *after == ms(4000))));
+    assert!(ev.iter().any(|e| matches!(e,
+        Event::PumpOffSent { t, reason: OffReason::LinkLost { .. }, .. } if *t == ms(9500))));
+    // the dwell the link was lost in is cut short (its pump was switched off)
+    assert_eq!(f.point_states()[0], PointState::CutShort);
+}
+
+#[test]
+fn a_heartbeat_lost_with_the_pump_off_sends_nothing() {
+    let m = servo_mission();
+    let mut f = Follower::new(m, cfg(), ms(0));
+    settle_streams(&mut f, ms(0));
+    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
+    f.handle_message(ms(100), VEHICLE, &current(1));
+    f.handle_message(ms(100), VEHICLE, &servo(9, 1100));
+    f.handle_timeout(ms(5000));
+    f.handle_message(ms(6000), VEHICLE, &hb(COPTER_AUTO, true));
+    assert!(!drain(&mut f).iter().any(|m| is_off(&f, m)));
+}
+
+#[test]
+fn leaving_auto_between_points_with_the_pump_off_sends_nothing() {
+    let m = servo_mission();
+    let mut f = Follower::new(m.clone(), cfg(), ms(0));
+    settle_streams(&mut f, ms(0));
+    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
+    f.handle_message(ms(200), VEHICLE, &current(m.points[0].off_seq + 1));
+    f.handle_message(ms(210), VEHICLE, &servo(9, 1100));
+    f.handle_message(ms(300), VEHICLE, &hb(COPTER_RTL, true));
+    assert!(drain(&mut f).is_empty());
+}
+
+#[test]
+fn relay_status_and_other_systems() {
+    let m = FollowMission::from_items(&built(Pump::Relay { relay: 0 }, Autopilot::ArduPilot), None)
+        .expect("relay");
+    let mut f = Follower::new(m.clone(), cfg(), ms(0));
+    settle_streams(&mut f, ms(0));
+    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
+    f.handle_message(ms(100), VEHICLE, &current(2));
+    let relay = |on| {
+        MavMessage::RELAY_STATUS(RELAY_STATUS_DATA {
+            time_boot_ms: 0,
+            on,
+            present: 1,
+        })
+    };
+    f.handle_message(ms(150), VEHICLE, &relay(1));
+    assert!(f.status(ms(150)).pump_on);
+    // another system's RTL is none of our business
+    let other = Peer {
+        system: 7,
+        component: 1,
+    };
+    f.handle_message(ms(200), other, &hb(COPTER_RTL, true));
+    assert!(drain(&mut f).is_empty());
+    f.handle_message(ms(300), VEHICLE, &hb(COPTER_BRAKE, true));
+    assert!(first_is_off(&mut f));
+    f.handle_message(ms(350), VEHICLE, &relay(0));
+    assert!(!f.off_pending());
+}
+
+const COPTER_BRAKE: u32 = 17;
+
+#[test]
+fn modes_of_both_autopilots() {
+    let q = MavType::MAV_TYPE_QUADROTOR;
+    let b = MavModeFlag::empty();
+    assert_eq!(
+        mode_of(Flavour::ArduPilot, q, b, 3),
+        ("AUTO".to_string(), true)
+    );
+    assert_eq!(
+        mode_of(Flavour::ArduPilot, q, b, 6),
+        ("RTL".to_string(), false)
+    );
+    assert_eq!(
+        mode_of(Flavour::ArduPilot, MavType::MAV_TYPE_FIXED_WING, b, 10),
+        ("AUTO".to_string(), true)
+    );
+    let px4 = |main: u32, sub: u32| main << 16 | sub << 24;
+    assert_eq!(
+        mode_of(Flavour::Px4, q, b, px4(4, 4)),
+        ("AUTO.MISSION".to_string(), true)
+    );
+    assert_eq!(
+        mode_of(Flavour::Px4, q, b, px4(4, 5)),
+        ("AUTO.RTL".to_string(), false)
+    );
+    assert_eq!(
+        mode_of(Flavour::Px4, q, b, px4(3, 0)),
+        ("POSCTL".to_string(), false)
+    );
+    assert_eq!(mode_of(Flavour::ArduPilot, q, b, 99).0, "mode 99");
+}
+
+#[test]
+fn landed_state_gates_the_end() {
+    let m = servo_mission();
+    let mut f = Follower::new(m, cfg(), ms(0));
+    settle_streams(&mut f, ms(0));
+    let landed = |s| {
+        MavMessage::EXTENDED_SYS_STATE(EXTENDED_SYS_STATE_DATA {
+            vtol_state: MavVtolState::MAV_VTOL_STATE_UNDEFINED,
+            landed_state: s,
+        })
+    };
+    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
+    f.handle_message(
+        ms(100),
+        VEHICLE,
+        &landed(MavLandedState::MAV_LANDED_STATE_IN_AIR),
+    );
+    f.handle_message(ms(200), VEHICLE, &hb(COPTER_AUTO, false));
+    assert!(!f.is_finished());
+    f.handle_message(
+        ms(300),
+        VEHICLE,
+        &landed(MavLandedState::MAV_LANDED_STATE_ON_GROUND),
+    );
+    assert!(f.is_finished());
+}
+
+/// Any message the vehicle (or someone else) could send, from random bytes.
+fn any_message() -> impl Strategy<Value = (u64, bool, MavMessage)> {
+    let ids = prop_oneof![
+        Just(0u32),
+        Just(1),
+        Just(33),
+        Just(36),
+        Just(42),
+        Just(46),
+        Just(77),
+        Just(245),
+        Just(375),
+        Just(376),
+        0u32..400,
+    ];
+    (
+        0u64..400,
+        any::<bool>(),
+        ids,
+        proptest::collection::vec(any::<u8>(), 0..80),
+    )
+        .prop_filter_map("parses", |(dt, ours, id, bytes)| {
+            MavMessage::parse(MavlinkVersion::V2, id, &bytes)
+                .ok()
+                .map(|m| (dt, ours, m))
+        })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(300))]
+    /// No message sequence makes it panic, and it never sends anything but
+    /// its stream requests and the mission's exact OFF command.
+    #[test]
+    fn never_panics_and_never_turns_the_pump_on(
+        pump in 0usize..3,
+        script in proptest::collection::vec(any_message(), 0..200),
+    ) {
+        let (items, flavour) = match pump {
+            0 => (built(fixture::servo(), Autopilot::ArduPilot), Flavour::ArduPilot),
+            1 => (built(Pump::Relay { relay: 1 }, Autopilot::ArduPilot), Flavour::ArduPilot),
+            _ => (built(fixture::actuator(2), Autopilot::Px4), Flavour::Px4),
+        };
+        let mut m = FollowMission::from_items(&items, None).expect("points");
+        if pump == 2 {
+            m.probe = PumpProbe::Actuator { output: 5, on: 2000.0, off: 1000.0 };
+        }
+        let mut f = Follower::new(m, FollowConfig { flavour, ..cfg() }, ms(0));
+        let mut t = 0u64;
+        let check = |f: &mut Follower| -> Result<(), TestCaseError> {
+            while let Some(out) = f.poll_transmit() {
+                let MavMessage::COMMAND_LONG(c) = &out else {
+                    return Err(TestCaseError::fail(format!("sent {}", out.message_name())));
+                };
+                prop_assert!(
+                    c.command == MavCmd::MAV_CMD_SET_MESSAGE_INTERVAL || f.mission().off.matches(c),
+                    "sent command {:?}", c.command
+                );
+            }
+            while f.poll_event().is_some() {}
+            Ok(())
+        };
+        for (dt, ours, msg) in script {
+            t += dt;
+            let from = if ours { VEHICLE } else { Peer { system: 9, component: 1 } };
+            f.handle_message(ms(t), from, &msg);
+            check(&mut f)?;
+            if let Some(d) = f.poll_timeout() {
+                if d <= ms(t + dt) {
+                    f.handle_timeout(d.max(ms(t)));
+                }
+            }
+            check(&mut f)?;
+            let _ = f.status(ms(t));
+        }
+    }
+}
