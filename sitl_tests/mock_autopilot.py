@@ -60,6 +60,8 @@ from pymavlink.dialects.v10 import common as mavlink_v1  # noqa: E402
 from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 from pymavlink.generator.mavcrc import x25crc  # noqa: E402
 
+import mock_flight  # noqa: E402  (--fly: arming, modes, the flight, a second link)
+
 MT_MISSION, MT_FENCE, MT_RALLY, MT_ALL = 0, 1, 2, 255
 TYPE_NAMES = {MT_MISSION: "mission", MT_FENCE: "fence", MT_RALLY: "rally"}
 
@@ -492,6 +494,9 @@ class Vehicle:
         if tgt is not None and tgt not in (0, self.args.sysid):
             return
         partner = (msg.get_srcSystem(), msg.get_srcComponent())
+        flight = getattr(self, "flight", None)
+        if flight is not None and flight.handle(msg, partner, now):
+            return
         handler = {
             "MISSION_COUNT": self.on_count,
             "MISSION_ITEM": self.on_item,
@@ -882,8 +887,8 @@ class Vehicle:
         return min(times) if times else None
 
     def heartbeat(self, now):
-        if self.silent:
-            return None
+        if self.silent or getattr(self, "flight", None) is not None:
+            return None  # with --fly the flight sends heartbeats, per link
         status = mavlink.MAV_STATE_BOOT if self.booting(now) else mavlink.MAV_STATE_STANDBY
         return mavlink.MAVLink_heartbeat_message(
             mavlink.MAV_TYPE_QUADROTOR, self.autopilot,
@@ -935,6 +940,7 @@ class Mock:
         # unbuffered: a test may read the log while the mock runs
         self.tlog = open(args.tlog, "wb", buffering=0) if args.tlog else None
         self.vehicle = Vehicle(args, self.emit, self.log)
+        self.flight = None
         self.running = True
         self.stats = {"rx": 0, "tx": 0, "lost_up": 0, "lost_down": 0, "dup": 0}
         self.now = time.monotonic()
@@ -989,6 +995,8 @@ class Mock:
         """The vehicle sends a message: encode, record, then the downlink faults."""
         mav = mav or self.mav
         raw = pack_v1(msg, mav) if self.args.mavlink1 else msg.pack(mav)
+        if hasattr(self.transport, "tag"):
+            raw = self.transport.tag(raw)  # several links: for the one being answered
         self.record(raw)
         self.stats["tx"] += 1
         self.through_link("down", msg, raw, self.args.loss_down, self.transport.write)
@@ -1000,13 +1008,18 @@ class Mock:
             if msg.get_type() == "BAD_DATA":
                 continue
             self.stats["rx"] += 1
+            msg._link = getattr(self.transport, "reading", None)
             self.through_link("up", msg, msg, self.args.loss_up, self.deliver)
 
     def deliver(self, msg):
         self.record(msg.get_msgbuf())
         if self.args.verbose:
             self.log(f"<- {msg}")
+        if hasattr(self.transport, "target"):
+            self.transport.target = getattr(msg, "_link", None)
         self.vehicle.handle(msg, self.now)
+        if hasattr(self.transport, "target"):
+            self.transport.target = None
 
     def run(self):
         a = self.args
@@ -1018,6 +1031,8 @@ class Mock:
             self.transport = TcpTransport(host, port)
         else:
             self.transport = PtyTransport()
+        self.transport = mock_flight.wrap_links(self.transport, a, UdpTransport, TcpTransport, host_port)
+        self.flight = mock_flight.attach(self)
         sel = selectors.DefaultSelector()
         self.transport.register(sel)
         # a signal wakes the select at once through this socket pair
@@ -1045,6 +1060,8 @@ class Mock:
             if getattr(self.transport, "new_peer", False):
                 self.transport.new_peer = False
                 next_hb = self.now
+                if self.flight is not None:
+                    self.flight.greet()
             if self.now >= next_hb:
                 hb = self.vehicle.heartbeat(self.now)
                 if hb is not None:
@@ -1064,6 +1081,8 @@ class Mock:
                 else:
                     self.deliver(payload)
             self.vehicle.tick(self.now)
+            if self.flight is not None:
+                self.flight.tick(self.now)
             if self.vehicle.dirty and self.now >= next_flush:
                 self.vehicle.flush_store()
                 next_flush = self.now + 0.2
@@ -1075,6 +1094,8 @@ class Mock:
                 wake.append(vd)
             if self.vehicle.dirty:
                 wake.append(next_flush)
+            if self.flight is not None:
+                wake.append(self.flight.next_deadline(self.now))
             timeout = max(0.0, min(wake) - time.monotonic())
             for key, _ in sel.select(timeout):
                 if not self.running:
@@ -1082,6 +1103,8 @@ class Mock:
                 self.now = time.monotonic()
                 self.on_bytes(key.data(sel))
         self.vehicle.flush_store()
+        if self.flight is not None:
+            self.flight.close()
         if self.tlog is not None:
             self.tlog.close()
         self.transport.close()
@@ -1155,6 +1178,7 @@ def build_parser():
     p.add_argument("--store", metavar="FILE")
     p.add_argument("--exit-after", type=float, default=60.0, metavar="S")
     p.add_argument("--verbose", action="store_true")
+    mock_flight.add_arguments(p)
     return p
 
 

@@ -1,0 +1,655 @@
+"""The mock autopilot flies: arming, modes, the mission it holds, the pump outputs, telemetry.
+
+Enabled with --fly (mock_autopilot.py calls the hooks here). Both personalities:
+
+- COMMAND_LONG MAV_CMD_COMPONENT_ARM_DISARM arms (on the ground) and disarms
+  (on the ground, or anywhere with the force value 21196); SET_MODE and
+  MAV_CMD_DO_SET_MODE switch the mode (ArduPilot Copter custom modes: 3 AUTO,
+  5 LOITER, 6 RTL, 9 LAND, 17 BRAKE; PX4: main mode << 16 | sub mode << 24,
+  AUTO.MISSION = 4/4, AUTO.LOITER 4/3, AUTO.RTL 4/5, AUTO.LAND 4/6). All are
+  acknowledged on the link they came from.
+- Armed in AUTO (ArduPilot) or AUTO.MISSION (PX4), it flies the mission it
+  holds, from seq 1 (ArduPilot: 0 is home) or 0 (PX4), in vehicle time that
+  runs --speedup times faster than the wall clock (as SITL's --speedup: the
+  stream rates are in vehicle time too). NAV_TAKEOFF climbs at 2.5 m/s;
+  NAV_WAYPOINT flies straight at the DO_CHANGE_SPEED ground speed (default
+  WPNAV_SPEED / MPC_XY_CRUISE), climbing at 2.5 m/s, descending at 1.5 m/s,
+  then holds param1 s; NAV_LOITER_TIME holds param1 s at its position;
+  NAV_RETURN_TO_LAUNCH and RTL mode climb to RTL_ALT (15 m) when lower, fly
+  home, loiter RTL_LOIT_TIME (5 s), descend, land at 0.5 m/s below 10 m and
+  disarm; NAV_LAND and LAND mode descend where they are and disarm. A DO item
+  runs when the NAV item before it completes (as both autopilots run them).
+  MISSION_CURRENT goes out on every change, MISSION_ITEM_REACHED as a NAV item
+  completes.
+- Pump items and pump COMMAND_LONGs act on the outputs: DO_SET_SERVO sets
+  output n's PWM (SERVO_OUTPUT_RAW, port 0 outputs 1-16, port 1 17-32);
+  DO_SET_RELAY sets relay n (RELAY_STATUS, as ArduPilot 4.5+ reports it);
+  DO_SPRAYER drives the output whose SERVOn_FUNCTION is 22 (off: 1100, on: 1900,
+  SERVO_OUTPUT_RAW); PX4 DO_SET_ACTUATOR (set 0) drives the outputs whose
+  PWM_MAIN_FUNCn / PWM_AUX_FUNCn is 301-306 to 1000 + (v + 1) * 500 us
+  (ACTUATOR_OUTPUT_STATUS: MAIN 1-8 are 0-7, AUX 1-8 are 8-15). PX4 refuses
+  DO_SET_SERVO / RELAY / SPRAYER, ArduPilot DO_SET_ACTUATOR (UNSUPPORTED).
+- Telemetry per link, at the rates MAV_CMD_SET_MESSAGE_INTERVAL asked on that
+  link (0: the default, -1: off): HEARTBEAT (1 Hz by default) with the real
+  custom modes and the armed flag, SYS_STATUS (battery; PX4 1 Hz by default),
+  GLOBAL_POSITION_INT, EXTENDED_SYS_STATE, MISSION_CURRENT, SERVO_OUTPUT_RAW,
+  RELAY_STATUS (ArduPilot), ACTUATOR_OUTPUT_STATUS (PX4).
+- --interrupt-at SEQ --interrupt-mode RTL [--interrupt-after S]: when item
+  SEQ becomes current (and S vehicle seconds later), the mode switches,
+  leaving the outputs as they are: RTL flies home and lands, LOITER holds,
+  LAND lands where it is.
+- --link2-udp / --link2-tcp 127.0.0.1:PORT: a second link served at once (as
+  ArduPilot serves one per serial port, PX4 one per MAVLink instance);
+  replies go to the link a request came from, telemetry to each link.
+- --output-log FILE: one JSON line per event, in vehicle seconds since the
+  start: {"t", "event": "output", "output": "servo9", "value", "lat", "lon",
+  "alt", "moving"}, {"event": "mode", "mode", "armed"}, {"event": "move"} /
+  {"event": "stop"} (the vehicle starts / stops moving), {"event":
+  "current", "seq"}, {"event": "landed"}.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+from pymavlink.dialects.v20 import common as mavlink
+
+EARTH_R = 6378137.0
+CLIMB_MS = 2.5
+DESCENT_MS = 1.5
+LAND_MS = 0.5
+LAND_ALT_LOW = 10.0
+RTL_ALT = 15.0
+RTL_LOITER_S = 5.0
+STEP_S = 0.02
+
+AP_MODES = {0: "STABILIZE", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL",
+            9: "LAND", 16: "POSHOLD", 17: "BRAKE", 21: "SMART_RTL"}
+
+
+def px4_mode(main, sub=0):
+    return (main << 16) | (sub << 24)
+
+
+PX4_MISSION = px4_mode(4, 4)
+PX4_LOITER = px4_mode(4, 3)
+PX4_RTL = px4_mode(4, 5)
+PX4_LAND = px4_mode(4, 6)
+PX4_NAMES = {PX4_MISSION: "AUTO.MISSION", PX4_LOITER: "AUTO.LOITER", PX4_RTL: "AUTO.RTL",
+             PX4_LAND: "AUTO.LAND", px4_mode(3): "POSCTL", px4_mode(2): "ALTCTL"}
+
+MSG = {"HEARTBEAT": 0, "SYS_STATUS": 1, "GLOBAL_POSITION_INT": 33, "SERVO_OUTPUT_RAW": 36,
+       "MISSION_CURRENT": 42, "EXTENDED_SYS_STATE": 245, "ACTUATOR_OUTPUT_STATUS": 375,
+       "RELAY_STATUS": 376}
+
+
+def add_arguments(p):
+    g = p.add_argument_group("flight (mock_flight.py)")
+    g.add_argument("--fly", action="store_true", help="arm, fly the mission, report telemetry")
+    g.add_argument("--speedup", type=float, default=1.0, help="vehicle time / wall time")
+    g.add_argument("--interrupt-at", type=int, default=None, metavar="SEQ")
+    g.add_argument("--interrupt-mode", choices=["RTL", "LOITER", "LAND"], default="RTL")
+    g.add_argument("--interrupt-after", type=float, default=0.0, metavar="S",
+                   help="vehicle seconds after SEQ became current")
+    g.add_argument("--link2-udp", metavar="127.0.0.1:PORT", default=None)
+    g.add_argument("--link2-tcp", metavar="127.0.0.1:PORT", default=None)
+    g.add_argument("--output-log", metavar="FILE", default=None)
+
+
+# ---------------------------------------------------------------- several links
+
+class Tagged(bytes):
+    """A packet that knows the link it is for (None: every link)."""
+    link = None
+
+
+class LinkSet:
+    """Several transports served as one; replies go back to the link a message came from."""
+    kind = "multi"
+
+    def __init__(self, transports):
+        self.links = transports
+        self.target = None  # the link being answered, while a message is handled
+        self.reading = None  # the link whose bytes are being parsed
+
+    def ready_info(self):
+        info = dict(self.links[0].ready_info())
+        info["links"] = [t.ready_info() for t in self.links]
+        return info
+
+    @property
+    def new_peer(self):
+        return any(getattr(t, "new_peer", False) for t in self.links)
+
+    @new_peer.setter
+    def new_peer(self, value):
+        for t in self.links:
+            if hasattr(t, "new_peer"):
+                t.new_peer = value
+
+    def register(self, sel):
+        for i, t in enumerate(self.links):
+            inner = _Recorder(sel, self, i)
+            t.register(inner)
+
+    def tag(self, raw):
+        out = Tagged(raw)
+        out.link = self.target
+        return out
+
+    def write(self, data):
+        link = getattr(data, "link", None)
+        if link is None:
+            for t in self.links:
+                t.write(bytes(data))
+        elif 0 <= link < len(self.links):
+            self.links[link].write(bytes(data))
+
+    def write_to(self, link, data):
+        self.links[link].write(bytes(data))
+
+    def close(self):
+        for t in self.links:
+            t.close()
+
+
+class _Recorder:
+    """A selector front that notes which link a readable socket belongs to."""
+
+    def __init__(self, sel, linkset, index):
+        self.sel, self.linkset, self.index = sel, linkset, index
+
+    def register(self, fileobj, events, callback):
+        def wrapped(sel, cb=callback):
+            self.linkset.reading = self.index
+            return cb(self)
+        return self.sel.register(fileobj, events, wrapped)
+
+    def unregister(self, fileobj):
+        return self.sel.unregister(fileobj)
+
+
+def wrap_links(transport, args, udp_cls, tcp_cls, host_port):
+    """The mock's transport, with the second link when asked for."""
+    extra = []
+    if args.link2_udp:
+        extra.append(udp_cls(*host_port(args.link2_udp)))
+    if args.link2_tcp:
+        extra.append(tcp_cls(*host_port(args.link2_tcp)))
+    if not extra and not args.fly:
+        return transport
+    return LinkSet([transport, *extra])
+
+
+# ---------------------------------------------------------------- the flight
+
+class Flight:
+    def __init__(self, mock):
+        self.mock = mock
+        self.vehicle = mock.vehicle
+        self.args = mock.args
+        self.px4 = self.vehicle.px4
+        self.speedup = max(0.01, float(self.args.speedup))
+        self.start_wall = None
+        self.vt = 0.0
+        self.armed = False
+        self.mode = PX4_LOITER if self.px4 else 5
+        self.landed = True
+        self.home_lat = self.vehicle.home["x"] / 1e7
+        self.home_lon = self.vehicle.home["y"] / 1e7
+        self.home_alt = self.vehicle.home["z"]
+        self.pos = [0.0, 0.0, 0.0]  # east, north, up (m from home)
+        self.moving = False
+        self.speed = self.param("MPC_XY_CRUISE", 5.0) if self.px4 else self.param("WPNAV_SPEED", 1000.0) / 100.0
+        self.items = None  # the mission being flown
+        self.seq = None  # current item
+        self.plan = []  # what the current item still has to do
+        self.interrupted = False
+        self.interrupt_due = None
+        self.servo = {}  # output -> pwm
+        self.relays = set()
+        self.actuators = {}  # output index (0-based) -> value us
+        self.battery = 100.0
+        self.rates = {}  # link -> {msgid: interval (vehicle s) or None (off)}
+        self.due = {}  # (link, msgid) -> vehicle time
+        self.log_file = open(self.args.output_log, "a", buffering=1) if self.args.output_log else None
+        for n in range(1, 17):
+            self.servo[n] = 0 if n > 8 else 1100
+        self.log({"event": "mode", "mode": self.mode_name(), "armed": False})
+
+    # ---- helpers
+    def param(self, name, default):
+        return float(self.vehicle.params.get(name, default))
+
+    def nlinks(self):
+        t = self.mock.transport
+        return len(t.links) if isinstance(t, LinkSet) else 1
+
+    def log(self, rec):
+        if self.log_file is None:
+            return
+        rec = dict(rec)
+        rec["t"] = round(self.vt, 3)
+        self.log_file.write(json.dumps(rec) + "\n")
+
+    def latlon(self):
+        lat = self.home_lat + math.degrees(self.pos[1] / EARTH_R)
+        lon = self.home_lon + math.degrees(self.pos[0] / (EARTH_R * math.cos(math.radians(self.home_lat))))
+        return lat, lon
+
+    def enu(self, x, y):
+        lat, lon = x / 1e7, y / 1e7
+        n = math.radians(lat - self.home_lat) * EARTH_R
+        e = math.radians(lon - self.home_lon) * EARTH_R * math.cos(math.radians(self.home_lat))
+        return e, n
+
+    def mode_name(self):
+        if self.px4:
+            return PX4_NAMES.get(self.mode, f"mode {self.mode}")
+        return AP_MODES.get(self.mode, f"mode {self.mode}")
+
+    def in_auto(self):
+        return self.mode == (PX4_MISSION if self.px4 else 3)
+
+    def emit_to(self, link, msg):
+        t = self.mock.transport
+        if isinstance(t, LinkSet):
+            old = t.target
+            t.target = link
+            self.mock.emit(msg)
+            t.target = old
+        else:
+            self.mock.emit(msg)
+
+    def broadcast(self, msg):
+        for i in range(self.nlinks()):
+            self.emit_to(i, msg)
+
+    def ack(self, partner, command, result):
+        self.mock.emit(mavlink.MAVLink_command_ack_message(command, result, 0, 0, partner[0], partner[1]))
+
+    # ---- outputs
+    def set_output(self, name, value):
+        lat, lon = self.latlon()
+        self.log({"event": "output", "output": name, "value": value, "lat": round(lat, 8),
+                  "lon": round(lon, 8), "alt": round(self.pos[2], 2), "moving": self.moving})
+
+    def run_pump(self, command, p, from_mission):
+        """Acts on the outputs; returns a MAV_RESULT."""
+        if self.px4 and command in (183, 181, 216):
+            return mavlink.MAV_RESULT_UNSUPPORTED
+        if not self.px4 and command == 187:
+            return mavlink.MAV_RESULT_UNSUPPORTED
+        if command == 183:
+            ch, pwm = int(p[0]), int(p[1])
+            if not 1 <= ch <= 32:
+                return mavlink.MAV_RESULT_FAILED
+            self.servo[ch] = pwm
+            self.set_output(f"servo{ch}", pwm)
+        elif command == 181:
+            inst, on = int(p[0]), p[1] >= 0.5
+            if not 0 <= inst <= 15:
+                return mavlink.MAV_RESULT_FAILED
+            (self.relays.add if on else self.relays.discard)(inst)
+            self.set_output(f"relay{inst}", 1 if on else 0)
+        elif command == 216:
+            on = p[0] >= 0.5
+            pwm = 1900 if on else 1100
+            for n in range(1, 33):
+                if self.param(f"SERVO{n}_FUNCTION", 0) == 22:
+                    self.servo[n] = pwm
+            self.set_output("sprayer", 1 if on else 0)
+        elif command == 187:
+            if int(p[6] if len(p) > 6 and p[6] == p[6] else 0) != 0:
+                return mavlink.MAV_RESULT_DENIED
+            for k, v in enumerate(p[:6]):
+                if v is None or v != v or v > 1e9:
+                    continue
+                fn = 301 + k
+                for bank, base in (("MAIN", 0), ("AUX", 8)):
+                    for n in range(1, 9):
+                        if self.param(f"PWM_{bank}_FUNC{n}", 0) == fn:
+                            self.actuators[base + n - 1] = 1000.0 + (max(-1.0, min(1.0, v)) + 1.0) * 500.0
+                self.set_output(f"actuator{k + 1}", v)
+        else:
+            return None
+        return mavlink.MAV_RESULT_ACCEPTED
+
+    # ---- commands
+    def handle(self, msg, partner, now):
+        """True when the flight handled `msg` (the vehicle's own handlers are skipped)."""
+        self.advance(now)
+        t = msg.get_type()
+        if t == "SET_MODE":
+            self.set_mode(msg.custom_mode, "commanded")
+            self.mock.emit(mavlink.MAVLink_command_ack_message(11, mavlink.MAV_RESULT_ACCEPTED, 0, 0,
+                                                               partner[0], partner[1]))
+            return True
+        if t != "COMMAND_LONG":
+            return False
+        c = msg.command
+        p = [msg.param1, msg.param2, msg.param3, msg.param4, msg.param5, msg.param6, msg.param7]
+        if c == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
+            if p[0] >= 0.5:
+                ok = self.landed and self.items_ok()
+                if ok and not self.armed:
+                    self.armed = True
+                    self.log({"event": "mode", "mode": self.mode_name(), "armed": True})
+                    self.maybe_start()
+            else:
+                ok = self.landed or int(p[1]) == 21196
+                if ok and self.armed:
+                    self.disarm()
+            self.ack(partner, c, mavlink.MAV_RESULT_ACCEPTED if ok else mavlink.MAV_RESULT_DENIED)
+            return True
+        if c == mavlink.MAV_CMD_DO_SET_MODE:
+            mode = px4_mode(int(p[1]), int(p[2])) if self.px4 else int(p[1])
+            self.set_mode(mode, "commanded")
+            self.ack(partner, c, mavlink.MAV_RESULT_ACCEPTED)
+            return True
+        if c == mavlink.MAV_CMD_SET_MESSAGE_INTERVAL:
+            link = self.current_link()
+            mid, us = int(p[0]), p[1]
+            known = set(MSG.values()) - ({376} if self.px4 else {375})
+            if mid not in known:
+                self.ack(partner, c, mavlink.MAV_RESULT_DENIED if self.px4 else mavlink.MAV_RESULT_FAILED)
+                return True
+            rates = self.rates.setdefault(link, {})
+            if us < 0:
+                rates[mid] = None
+            elif us == 0:
+                rates.pop(mid, None)
+            else:
+                rates[mid] = us / 1e6
+            self.due.pop((link, mid), None)
+            self.ack(partner, c, mavlink.MAV_RESULT_ACCEPTED)
+            return True
+        result = self.run_pump(c, p, False)
+        if result is not None:
+            self.ack(partner, c, result)
+            return True
+        return False
+
+    def current_link(self):
+        t = self.mock.transport
+        return t.target if isinstance(t, LinkSet) and t.target is not None else 0
+
+    def items_ok(self):
+        return True
+
+    def set_mode(self, mode, why):
+        if mode == self.mode:
+            return
+        self.mode = mode
+        self.log({"event": "mode", "mode": self.mode_name(), "armed": self.armed, "why": why})
+        self.plan = []
+        if self.in_auto():
+            self.maybe_start()
+        elif self.armed and not self.landed:
+            name = self.mode_name()
+            if name in ("RTL", "AUTO.RTL"):
+                self.plan = self.rtl_plan()
+            elif name in ("LAND", "AUTO.LAND"):
+                self.plan = [("land",)]
+            else:
+                self.plan = [("hold", None)]
+
+    def disarm(self):
+        self.armed = False
+        self.items = None
+        self.seq = None
+        self.plan = []
+        self.log({"event": "mode", "mode": self.mode_name(), "armed": False})
+
+    # ---- the mission
+    def maybe_start(self):
+        if not (self.armed and self.in_auto()):
+            return
+        if self.items is None:
+            items = [dict(i) for i in self.vehicle.stores[0]]
+            if not items:
+                return
+            self.items = items
+            self.set_current(0 if self.px4 else 1, run_do=True)
+        else:
+            self.plan = self.item_plan(self.items[self.seq]) if self.seq is not None else []
+
+    def set_current(self, seq, run_do):
+        """Runs the DO items from seq on, then makes the next NAV item current."""
+        while seq < len(self.items) and self.items[seq]["command"] > 95:
+            if run_do:
+                self.run_do(self.items[seq])
+            seq += 1
+        if seq >= len(self.items):
+            self.seq = None
+            self.plan = [("hold", None)]
+            return
+        self.seq = seq
+        self.plan = self.item_plan(self.items[seq])
+        self.broadcast(self.mission_current())
+        self.log({"event": "current", "seq": seq})
+        a = self.args
+        if a.interrupt_at is not None and seq == a.interrupt_at and not self.interrupted:
+            self.interrupt_due = self.vt + a.interrupt_after
+
+    def run_do(self, it):
+        c = it["command"]
+        if c == 178 and it["param2"] > 0:
+            self.speed = it["param2"]
+            return
+        p = [it["param1"], it["param2"], it["param3"], it["param4"]]
+        x, y = it["x"], it["y"]
+        p += [float("nan") if x == 2147483647 else float(x), float("nan") if y == 2147483647 else float(y),
+              it["z"]]
+        self.run_pump(c, p, True)
+
+    def item_plan(self, it):
+        c = it["command"]
+        e, n = self.enu(it["x"], it["y"]) if (it["x"] or it["y"]) else (self.pos[0], self.pos[1])
+        if c == 22:
+            return [("climb", it["z"])]
+        if c == 16:
+            return [("go", e, n, it["z"]), ("wait", it["param1"])]
+        if c == 19:
+            return [("go", e, n, it["z"]), ("wait", it["param1"])]
+        if c == 20:
+            return self.rtl_plan()
+        if c == 21:
+            return [("go", e, n, self.pos[2]), ("land",)]
+        return []
+
+    def rtl_plan(self):
+        alt = max(self.pos[2], RTL_ALT)
+        return [("climb", alt), ("go", 0.0, 0.0, alt), ("wait", RTL_LOITER_S), ("land",)]
+
+    def mission_current(self):
+        seq = self.seq if self.seq is not None else 0
+        total = len(self.items) if self.items else 0
+        return mavlink.MAVLink_mission_current_message(seq, total, 3 if self.armed else 1, 1 if self.in_auto() else 0)
+
+    # ---- time
+    def vehicle_time(self, now):
+        if self.start_wall is None:
+            self.start_wall = now
+        return (now - self.start_wall) * self.speedup
+
+    def advance(self, now):
+        target = self.vehicle_time(now)
+        while self.vt < target:
+            dt = min(STEP_S, target - self.vt)
+            self.step(dt)
+            self.vt += dt
+
+    def step(self, dt):
+        if self.interrupt_due is not None and self.vt >= self.interrupt_due and not self.interrupted:
+            self.interrupted = True
+            self.interrupt_due = None
+            name = self.args.interrupt_mode
+            mode = {"RTL": PX4_RTL, "LOITER": PX4_LOITER, "LAND": PX4_LAND}[name] if self.px4 else \
+                {"RTL": 6, "LOITER": 5, "LAND": 9}[name]
+            self.set_mode(mode, "interrupt")
+        if not self.armed:
+            self.set_moving(False)
+            return
+        if self.landed is False or self.plan:
+            self.battery = max(0.0, self.battery - dt * 0.1)
+        if not self.plan:
+            if self.in_auto() and self.seq is not None:
+                self.complete_item()
+            self.set_moving(False)
+            return
+        act = self.plan[0]
+        kind = act[0]
+        moved = False
+        if kind == "climb":
+            if self.pos[2] < act[1] - 1e-6:
+                self.landed = False
+                self.pos[2] = min(act[1], self.pos[2] + CLIMB_MS * dt)
+                moved = True
+            else:
+                self.plan.pop(0)
+        elif kind == "go":
+            _, e, n, z = act
+            de, dn, dz = e - self.pos[0], n - self.pos[1], z - self.pos[2]
+            dist = math.hypot(de, dn)
+            if dist < 1e-3 and abs(dz) < 1e-3:
+                self.pos = [e, n, z]
+                self.plan.pop(0)
+            else:
+                self.landed = False
+                h = min(dist, self.speed * dt)
+                if dist > 0:
+                    self.pos[0] += de / dist * h
+                    self.pos[1] += dn / dist * h
+                vs = CLIMB_MS if dz > 0 else DESCENT_MS
+                self.pos[2] += max(-vs * dt, min(vs * dt, dz))
+                moved = True
+        elif kind == "wait":
+            if act[1] is None or act[1] <= 1e-9:
+                self.plan.pop(0)
+            else:
+                self.plan[0] = ("wait", act[1] - dt)
+        elif kind == "hold":
+            pass
+        elif kind == "land":
+            vs = LAND_MS if self.pos[2] <= LAND_ALT_LOW else DESCENT_MS
+            self.pos[2] = max(0.0, self.pos[2] - vs * dt)
+            moved = True
+            if self.pos[2] <= 0.0:
+                self.landed = True
+                self.plan = []
+                self.set_moving(False)
+                self.log({"event": "landed"})
+                self.disarm()
+                return
+        self.set_moving(moved)
+
+    def complete_item(self):
+        seq = self.seq
+        self.broadcast(mavlink.MAVLink_mission_item_reached_message(seq))
+        self.set_current(seq + 1, run_do=True)
+
+    def set_moving(self, moving):
+        if moving != self.moving:
+            self.moving = moving
+            lat, lon = self.latlon()
+            self.log({"event": "move" if moving else "stop", "lat": round(lat, 8), "lon": round(lon, 8),
+                      "alt": round(self.pos[2], 2)})
+
+    # ---- telemetry
+    def default_interval(self, mid):
+        if mid == 0:
+            return 1.0
+        if self.px4 and mid == 1:
+            return 1.0
+        return None
+
+    def telemetry(self, mid):
+        v = self.vehicle
+        if mid == 0:
+            if v.silent:
+                return None
+            base = mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
+            if self.armed:
+                base |= mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+            status = mavlink.MAV_STATE_ACTIVE if self.armed else mavlink.MAV_STATE_STANDBY
+            return mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_QUADROTOR, v.autopilot, base,
+                                                     self.mode, status, 3)
+        ms = int(self.vt * 1000) & 0xFFFFFFFF
+        if mid == 1:
+            volts = int((12.6 + 4.2 * self.battery / 100.0) * 1000)
+            return mavlink.MAVLink_sys_status_message(0, 0, 0, 0, volts, 1000 if self.armed else 0, 0, 0, 0,
+                                                      0, 0, 0, int(self.battery))
+        if mid == 33:
+            lat, lon = self.latlon()
+            return mavlink.MAVLink_global_position_int_message(
+                ms, int(lat * 1e7), int(lon * 1e7), int((self.home_alt + self.pos[2]) * 1000),
+                int(self.pos[2] * 1000), 0, 0, 0, 0)
+        if mid == 42:
+            return self.mission_current() if self.items else None
+        if mid == 245:
+            state = mavlink.MAV_LANDED_STATE_ON_GROUND if self.landed else mavlink.MAV_LANDED_STATE_IN_AIR
+            return mavlink.MAVLink_extended_sys_state_message(0, state)
+        if mid == 36:
+            vals = [self.servo.get(n, 0) for n in range(1, 17)]
+            return mavlink.MAVLink_servo_output_raw_message(ms * 1000 & 0xFFFFFFFF, 0, *vals)
+        if mid == 376:
+            present = 0x3F
+            on = sum(1 << i for i in self.relays)
+            return mavlink.MAVLink_relay_status_message(ms, on, present | on)
+        if mid == 375:
+            vals = [self.actuators.get(i, 0.0) for i in range(32)]
+            active = sum(1 << i for i in self.actuators)
+            return mavlink.MAVLink_actuator_output_status_message(int(self.vt * 1e6), active, vals)
+        return None
+
+    def tick(self, now):
+        self.advance(now)
+        if self.vehicle.silent:
+            return
+        for link in range(self.nlinks()):
+            rates = self.rates.get(link, {})
+            for mid in sorted(set(MSG.values())):
+                iv = rates[mid] if mid in rates else self.default_interval(mid)
+                if iv is None:
+                    continue
+                due = self.due.get((link, mid), self.vt)
+                if self.vt + 1e-9 >= due:
+                    msg = self.telemetry(mid)
+                    if msg is not None:
+                        self.emit_to(link, msg)
+                    nxt = due + iv
+                    if nxt < self.vt:
+                        nxt = self.vt + iv
+                    self.due[(link, mid)] = nxt
+
+    def greet(self):
+        """A new ground station: the heartbeat goes out at once."""
+        for link in range(self.nlinks()):
+            self.due[(link, 0)] = self.vt
+
+    def next_deadline(self, now):
+        """Wall time of the next thing to do."""
+        nxt = [self.vt + STEP_S * 5] if self.armed else []
+        for (link, mid), due in self.due.items():
+            nxt.append(due)
+        if self.interrupt_due is not None:
+            nxt.append(self.interrupt_due)
+        if not nxt:
+            return now + 0.2
+        vt = min(nxt)
+        base = self.start_wall if self.start_wall is not None else now
+        return base + vt / self.speedup
+
+    def close(self):
+        if self.log_file is not None:
+            self.log_file.close()
+
+
+def attach(mock):
+    if not mock.args.fly:
+        return None
+    f = Flight(mock)
+    mock.vehicle.flight = f
+    return f
