@@ -114,7 +114,7 @@ fn parse_types(list: &str) -> Result<Vec<MissionType>, Failure> {
     Ok(out)
 }
 
-fn options(a: &LinkArgs) -> Result<LinkOptions, Failure> {
+pub(crate) fn options(a: &LinkArgs) -> Result<LinkOptions, Failure> {
     if !(a.heartbeat_timeout.is_finite()
         && a.heartbeat_timeout > 0.0
         && a.heartbeat_timeout < 3600.0)
@@ -147,14 +147,14 @@ fn options(a: &LinkArgs) -> Result<LinkOptions, Failure> {
     })
 }
 
-fn runtime() -> Result<tokio::runtime::Runtime, Failure> {
+pub(crate) fn runtime() -> Result<tokio::runtime::Runtime, Failure> {
     tokio::runtime::Builder::new_current_thread()
         .enable_all()
         .build()
         .map_err(|e| failure(anyhow!("cannot start the async runtime: {e}")))
 }
 
-fn link_failure(e: LinkError) -> Failure {
+pub(crate) fn link_failure(e: LinkError) -> Failure {
     match e {
         LinkError::Transfer(
             t @ (TransferError::NotInDialect { .. }
@@ -165,7 +165,7 @@ fn link_failure(e: LinkError) -> Failure {
     }
 }
 
-fn flavour_name(f: Flavour) -> &'static str {
+pub(crate) fn flavour_name(f: Flavour) -> &'static str {
     match f {
         Flavour::ArduPilot => "ardupilot",
         Flavour::Px4 => "px4",
@@ -215,7 +215,7 @@ impl Progress {
     }
 }
 
-async fn run_op(
+pub(crate) async fn run_op(
     link: &mut Link,
     op: Operation,
     quiet: bool,
@@ -227,7 +227,7 @@ async fn run_op(
     r.map_err(link_failure)
 }
 
-fn load(path: &Path) -> Result<MissionSet, Failure> {
+pub(crate) fn load(path: &Path) -> Result<MissionSet, Failure> {
     match MissionFormat::from_path(path) {
         Some(format) => {
             let text = fsio::read_text(path).map_err(bad_input)?;

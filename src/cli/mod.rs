@@ -16,6 +16,7 @@ pub mod files_cmd;
 pub mod fsio;
 pub mod link_cmds;
 pub mod plan_cmd;
+pub mod watch_cmd;
 
 use clap::{Parser, Subcommand};
 
@@ -70,6 +71,8 @@ pub enum Command {
     Download(link_cmds::DownloadArgs),
     /// Clear the mission, fence and/or rally points on a vehicle.
     Clear(link_cmds::ClearArgs),
+    /// Follow a sortie in flight: pump OFF when it is interrupted, points done.
+    Watch(watch_cmd::WatchArgs),
 }
 
 /// Parses arguments, runs the command, prints a failure as one line; returns the exit status.
@@ -89,6 +92,7 @@ pub fn run() -> i32 {
         Command::Upload(args) => link_cmds::upload(args),
         Command::Download(args) => link_cmds::download(args),
         Command::Clear(args) => link_cmds::clear(args),
+        Command::Watch(args) => watch_cmd::run(args),
     };
     match result {
         Ok(()) => 0,

@@ -19,6 +19,10 @@ use std::time::Duration;
 use tokio::sync::mpsc;
 use tokio::time::Instant;
 
+/// The `watch` loop (a child module: it moves the follower's messages over this link).
+#[path = "watch.rs"]
+pub mod watch;
+
 /// How to reach the vehicle.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LinkOptions {

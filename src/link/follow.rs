@@ -760,10 +760,13 @@ impl Follower {
             .position(|p| p.on_seq <= c && c <= p.off_seq)
     }
 
-    /// The pump as far as the follower can tell: the output says on, or the
-    /// vehicle is in a dwell of the mission.
+    /// The pump as far as the follower can tell: what the output last read,
+    /// or, when nothing reports it, whether the vehicle is in a dwell.
     fn pump_on(&self) -> bool {
-        self.output_on == Some(true) || self.dwell_point().is_some()
+        match self.output_on {
+            Some(on) => on,
+            None => self.dwell_point().is_some(),
+        }
     }
 
     fn command_long(&self, command: MavCmd, p: [f32; 7]) -> MavMessage {

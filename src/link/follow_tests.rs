@@ -618,3 +618,32 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn without_an_output_reading_a_dwell_counts_as_pump_on() {
+    let mut m = servo_mission();
+    m.probe = PumpProbe::None;
+    let mut f = Follower::new(m.clone(), cfg(), ms(0));
+    settle_streams(&mut f, ms(0));
+    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
+    f.handle_message(ms(200), VEHICLE, &current(m.points[0].dwell_seq));
+    f.handle_message(ms(300), VEHICLE, &hb(COPTER_RTL, true));
+    assert!(first_is_off(&mut f));
+    f.handle_message(
+        ms(400),
+        VEHICLE,
+        &ack(MavCmd::MAV_CMD_DO_SET_SERVO, MavResult::MAV_RESULT_ACCEPTED),
+    );
+    assert!(!f.off_pending());
+}
+
+#[test]
+fn an_output_reading_off_after_an_interruption_is_trusted_at_the_disarm() {
+    let (mut f, _) = in_first_dwell();
+    f.handle_message(ms(6000), VEHICLE, &hb(COPTER_RTL, true));
+    assert!(first_is_off(&mut f));
+    f.handle_message(ms(6100), VEHICLE, &servo(9, 1100));
+    f.handle_message(ms(9000), VEHICLE, &hb(COPTER_RTL, false));
+    assert!(drain(&mut f).is_empty(), "the output reads off: no second OFF");
+    assert!(f.is_finished());
+}

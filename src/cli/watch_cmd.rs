@@ -1,0 +1,436 @@
+//! `sprayplan watch`: follow a sortie in flight beside the pilot's ground
+//! station, switch the pump off when the sortie is interrupted, report the
+//! points done. The rules live in `link::follow`; this file fills the
+//! follower's mission, prints, and maps the end to an exit status.
+//!
+//! The seam for the job file (issue 8/9): [`watch`] takes a [`Sortie`] (the
+//! mission's rows, or none to read it back, and the point ids) and calls
+//! `on_event` for every event, so the caller can record `PointDone` in its
+//! job (an error from it ends the watch with that error).
+
+use super::link_cmds::{link_failure, load, options, runtime, LinkArgs};
+use super::{bad_input, failure, CliResult, Failure};
+use anyhow::anyhow;
+use clap::Args;
+use sprayplan::link::driver::watch::{WatchEnd, WatchOptions};
+use sprayplan::link::driver::Link;
+use sprayplan::link::engine::{Flavour, Operation, Time};
+use sprayplan::link::follow::{
+    Confirmation, Event, FollowMission, OffReason, PointState, PumpProbe, Status,
+};
+use sprayplan::link::items;
+use sprayplan::mission::pump::actuator_values;
+use sprayplan::mission::{cmd, MissionItem, MissionType};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::time::Duration;
+
+#[derive(Args, Debug)]
+pub struct WatchArgs {
+    #[command(flatten)]
+    pub link: LinkArgs,
+    /// The mission the vehicle flies (.waypoints, .plan); default: read it back from the vehicle.
+    #[arg(long, value_name = "FILE")]
+    pub mission: Option<PathBuf>,
+    /// Give up when the vehicle sends nothing for this many seconds.
+    #[arg(long, value_name = "S", default_value_t = 30.0)]
+    pub link_dead_s: f64,
+}
+
+/// What to follow: the CLI fills it from `--mission`, or (with `--job`) from
+/// a job's sortie. The OFF command is the mission's own pump-OFF item.
+#[derive(Clone, Debug, Default)]
+pub struct Sortie {
+    /// The mission's rows (row 0 home, as a file holds them); `None`: read
+    /// back the mission the vehicle holds.
+    pub rows: Option<Vec<MissionItem>>,
+    /// The spray points' ids in mission order (default `#1`, `#2`, ...).
+    pub ids: Option<Vec<String>>,
+    /// For messages: the file or sortie.
+    pub what: String,
+}
+
+pub fn run(args: WatchArgs) -> CliResult {
+    let sortie = match &args.mission {
+        Some(p) => Sortie {
+            rows: Some(load(p)?.mission),
+            ids: None,
+            what: p.display().to_string(),
+        },
+        None => Sortie {
+            rows: None,
+            ids: None,
+            what: "the vehicle's mission".to_string(),
+        },
+    };
+    watch(&args, sortie, &mut |_| Ok(())).map(|_| ())
+}
+
+fn secs(t: Time) -> f64 {
+    (t.as_secs_f64() * 1000.0).round() / 1000.0
+}
+
+fn event_json(e: &Event) -> serde_json::Value {
+    use serde_json::json;
+    match e {
+        Event::Vehicle {
+            t,
+            mode,
+            auto,
+            armed,
+        } => json!({"event": "vehicle", "t": secs(*t), "mode": mode, "auto": auto, "armed": armed}),
+        Event::Current { t, seq } => json!({"event": "current", "t": secs(*t), "seq": seq}),
+        Event::Reached { t, seq } => json!({"event": "reached", "t": secs(*t), "seq": seq}),
+        Event::PointDone { point, id, seq, t } => {
+            json!({"event": "point_done", "t": secs(*t), "point": id, "index": point, "seq": seq})
+        }
+        Event::PointCutShort {
+            point,
+            id,
+            seq,
+            t,
+            why,
+        } => json!({"event": "point_cut_short", "t": secs(*t), "point": id, "index": point, "seq": seq, "why": why}),
+        Event::PumpOffSent { t, reason, attempt } => {
+            let mut v = json!({"event": "pump_off_sent", "t": secs(*t), "attempt": attempt});
+            match reason {
+                OffReason::LeftAuto { mode } => {
+                    v["reason"] = json!("left_auto");
+                    v["mode"] = json!(mode);
+                }
+                OffReason::Disarmed => v["reason"] = json!("disarmed"),
+                OffReason::LinkLost { silent } => {
+                    v["reason"] = json!("link_lost");
+                    v["silent_s"] = json!(secs(*silent));
+                }
+            }
+            v
+        }
+        Event::PumpOffConfirmed {
+            t,
+            by,
+            after,
+            attempts,
+        } => json!({"event": "pump_off_confirmed", "t": secs(*t), "by": match by {
+            Confirmation::Ack => "ack",
+            Confirmation::Output => "output",
+        }, "after_s": secs(*after), "attempts": attempts}),
+        Event::PumpOffRefused { t, result } => {
+            json!({"event": "pump_off_refused", "t": secs(*t), "result": result})
+        }
+        Event::PumpOffUnconfirmed { t, since, attempts } => {
+            json!({"event": "pump_off_unconfirmed", "t": secs(*t), "since": secs(*since), "attempts": attempts})
+        }
+        Event::LinkLost { t, silent } => {
+            json!({"event": "link_lost", "t": secs(*t), "silent_s": secs(*silent)})
+        }
+        Event::LinkBack { t, after } => {
+            json!({"event": "link_back", "t": secs(*t), "after_s": secs(*after)})
+        }
+        Event::Finished { t } => json!({"event": "finished", "t": secs(*t)}),
+    }
+}
+
+/// One line for the operator, or `None` for events only `--json` shows.
+fn event_text(e: &Event) -> Option<String> {
+    Some(match e {
+        Event::Vehicle {
+            t, mode, armed, ..
+        } => format!(
+            "{:8.3} s  vehicle {mode}, {}",
+            secs(*t),
+            if *armed { "armed" } else { "disarmed" }
+        ),
+        Event::PointDone { id, t, .. } => format!("{:8.3} s  point {id} done", secs(*t)),
+        Event::PointCutShort { id, t, why, .. } => {
+            format!("{:8.3} s  point {id}: dwell cut short ({why}); it is not done", secs(*t))
+        }
+        Event::PumpOffSent { t, reason, attempt } => {
+            let why = match reason {
+                OffReason::LeftAuto { mode } => format!("the vehicle left AUTO for {mode}"),
+                OffReason::Disarmed => "the vehicle disarmed".to_string(),
+                OffReason::LinkLost { silent } => format!(
+                    "the link was lost for {:.1} s with the pump on",
+                    silent.as_secs_f64()
+                ),
+            };
+            if *attempt > 1 && attempt % 10 != 0 {
+                return None;
+            }
+            format!("{:8.3} s  pump OFF sent (try {attempt}): {why}", secs(*t))
+        }
+        Event::PumpOffConfirmed {
+            t,
+            by,
+            after,
+            attempts,
+        } => format!(
+            "{:8.3} s  pump OFF confirmed by the {} after {:.3} s ({attempts} tries)",
+            secs(*t),
+            match by {
+                Confirmation::Ack => "vehicle's acknowledgement",
+                Confirmation::Output => "output reading off",
+            },
+            after.as_secs_f64()
+        ),
+        Event::PumpOffRefused { t, result } => {
+            format!("{:8.3} s  the vehicle refused the pump OFF ({result}); trying again", secs(*t))
+        }
+        Event::PumpOffUnconfirmed { t, since, attempts } => format!(
+            "{:8.3} s  WARNING: PUMP OFF NOT CONFIRMED {:.1} s after the first try ({attempts} tries): the pump may still be spraying; still trying",
+            secs(*t),
+            t.saturating_sub(*since).as_secs_f64()
+        ),
+        Event::LinkLost { t, silent } => format!(
+            "{:8.3} s  link lost: no heartbeat for {:.1} s",
+            secs(*t),
+            silent.as_secs_f64()
+        ),
+        Event::LinkBack { t, after } => format!(
+            "{:8.3} s  link back after {:.1} s",
+            secs(*t),
+            after.as_secs_f64()
+        ),
+        Event::Finished { t } => format!("{:8.3} s  landed and disarmed", secs(*t)),
+        Event::Current { .. } | Event::Reached { .. } => return None,
+    })
+}
+
+fn progress_text(s: &Status) -> String {
+    let battery = match (s.battery_v, s.battery_pct) {
+        (Some(v), Some(p)) => format!("{v:.1} V {p} %"),
+        (Some(v), None) => format!("{v:.1} V"),
+        (None, Some(p)) => format!("{p} %"),
+        (None, None) => "?".to_string(),
+    };
+    let f = s.flown.as_secs();
+    format!(
+        "points {}/{} done{}  battery {battery}  flown {}:{:02}  {}{}{}",
+        s.points_done,
+        s.points_total,
+        if s.points_cut > 0 {
+            format!(", {} cut short", s.points_cut)
+        } else {
+            String::new()
+        },
+        f / 60,
+        f % 60,
+        s.mode.as_deref().unwrap_or("?"),
+        if s.pump_on { "  pump on" } else { "" },
+        if s.link_lost { "  LINK LOST" } else { "" },
+    )
+}
+
+/// The pump's output for the methods whose OFF item does not name it: the
+/// sprayer's `SERVOn_FUNCTION = 22` output, the PX4 output on "Peripheral via
+/// Actuator Set n". Without the parameters, only the acknowledgement confirms.
+async fn resolve_probe(
+    link: &mut Link,
+    rows: &[MissionItem],
+    m: &mut FollowMission,
+) -> Result<(), Failure> {
+    let off = rows.iter().find(|r| {
+        r.command == m.off.command
+            && (r.command == cmd::DO_SPRAYER || r.command == cmd::DO_SET_ACTUATOR)
+    });
+    let Some(off) = off else {
+        return Ok(());
+    };
+    if off.command == cmd::DO_SPRAYER {
+        let names: Vec<String> = (1..=32).map(|n| format!("SERVO{n}_FUNCTION")).collect();
+        let v = link.read_params(&names).await.map_err(link_failure)?;
+        if let Some(n) = (1..=32u8).find(|n| v.get(&format!("SERVO{n}_FUNCTION")) == Some(&Some(22.0))) {
+            let mm = link
+                .read_params(&[format!("SERVO{n}_MIN"), format!("SERVO{n}_MAX")])
+                .await
+                .map_err(link_failure)?;
+            let min = mm.get(&format!("SERVO{n}_MIN")).copied().flatten().unwrap_or(1100.0);
+            let max = mm.get(&format!("SERVO{n}_MAX")).copied().flatten().unwrap_or(1900.0);
+            m.probe = PumpProbe::Servo {
+                channel: n,
+                on: max,
+                off: min,
+            };
+        }
+        return Ok(());
+    }
+    let Some((k, value)) = actuator_values(off)
+        .iter()
+        .enumerate()
+        .find_map(|(i, v)| v.map(|v| (i + 1, v)))
+    else {
+        return Ok(());
+    };
+    let function = 300.0 + k as f32;
+    let mut names: Vec<String> = (1..=8).map(|n| format!("PWM_MAIN_FUNC{n}")).collect();
+    names.extend((1..=8).map(|n| format!("PWM_AUX_FUNC{n}")));
+    let v = link.read_params(&names).await.map_err(link_failure)?;
+    let found = (1..=8u8)
+        .map(|n| (format!("PWM_MAIN_FUNC{n}"), n))
+        .chain((1..=8u8).map(|n| (format!("PWM_AUX_FUNC{n}"), n + 8)))
+        .find(|(name, _)| v.get(name) == Some(&Some(function)));
+    if let Some((_, output)) = found {
+        let pwm = |x: f32| 1000.0 + (x.clamp(-1.0, 1.0) + 1.0) * 500.0;
+        let on = if value <= 0.0 { 1.0 } else { -1.0 };
+        m.probe = PumpProbe::Actuator {
+            output,
+            on: pwm(on),
+            off: pwm(value),
+        };
+    }
+    Ok(())
+}
+
+/// Follows one sortie; `on_event` sees every event (a job records `PointDone`).
+pub fn watch(
+    args: &WatchArgs,
+    sortie: Sortie,
+    on_event: &mut dyn FnMut(&Event) -> Result<(), Failure>,
+) -> Result<WatchEnd, Failure> {
+    let opts = options(&args.link)?;
+    if !(args.link_dead_s.is_finite() && args.link_dead_s >= 1.0 && args.link_dead_s <= 3600.0) {
+        return Err(bad_input(anyhow!(
+            "--link-dead-s: {} is not a number of seconds between 1 and 3600",
+            args.link_dead_s
+        )));
+    }
+    let Sortie { rows, ids, what } = sortie;
+    let quiet = args.link.quiet;
+    let json = args.link.json;
+    let rt = runtime()?;
+    let end = rt.block_on(async {
+        let mut link = Link::connect(opts).await.map_err(link_failure)?;
+        let flavour = link.vehicle.flavour;
+        let held = match rows {
+            Some(rows) => items::to_wire(flavour, MissionType::Mission, &rows),
+            None => {
+                link.run(Operation::Download(MissionType::Mission), &mut |_, _| {})
+                    .await
+                    .map_err(link_failure)?
+                    .items
+            }
+        };
+        let mut m = FollowMission::from_items(&held, ids.as_deref())
+            .map_err(|e| bad_input(anyhow!("{what}: {e}")))?;
+        let rows = items::from_vehicle(flavour, MissionType::Mission, &held, None);
+        resolve_probe(&mut link, &rows, &mut m).await?;
+        if !quiet && !json {
+            eprintln!(
+                "watching {} spray points of {what} on {} (system {}); pump output: {}",
+                m.points.len(),
+                match flavour {
+                    Flavour::ArduPilot => "ardupilot",
+                    Flavour::Px4 => "px4",
+                    Flavour::Generic => "a generic autopilot",
+                },
+                link.vehicle.peer.system,
+                match m.probe {
+                    PumpProbe::None => "not reported (the OFF's acknowledgement confirms it)".to_string(),
+                    PumpProbe::Servo { channel, .. } => format!("SERVO_OUTPUT_RAW output {channel}"),
+                    PumpProbe::Relay { instance } => format!("RELAY_STATUS relay {instance}"),
+                    PumpProbe::Actuator { output, .. } => format!("ACTUATOR_OUTPUT_STATUS output {output}"),
+                }
+            );
+        }
+        let bar = (!quiet && !json && std::io::stderr().is_terminal()).then(|| {
+            let b = indicatif::ProgressBar::new_spinner();
+            b.enable_steady_tick(Duration::from_millis(200));
+            b
+        });
+        let cfg = link.follow_config();
+        let wopts = WatchOptions {
+            link_dead: Duration::from_secs_f64(args.link_dead_s),
+            ..WatchOptions::default()
+        };
+        let mut hook_error: Option<Failure> = None;
+        let end = link
+            .watch(m, cfg, wopts, &mut |e, s| {
+                if let Some(e) = e {
+                    if json {
+                        say!("{}", event_json(e));
+                    } else if !quiet {
+                        if let Some(line) = event_text(e) {
+                            match &bar {
+                                Some(b) => b.println(line),
+                                None => eprintln!("{line}"),
+                            }
+                        }
+                    }
+                    if hook_error.is_none() {
+                        if let Err(f) = on_event(e) {
+                            hook_error = Some(f);
+                        }
+                    }
+                }
+                if let Some(b) = &bar {
+                    b.set_message(progress_text(s));
+                }
+            })
+            .await
+            .map_err(link_failure)?;
+        if let Some(b) = &bar {
+            b.finish_and_clear();
+        }
+        if let Some(f) = hook_error {
+            return Err(f);
+        }
+        Ok::<_, Failure>((end, link.follow_config()))
+    });
+    let (end, _) = end?;
+    report(args, &end)?;
+    Ok(end)
+}
+
+fn report(args: &WatchArgs, end: &WatchEnd) -> CliResult {
+    let ids = |want: PointState| -> Vec<usize> {
+        end.states
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| **s == want)
+            .map(|(k, _)| k)
+            .collect()
+    };
+    let (done, cut, left) = (
+        ids(PointState::Done),
+        ids(PointState::CutShort),
+        ids(PointState::NotDone),
+    );
+    if args.link.json {
+        say!(
+            "{}",
+            serde_json::json!({
+                "event": "end",
+                "finished": end.finished,
+                "interrupted": end.interrupted,
+                "link_dead": end.link_dead,
+                "off_unconfirmed": end.off_unconfirmed,
+                "points_done": done.len(),
+                "points_cut_short": cut.len(),
+                "points_not_done": left.len(),
+                "flown_s": secs(end.status.flown),
+            })
+        );
+    } else if !args.link.quiet {
+        eprintln!(
+            "{} of {} points done, {} cut short, {} not done; flown {:.0} s",
+            done.len(),
+            end.states.len(),
+            cut.len(),
+            left.len(),
+            end.status.flown.as_secs_f64()
+        );
+    }
+    if end.off_unconfirmed {
+        return Err(failure(anyhow!(
+            "PUMP OFF NEVER CONFIRMED: the vehicle did not acknowledge the pump OFF and its output did not read off; the pump may still be spraying"
+        )));
+    }
+    if end.link_dead {
+        return Err(failure(anyhow!(
+            "{}: no message from the vehicle for {} s; stopped watching before it landed",
+            args.link.connect,
+            args.link_dead_s
+        )));
+    }
+    Ok(())
+}
