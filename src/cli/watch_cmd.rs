@@ -19,7 +19,6 @@ use sprayplan::link::follow::{
     Confirmation, Event, FollowMission, OffReason, PointState, PumpProbe, Status,
 };
 use sprayplan::link::items;
-use sprayplan::mission::pump::actuator_values;
 use sprayplan::mission::{cmd, MissionItem, MissionType};
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -224,28 +223,27 @@ fn progress_text(s: &Status) -> String {
 /// The pump's output for the methods whose OFF item does not name it: the
 /// sprayer's `SERVOn_FUNCTION = 22` output, the PX4 output on "Peripheral via
 /// Actuator Set n". Without the parameters, only the acknowledgement confirms.
-async fn resolve_probe(
-    link: &mut Link,
-    rows: &[MissionItem],
-    m: &mut FollowMission,
-) -> Result<(), Failure> {
-    let off = rows.iter().find(|r| {
-        r.command == m.off.command
-            && (r.command == cmd::DO_SPRAYER || r.command == cmd::DO_SET_ACTUATOR)
-    });
-    let Some(off) = off else {
-        return Ok(());
-    };
-    if off.command == cmd::DO_SPRAYER {
+async fn resolve_probe(link: &mut Link, m: &mut FollowMission) -> Result<(), Failure> {
+    if m.off.command == cmd::DO_SPRAYER {
         let names: Vec<String> = (1..=32).map(|n| format!("SERVO{n}_FUNCTION")).collect();
         let v = link.read_params(&names).await.map_err(link_failure)?;
-        if let Some(n) = (1..=32u8).find(|n| v.get(&format!("SERVO{n}_FUNCTION")) == Some(&Some(22.0))) {
+        if let Some(n) =
+            (1..=32u8).find(|n| v.get(&format!("SERVO{n}_FUNCTION")) == Some(&Some(22.0)))
+        {
             let mm = link
                 .read_params(&[format!("SERVO{n}_MIN"), format!("SERVO{n}_MAX")])
                 .await
                 .map_err(link_failure)?;
-            let min = mm.get(&format!("SERVO{n}_MIN")).copied().flatten().unwrap_or(1100.0);
-            let max = mm.get(&format!("SERVO{n}_MAX")).copied().flatten().unwrap_or(1900.0);
+            let min = mm
+                .get(&format!("SERVO{n}_MIN"))
+                .copied()
+                .flatten()
+                .unwrap_or(1100.0);
+            let max = mm
+                .get(&format!("SERVO{n}_MAX"))
+                .copied()
+                .flatten()
+                .unwrap_or(1900.0);
             m.probe = PumpProbe::Servo {
                 channel: n,
                 on: max,
@@ -254,10 +252,14 @@ async fn resolve_probe(
         }
         return Ok(());
     }
-    let Some((k, value)) = actuator_values(off)
+    if m.off.command != cmd::DO_SET_ACTUATOR || m.off.params[6] != 0.0 {
+        return Ok(());
+    }
+    // the first actuator the OFF sets (NaN: unchanged), and its off value
+    let Some((k, value)) = m.off.params[..6]
         .iter()
         .enumerate()
-        .find_map(|(i, v)| v.map(|v| (i + 1, v)))
+        .find_map(|(i, v)| (!v.is_nan()).then_some((i + 1, *v)))
     else {
         return Ok(());
     };
@@ -312,8 +314,7 @@ pub fn watch(
         };
         let mut m = FollowMission::from_items(&held, ids.as_deref())
             .map_err(|e| bad_input(anyhow!("{what}: {e}")))?;
-        let rows = items::from_vehicle(flavour, MissionType::Mission, &held, None);
-        resolve_probe(&mut link, &rows, &mut m).await?;
+        resolve_probe(&mut link, &mut m).await?;
         if !quiet && !json {
             eprintln!(
                 "watching {} spray points of {what} on {} (system {}); pump output: {}",
