@@ -89,7 +89,9 @@ fn event_json(e: &Event) -> serde_json::Value {
             seq,
             t,
             why,
-        } => json!({"event": "point_cut_short", "t": secs(*t), "point": id, "index": point, "seq": seq, "why": why}),
+        } => {
+            json!({"event": "point_cut_short", "t": secs(*t), "point": id, "index": point, "seq": seq, "why": why})
+        }
         Event::PumpOffSent { t, reason, attempt } => {
             let mut v = json!({"event": "pump_off_sent", "t": secs(*t), "attempt": attempt});
             match reason {
@@ -326,10 +328,13 @@ pub fn watch(
                 },
                 link.vehicle.peer.system,
                 match m.probe {
-                    PumpProbe::None => "not reported (the OFF's acknowledgement confirms it)".to_string(),
-                    PumpProbe::Servo { channel, .. } => format!("SERVO_OUTPUT_RAW output {channel}"),
+                    PumpProbe::None =>
+                        "not reported (the OFF's acknowledgement confirms it)".to_string(),
+                    PumpProbe::Servo { channel, .. } =>
+                        format!("SERVO_OUTPUT_RAW output {channel}"),
                     PumpProbe::Relay { instance } => format!("RELAY_STATUS relay {instance}"),
-                    PumpProbe::Actuator { output, .. } => format!("ACTUATOR_OUTPUT_STATUS output {output}"),
+                    PumpProbe::Actuator { output, .. } =>
+                        format!("ACTUATOR_OUTPUT_STATUS output {output}"),
                 }
             );
         }

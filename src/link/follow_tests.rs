@@ -644,6 +644,9 @@ fn an_output_reading_off_after_an_interruption_is_trusted_at_the_disarm() {
     assert!(first_is_off(&mut f));
     f.handle_message(ms(6100), VEHICLE, &servo(9, 1100));
     f.handle_message(ms(9000), VEHICLE, &hb(COPTER_RTL, false));
-    assert!(drain(&mut f).is_empty(), "the output reads off: no second OFF");
+    assert!(
+        drain(&mut f).is_empty(),
+        "the output reads off: no second OFF"
+    );
     assert!(f.is_finished());
 }
