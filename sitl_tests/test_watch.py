@@ -90,7 +90,7 @@ def pilot_starts_the_mission(url, personality, timeout=20.0):
 
 
 def fly_and_watch(sprayplan_bin, mock, tmp_path, personality, method, *faults, interrupt=2,
-                  speedup=5, watch_args=()):
+                  speedup=5, watch_args=(), mission_file=False):
     rows = spray_mission(method, STOPS)
     wps = tmp_path / "sortie.waypoints"
     write_waypoints(str(wps), rows)
@@ -103,6 +103,8 @@ def fly_and_watch(sprayplan_bin, mock, tmp_path, personality, method, *faults, i
     up = subprocess.run([str(sprayplan_bin), "upload", str(wps), "--connect", m.url, "--force"],
                         capture_output=True, text=True, timeout=90)
     assert up.returncode == 0, up.stderr
+    if mission_file:
+        watch_args = ("--mission", str(wps), *watch_args)
     watch = subprocess.Popen([str(sprayplan_bin), "watch", "--connect", m.url, "--json",
                               "--tlog", str(tmp_path / "watch.tlog"), *watch_args],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -159,18 +161,55 @@ def test_the_same_over_a_lossy_link(sprayplan_bin, mock, tmp_path):
     assert got[0][2] >= HOVER_S - 0.05 and got[1][2] < HOVER_S
 
 
-def test_a_sortie_flown_to_the_end_marks_every_point_and_sends_no_pump_command(sprayplan_bin, mock,
-                                                                               tmp_path):
-    rc, events, err, log, rows = fly_and_watch(sprayplan_bin, mock, tmp_path, "ardupilot", "servo",
-                                               interrupt=None, speedup=8)
+@pytest.mark.parametrize("personality,method", [("ardupilot", "servo"), ("px4", "actuator")])
+def test_a_sortie_flown_to_the_end_from_a_mission_file_marks_every_point(sprayplan_bin, mock, tmp_path,
+                                                                         personality, method):
+    rc, events, err, log, rows = fly_and_watch(sprayplan_bin, mock, tmp_path, personality, method,
+                                               interrupt=None, speedup=8, mission_file=True)
     assert rc == 0, err
     assert [e["point"] for e in events if e["event"] == "point_done"] == ["#1", "#2", "#3"]
-    assert not any(e["event"].startswith("pump_off") for e in events)
-    got = dwells(log, "servo9", 1900)
+    assert not any(e["event"].startswith("pump_off") for e in events), "no pump command sent"
+    assert events[-1]["finished"] and events[-1]["points_done"] == STOPS
+    output, on_value = PUMP_ON[method]
+    got = dwells(log, output, on_value)
     points = spray_points(rows)
     assert len(got) == STOPS
     for d, p in zip(got, points):
         assert near(d[3:], p) and d[2] >= HOVER_S - 0.05
+
+
+def test_ctrl_c_ends_watch_cleanly(sprayplan_bin, mock, tmp_path):
+    import signal
+    m = mock("--fly")
+    wps = tmp_path / "sortie.waypoints"
+    write_waypoints(str(wps), spray_mission("servo", 1))
+    p = subprocess.Popen([str(sprayplan_bin), "watch", "--connect", m.url, "--mission", str(wps)],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(1.5)
+    assert p.poll() is None, "still watching a vehicle on the ground"
+    p.send_signal(signal.SIGINT)
+    out, err = p.communicate(timeout=10)
+    assert p.returncode == 0, err
+    assert "0 of 1 points done" in err
+
+
+def test_the_mock_serves_a_second_tcp_link(mock):
+    m = mock("--fly", "--link2-tcp", "127.0.0.1:0")
+    second = m.ready["links"][1]["url"]
+    assert second.startswith("tcpout:")
+    a, b = Gcs(m.url), Gcs(second)
+    try:
+        assert a.recv(["HEARTBEAT"], 5) is not None and b.recv(["HEARTBEAT"], 5) is not None
+        # a command on the second link is answered there only
+        b.send(mavlink.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0))
+        ack = b.recv(["COMMAND_ACK"], 3)
+        assert ack is not None and ack.command == 400
+        assert a.recv(["COMMAND_ACK"], 1.0) is None
+        hb = b.recv(["HEARTBEAT"], 3)
+        assert hb.base_mode & mavlink.MAV_MODE_FLAG_SAFETY_ARMED
+    finally:
+        a.close()
+        b.close()
 
 
 def test_no_heartbeat_is_a_bounded_wait_and_exit_1(sprayplan_bin, tmp_path):
