@@ -41,6 +41,8 @@ Enabled with --fly (mock_autopilot.py calls the hooks here). Both personalities:
 - --link2-udp / --link2-tcp 127.0.0.1:PORT: a second link served at once (as
   ArduPilot serves one per serial port, PX4 one per MAVLink instance);
   replies go to the link a request came from, telemetry to each link.
+- --refuse-pump-commands: pump COMMAND_LONGs get MAV_RESULT_FAILED and
+  change nothing (a fault, to test a pump OFF that is never confirmed).
 - --output-log FILE: one JSON line per event, in vehicle seconds since the
   start: {"t", "event": "output", "output": "servo9", "value", "lat", "lon",
   "alt", "moving"}, {"event": "mode", "mode", "armed"}, {"event": "move"} /
@@ -95,6 +97,8 @@ def add_arguments(p):
     g.add_argument("--link2-udp", metavar="127.0.0.1:PORT", default=None)
     g.add_argument("--link2-tcp", metavar="127.0.0.1:PORT", default=None)
     g.add_argument("--output-log", metavar="FILE", default=None)
+    g.add_argument("--refuse-pump-commands", action="store_true",
+                   help="answer pump COMMAND_LONGs with MAV_RESULT_FAILED and leave the outputs (a fault)")
 
 
 # ---------------------------------------------------------------- several links
@@ -364,6 +368,9 @@ class Flight:
                 rates[mid] = us / 1e6
             self.due.pop((link, mid), None)
             self.ack(partner, c, mavlink.MAV_RESULT_ACCEPTED)
+            return True
+        if self.args.refuse_pump_commands and c in (181, 183, 187, 216):
+            self.ack(partner, c, mavlink.MAV_RESULT_FAILED)
             return True
         result = self.run_pump(c, p, False)
         if result is not None:

@@ -243,3 +243,52 @@ def test_mock_pump_commands_act_on_the_outputs_and_are_acknowledged(mock, tmp_pa
     m.stop()
     assert any(e["event"] == "output" and e["output"] == "servo9" and e["value"] == 1300
                for e in read_log(log))
+
+
+def test_a_pump_off_never_confirmed_is_reported_loudly_and_exits_1(sprayplan_bin, mock, tmp_path):
+    rows = spray_mission("servo", STOPS)
+    wps = tmp_path / "sortie.waypoints"
+    write_waypoints(str(wps), rows)
+    m = mock("--fly", "--speedup", "5", "--link2-udp", "127.0.0.1:0", "--refuse-pump-commands",
+             "--interrupt-at", str(loiter_seq("ardupilot", 1)), "--interrupt-after", "1")
+    assert subprocess.run([str(sprayplan_bin), "upload", str(wps), "--connect", m.url],
+                          capture_output=True, timeout=90).returncode == 0
+    watch = subprocess.Popen([str(sprayplan_bin), "watch", "--connect", m.url, "--json", "--link-dead-s", "2"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        pilot_starts_the_mission(m.ready["links"][1]["url"], "ardupilot")
+        seen = []
+        deadline = time.monotonic() + 40
+        while time.monotonic() < deadline:
+            line = watch.stdout.readline()
+            if not line:
+                break
+            seen.append(json.loads(line)["event"])
+            if seen[-1] == "pump_off_unconfirmed":
+                break
+        assert "pump_off_refused" in seen and seen[-1] == "pump_off_unconfirmed", seen
+        m.stop()  # the link dies with the pump still on
+        out, err = watch.communicate(timeout=20)
+    finally:
+        if watch.poll() is None:
+            watch.kill()
+            watch.communicate()
+    assert watch.returncode == 1
+    assert "PUMP OFF NEVER CONFIRMED" in err and err.count("\n") == 1, err
+
+
+def test_bad_input_is_exit_2_with_one_line(sprayplan_bin, mock, tmp_path):
+    missing = subprocess.run([str(sprayplan_bin), "watch", "--connect", "udpout:127.0.0.1:9",
+                              "--mission", str(tmp_path / "nope.waypoints")],
+                             capture_output=True, text=True, timeout=30)
+    assert missing.returncode == 2 and "nope.waypoints" in missing.stderr
+    assert missing.stderr.count("\n") == 1
+    # a mission without a spray point: nothing to follow, said after connecting
+    rows = [r for r in spray_mission("servo", 2) if r["command"] != 183]
+    wps = tmp_path / "plain.waypoints"
+    write_waypoints(str(wps), rows)
+    m = mock("--fly")
+    p = subprocess.run([str(sprayplan_bin), "watch", "--connect", m.url, "--mission", str(wps)],
+                       capture_output=True, text=True, timeout=30)
+    assert p.returncode == 2
+    assert "plain.waypoints: the mission has no spray point" in p.stderr
