@@ -89,8 +89,10 @@ def pilot_starts_the_mission(url, personality, timeout=20.0):
         g.close()
 
 
+# Vehicle time runs `speedup` times faster than the wall clock: at 3, a
+# 330 ms stall of a loaded machine already costs 1 s of vehicle time.
 def fly_and_watch(sprayplan_bin, mock, tmp_path, personality, method, *faults, interrupt=2,
-                  speedup=5, watch_args=(), mission_file=False):
+                  speedup=3, watch_args=(), mission_file=False):
     rows = spray_mission(method, STOPS)
     wps = tmp_path / "sortie.waypoints"
     write_waypoints(str(wps), rows)
