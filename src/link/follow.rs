@@ -463,6 +463,9 @@ pub struct Follower {
     landed: Option<bool>,
     output_on: Option<bool>,
     off: Option<OffEpisode>,
+    /// The dwell the link was lost in, when an OFF went out on its return:
+    /// the vehicle's next current item tells whether the OFF met the dwell.
+    suspect: Option<usize>,
     streams: VecDeque<StreamReq>,
     finished: bool,
     now: Time,
@@ -652,6 +655,7 @@ impl Follower {
             landed: None,
             output_on: None,
             off: None,
+            suspect: None,
             streams: wanted
                 .into_iter()
                 .map(|(id, interval_us)| StreamReq {
@@ -823,10 +827,16 @@ impl Follower {
         });
     }
 
-    /// Starts an OFF episode (unless one is under way) and marks the dwell under way cut short.
+    /// Starts an OFF episode (unless one is under way) and marks the dwell
+    /// under way cut short (after a lost link: once the vehicle's current
+    /// item shows it was still in that dwell).
     fn trigger_off(&mut self, now: Time, reason: OffReason) {
         if let Some(k) = self.dwell_point() {
-            self.cut(k, now, format!("{reason:?}"));
+            if matches!(reason, OffReason::LinkLost { .. }) {
+                self.suspect = Some(k);
+            } else {
+                self.cut(k, now, format!("{reason:?}"));
+            }
         }
         if self.off.is_some() {
             return;
@@ -884,6 +894,17 @@ impl Follower {
     }
 
     fn on_current(&mut self, now: Time, seq: u16) {
+        if let Some(k) = self.suspect.take() {
+            // still in (or before the end of) that dwell when the OFF went out: cut short;
+            // past its OFF item: the dwell completed while the link was down
+            if self.mission.points.get(k).is_some_and(|p| seq <= p.off_seq) {
+                self.cut(
+                    k,
+                    now,
+                    "pump switched off after the link was lost".to_string(),
+                );
+            }
+        }
         if self.current == Some(seq) {
             return;
         }

@@ -422,8 +422,27 @@ fn a_heartbeat_lost_with_the_pump_on_sends_off_when_the_link_returns() {
         .any(|e| matches!(e, Event::LinkBack { after, .. } if *after == ms(4000))));
     assert!(ev.iter().any(|e| matches!(e,
         Event::PumpOffSent { t, reason: OffReason::LinkLost { .. }, .. } if *t == ms(9500))));
-    // the dwell the link was lost in is cut short (its pump was switched off)
+    // still in that dwell: the OFF cut it short
+    assert_eq!(f.point_states()[0], PointState::NotDone);
+    f.handle_message(ms(9550), VEHICLE, &current(f.mission().points[0].dwell_seq));
     assert_eq!(f.point_states()[0], PointState::CutShort);
+}
+
+#[test]
+fn a_dwell_completed_while_the_link_was_down_is_done() {
+    let (mut f, m) = in_first_dwell();
+    f.handle_message(ms(5500), VEHICLE, &hb(COPTER_AUTO, true));
+    f.handle_timeout(ms(7600));
+    f.handle_message(ms(9500), VEHICLE, &hb(COPTER_AUTO, true));
+    assert!(
+        drain(&mut f).iter().any(|x| is_off(&f, x)),
+        "OFF on the return"
+    );
+    f.handle_message(ms(9550), VEHICLE, &current(m.points[0].off_seq + 1));
+    assert_eq!(f.point_states()[0], PointState::Done);
+    assert!(events(&mut f)
+        .iter()
+        .any(|e| matches!(e, Event::PointDone { point: 0, .. })));
 }
 
 #[test]
