@@ -41,6 +41,8 @@ Enabled with --fly (mock_autopilot.py calls the hooks here). Both personalities:
 - --link2-udp / --link2-tcp 127.0.0.1:PORT: a second link served at once (as
   ArduPilot serves one per serial port, PX4 one per MAVLink instance);
   replies go to the link a request came from, telemetry to each link.
+- --blackout-at SEQ [--blackout-s S]: when item SEQ becomes current, every
+  link goes dead both ways for S wall-clock seconds (the vehicle flies on).
 - --refuse-pump-commands: pump COMMAND_LONGs get MAV_RESULT_FAILED and
   change nothing (a fault, to test a pump OFF that is never confirmed).
 - --output-log FILE: one JSON line per event, in vehicle seconds since the
@@ -54,6 +56,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -97,6 +100,9 @@ def add_arguments(p):
     g.add_argument("--link2-udp", metavar="127.0.0.1:PORT", default=None)
     g.add_argument("--link2-tcp", metavar="127.0.0.1:PORT", default=None)
     g.add_argument("--output-log", metavar="FILE", default=None)
+    g.add_argument("--blackout-at", type=int, default=None, metavar="SEQ",
+                   help="when item SEQ becomes current, every link goes dead both ways for --blackout-s")
+    g.add_argument("--blackout-s", type=float, default=3.0, metavar="S", help="wall-clock seconds")
     g.add_argument("--refuse-pump-commands", action="store_true",
                    help="answer pump COMMAND_LONGs with MAV_RESULT_FAILED and leave the outputs (a fault)")
 
@@ -116,6 +122,10 @@ class LinkSet:
         self.links = transports
         self.target = None  # the link being answered, while a message is handled
         self.reading = None  # the link whose bytes are being parsed
+        self.dead_until = None  # a blackout: nothing goes through either way until then (wall clock)
+
+    def dead(self):
+        return self.dead_until is not None and time.monotonic() < self.dead_until
 
     def ready_info(self):
         info = dict(self.links[0].ready_info())
@@ -143,6 +153,8 @@ class LinkSet:
         return out
 
     def write(self, data):
+        if self.dead():
+            return
         link = getattr(data, "link", None)
         if link is None:
             for t in self.links:
@@ -167,7 +179,8 @@ class _Recorder:
     def register(self, fileobj, events, callback):
         def wrapped(sel, cb=callback):
             self.linkset.reading = self.index
-            return cb(self)
+            data = cb(self)
+            return b"" if self.linkset.dead() else data
         return self.sel.register(fileobj, events, wrapped)
 
     def unregister(self, fileobj):
@@ -437,6 +450,9 @@ class Flight:
         self.broadcast(self.mission_current())
         self.log({"event": "current", "seq": seq})
         a = self.args
+        if a.blackout_at is not None and seq == a.blackout_at and isinstance(self.mock.transport, LinkSet):
+            self.mock.transport.dead_until = time.monotonic() + a.blackout_s
+            self.log({"event": "blackout", "wall_s": a.blackout_s})
         if a.interrupt_at is not None and seq == a.interrupt_at and not self.interrupted:
             self.interrupt_due = self.vt + a.interrupt_after
 

@@ -294,3 +294,21 @@ def test_bad_input_is_exit_2_with_one_line(sprayplan_bin, mock, tmp_path):
                        capture_output=True, text=True, timeout=30)
     assert p.returncode == 2
     assert "plain.waypoints: the mission has no spray point" in p.stderr
+
+
+def test_a_link_lost_during_a_dwell_sends_off_on_its_return(sprayplan_bin, mock, tmp_path):
+    # the link dies as point 1's dwell begins and returns 3 s (6 s of vehicle
+    # time) later, the dwell long completed: OFF at once on the return, point 1 done
+    rc, events, err, log, rows = fly_and_watch(
+        sprayplan_bin, mock, tmp_path, "ardupilot", "servo", "--blackout-at",
+        str(loiter_seq("ardupilot", 1)), "--blackout-s", "3", interrupt=None, speedup=2)
+    assert rc == 0, err
+    kinds = [e["event"] for e in events]
+    assert "link_lost" in kinds and "link_back" in kinds
+    back = next(e for e in events if e["event"] == "link_back")
+    off = [e for e in events if e["event"] == "pump_off_sent"]
+    assert off and off[0]["reason"] == "link_lost" and off[0]["t"] == back["t"]
+    assert [e["point"] for e in events if e["event"] == "point_done"] == ["#1", "#2", "#3"]
+    assert not any(e["event"] == "point_cut_short" for e in events)
+    got = dwells(log, "servo9", 1900)
+    assert len(got) == STOPS and all(d[2] >= HOVER_S - 0.05 for d in got)
