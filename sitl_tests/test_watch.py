@@ -143,6 +143,7 @@ def test_an_interrupted_sortie_gets_its_pump_cut_within_a_second(sprayplan_bin, 
     assert len(got) == 2, got
     t_off = got[1][1]
     assert t_off is not None and 0 <= t_off - t_mode <= 1.0, (t_mode, t_off)
+    print(f"{personality} {method}: pump off {t_off - t_mode:.3f} s of vehicle time after the mode change")
     # point 1: one full dwell, standing at it; point 2: one partial dwell; point 3: none
     points = spray_points(rows)
     assert near(got[0][3:], points[0]) and got[0][2] >= HOVER_S - 0.05
