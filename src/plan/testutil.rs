@@ -50,6 +50,7 @@ pub(crate) fn test_problem(
             kinematics: Kinematics::defaults(Autopilot::ArduPilot),
         },
         planner: PlannerConfig::default(),
+        area: None,
     }
 }
 

@@ -210,6 +210,7 @@ pub fn draft(text: &str) -> Result<Draft, ScenarioError> {
         obstacles,
         vehicle: geojson_vehicle_defaults(),
         planner: RawPlanner::default(),
+        area: None,
     })
 }
 

@@ -19,13 +19,15 @@
 //! | `origin` `{lat, lon, alt}` | with `enu` | ENU origin, degrees and metres AMSL (`alt` default 0); with `wgs84` it defaults to home at alt 0 |
 //! | `field.boundary` | yes | simple polygon, >= 3 vertices (a closing duplicate is accepted) |
 //! | `home` | yes | a position strictly inside the field |
-//! | `spray_points[]` `{id, at, hover_s}` | yes, >= 1 | unique `id`; `at` inside the field; `hover_s` seconds in 0..=3600 (default 2) |
+//! | `spray_points[]` `{id, at, hover_s}` | yes, >= 1 (unless `area` is given) | unique `id`; `at` inside the field; `hover_s` seconds in 0..=3600 (default 2) |
 //! | `obstacles[]` `{id, polygon \| circle {center, radius}, height}` | no | unique `id`; `radius` metres in both frames, in (0, 20000]; `height` metres above home, 0..=10000 |
 //! | `vehicle.autopilot` | yes | `"ardupilot"` or `"px4"` |
 //! | `vehicle.altitude`, `vehicle.speed` | yes | spray altitude above home (m, in (0, 1000]), cruise speed (m/s, in (0, 100]) |
 //! | `vehicle.pump` | yes | `{"method":"servo","channel":1..=32,"on_pwm":800..=2200,"off_pwm":800..=2200}`, `{"method":"relay","relay":0..=15}`, `{"method":"sprayer"}` (ArduPilot); `{"method":"actuator","index":1..=6,"on_value":1,"off_value":-1}` (PX4; values in -1..=1) |
 //! | `vehicle.finish` | no | `"rtl"` (default) or `"land"` |
 //! | `vehicle.waypoint_radius` | no | metres, in (0, 1000] (default 2) |
+//! | `vehicle.flow_lpm`, `vehicle.max_speed` | no | pump flow L/min in (0, 1000] (an `area` needs it); highest speed m/s in (0, 100] (default 10) |
+//! | `area` `{swath_m, rate_l_ha, headland_passes, angle_deg, overlap, no_spray[] {id, polygon}}` | no | whole-field spraying: `swath_m` in (0, 100], `rate_l_ha` in (0, 10000] (its spraying speed `flow_lpm / (rate_l_ha * swath_m) * 10000 / 60` must lie in 0.5..=`vehicle.max_speed`), `headland_passes` 0..=20 (default 1), `angle_deg` a bearing or `"auto"` (default), `overlap` 0..=0.5 (default 0), no-spray zones inside the field with unique ids |
 //! | `planner.*` | no | every [`PlannerConfig`] field by name: `seed`, `safety_margin` (metres, 0..=1000), `particles` (1..=100000), `iterations` (0..=100000), `c1`, `c2`, `w_max`, `w_min` (<= `w_max`), `alpha`, `beta` (all >= 0), `clusters` (0 = automatic, at most the number of spray points), `mode` (`"full"`/`"paper"`), `leg_planner` (`"visibility"`/`"grid"`), `grid_resolution` (> 0; the grid over the field may have at most 25 million cells), `heuristic` (`"octile"`/`"manhattan"`), `smooth`, `phi` (3 numbers >= 0) |
 //!
 //! Unknown keys are errors (typos do not pass silently). Every position must
@@ -51,7 +53,7 @@ pub use model::*;
 pub use validate::MIN_SPRAY_SPACING_M;
 
 use raw::{RawObstacle, RawScenario};
-use validate::{Draft, DraftObstacle, DraftRing, DraftShape, DraftSpray};
+use validate::{Draft, DraftArea, DraftNoSpray, DraftObstacle, DraftRing, DraftShape, DraftSpray};
 
 /// Which reader a scenario text needs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -166,6 +168,30 @@ fn draft_from_raw(r: RawScenario) -> Result<Draft, ScenarioError> {
         obstacles,
         vehicle: r.vehicle,
         planner: r.planner,
+        area: r.area.map(|a| DraftArea {
+            swath_m: a.swath_m,
+            rate_l_ha: a.rate_l_ha,
+            headland_passes: a.headland_passes,
+            angle_deg: a.angle_deg,
+            overlap: a.overlap,
+            no_spray: a
+                .no_spray
+                .into_iter()
+                .enumerate()
+                .map(|(i, z)| {
+                    let label = format!("area.no_spray[{i}] ({})", z.id);
+                    DraftNoSpray {
+                        ring: DraftRing {
+                            name: format!("{label}: polygon"),
+                            vertex_prefix: format!("{label}: polygon"),
+                            vertices: z.polygon.iter().map(|p| p.0).collect(),
+                        },
+                        label,
+                        id: z.id,
+                    }
+                })
+                .collect(),
+        }),
     })
 }
 
@@ -197,5 +223,7 @@ fn obstacle(i: usize, o: RawObstacle) -> Result<DraftObstacle, ScenarioError> {
     })
 }
 
+#[cfg(test)]
+mod area_tests;
 #[cfg(test)]
 mod tests;

@@ -253,7 +253,7 @@ impl Default for PlannerConfig {
 
 /// A validated scenario: every invariant the planner relies on holds
 /// (finite numbers, simple field polygon, points inside the field, unique ids,
-/// at least one spray point).
+/// at least one spray point or an area).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Problem {
     pub name: String,
@@ -266,4 +266,39 @@ pub struct Problem {
     pub obstacles: Vec<Obstacle>,
     pub vehicle: Vehicle,
     pub planner: PlannerConfig,
+    /// Whole-field spraying (issue 10); flown before the spray points.
+    pub area: Option<Area>,
+}
+
+/// A no-spray zone of an area job: overflown with the pump off.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NoSprayZone {
+    pub id: String,
+    /// Simple counter-clockwise ring (no closing duplicate), inside the field.
+    pub ring: Vec<Pt>,
+}
+
+/// The `area` object: cover the field with parallel swaths.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Area {
+    /// Spray width of one pass, metres.
+    pub swath_m: f64,
+    /// Application rate, litres per hectare.
+    pub rate_l_ha: f64,
+    /// Passes along the boundary (and around obstacles and no-spray zones).
+    pub headland_passes: usize,
+    /// Swath direction as a bearing (degrees clockwise from north, in
+    /// [0, 180)); `None` = chosen by the planner ("auto").
+    pub angle_deg: Option<f64>,
+    /// Fraction of a swath that neighbouring swaths share, 0..=0.5.
+    pub overlap: f64,
+    pub no_spray: Vec<NoSprayZone>,
+    /// Speed along the swaths that gives `rate_l_ha` at `vehicle.flow_lpm`, m/s.
+    pub spray_speed: f64,
+}
+
+/// The speed (m/s) at which `flow_lpm` litres a minute over a `swath_m`
+/// wide strip give `rate_l_ha` litres per hectare.
+pub fn spray_speed(flow_lpm: f64, rate_l_ha: f64, swath_m: f64) -> f64 {
+    flow_lpm / (rate_l_ha * swath_m) * 10_000.0 / 60.0
 }

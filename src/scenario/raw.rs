@@ -34,12 +34,70 @@ pub struct RawScenario {
     pub frame: Frame,
     pub field: RawField,
     pub home: P2,
+    #[serde(default)]
     pub spray_points: Vec<RawSprayPoint>,
     #[serde(default)]
     pub obstacles: Vec<RawObstacle>,
     pub vehicle: RawVehicle,
     #[serde(default)]
     pub planner: RawPlanner,
+    #[serde(default)]
+    pub area: Option<RawArea>,
+}
+
+/// The `area` object (issue 10).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawArea {
+    pub swath_m: f64,
+    pub rate_l_ha: f64,
+    #[serde(default)]
+    pub headland_passes: Option<i64>,
+    #[serde(default)]
+    pub angle_deg: Option<RawAngle>,
+    #[serde(default)]
+    pub overlap: Option<f64>,
+    #[serde(default)]
+    pub no_spray: Vec<RawNoSpray>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawNoSpray {
+    pub id: String,
+    pub polygon: Vec<P2>,
+}
+
+/// `angle_deg`: a number, or the word `"auto"` (checked by validation).
+#[derive(Clone, Debug, PartialEq)]
+pub enum RawAngle {
+    Deg(f64),
+    Word(String),
+}
+
+impl<'de> Deserialize<'de> for RawAngle {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<RawAngle, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = RawAngle;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a bearing in degrees or \"auto\"")
+            }
+            fn visit_f64<E: serde::de::Error>(self, v: f64) -> Result<RawAngle, E> {
+                Ok(RawAngle::Deg(v))
+            }
+            fn visit_i64<E: serde::de::Error>(self, v: i64) -> Result<RawAngle, E> {
+                Ok(RawAngle::Deg(v as f64))
+            }
+            fn visit_u64<E: serde::de::Error>(self, v: u64) -> Result<RawAngle, E> {
+                Ok(RawAngle::Deg(v as f64))
+            }
+            fn visit_str<E: serde::de::Error>(self, v: &str) -> Result<RawAngle, E> {
+                Ok(RawAngle::Word(v.to_string()))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
@@ -110,6 +168,12 @@ pub struct RawVehicle {
     pub finish: Option<Finish>,
     #[serde(default)]
     pub waypoint_radius: Option<f64>,
+    /// Pump flow while spraying, L/min.
+    #[serde(default)]
+    pub flow_lpm: Option<f64>,
+    /// Highest speed the vehicle may be asked to fly, m/s.
+    #[serde(default)]
+    pub max_speed: Option<f64>,
 }
 
 /// Integers are read wide so that range errors can say what was given.

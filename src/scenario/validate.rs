@@ -4,7 +4,7 @@
 use super::error::ScenarioError;
 use super::geometry::{dist_to_ring, inside_ring, signed_area2, simplicity_problem};
 use super::model::*;
-use super::raw::{Frame, RawPlanner, RawPump, RawVehicle, Xy};
+use super::raw::{Frame, RawAngle, RawPlanner, RawPump, RawVehicle, Xy};
 use super::Overrides;
 use crate::geodesy::{LocalFrame, MAX_RANGE_M};
 use std::collections::BTreeMap;
@@ -23,6 +23,16 @@ pub const MAX_HOVER_S: f64 = 3600.0;
 pub const MAX_HEIGHT_M: f64 = 10_000.0;
 /// Widest safety margin and waypoint radius, metres.
 pub const MAX_MARGIN_M: f64 = 1000.0;
+/// Highest pump flow, L/min.
+pub const MAX_FLOW_LPM: f64 = 1000.0;
+/// Slowest spraying speed an area job may need, m/s.
+pub const MIN_SPRAY_SPEED: f64 = 0.5;
+/// Widest swath, metres.
+pub const MAX_SWATH_M: f64 = 100.0;
+/// Highest application rate, L/ha.
+pub const MAX_RATE_L_HA: f64 = 10_000.0;
+/// Most headland passes.
+pub const MAX_HEADLAND_PASSES: i64 = 20;
 /// Most cells the grid A* leg planner may be asked to cover.
 pub const MAX_GRID_CELLS: f64 = 25.0e6;
 
@@ -65,6 +75,26 @@ pub struct DraftObstacle {
     pub height: f64,
 }
 
+/// A no-spray zone as written.
+#[derive(Clone, Debug)]
+pub struct DraftNoSpray {
+    /// e.g. `area.no_spray[0] (pond)`.
+    pub label: String,
+    pub id: String,
+    pub ring: DraftRing,
+}
+
+/// The `area` object as written.
+#[derive(Clone, Debug)]
+pub struct DraftArea {
+    pub swath_m: f64,
+    pub rate_l_ha: f64,
+    pub headland_passes: Option<i64>,
+    pub angle_deg: Option<RawAngle>,
+    pub overlap: Option<f64>,
+    pub no_spray: Vec<DraftNoSpray>,
+}
+
 /// Everything a file said, in its own frame, before any check.
 #[derive(Clone, Debug)]
 pub struct Draft {
@@ -80,6 +110,7 @@ pub struct Draft {
     pub obstacles: Vec<DraftObstacle>,
     pub vehicle: RawVehicle,
     pub planner: RawPlanner,
+    pub area: Option<DraftArea>,
 }
 
 fn fmt_xy(v: Xy) -> String {
@@ -234,6 +265,8 @@ pub fn geojson_vehicle_defaults() -> RawVehicle {
         }),
         finish: None,
         waypoint_radius: None,
+        flow_lpm: None,
+        max_speed: None,
     }
 }
 
@@ -269,6 +302,19 @@ fn vehicle(raw: &RawVehicle, o: &Overrides) -> Result<Vehicle, ScenarioError> {
         MAX_MARGIN_M,
     )?;
     let finish = o.finish.or(raw.finish).unwrap_or(Finish::Rtl);
+    let max_speed = at_most(
+        "vehicle.max_speed",
+        positive("vehicle.max_speed", raw.max_speed.unwrap_or(10.0))?,
+        MAX_SPEED,
+    )?;
+    let flow_lpm = match raw.flow_lpm {
+        Some(f) => Some(at_most(
+            "vehicle.flow_lpm",
+            positive("vehicle.flow_lpm", f)?,
+            MAX_FLOW_LPM,
+        )?),
+        None => None,
+    };
     let pump = match &o.pump {
         Some(p) => check_pump_model(p)?,
         None => pump(raw.pump.as_ref().ok_or_else(|| missing("vehicle.pump"))?)?,
@@ -304,9 +350,9 @@ fn vehicle(raw: &RawVehicle, o: &Overrides) -> Result<Vehicle, ScenarioError> {
         finish,
         waypoint_radius,
         point_accept_radius: 0.3,
-        max_speed: 10.0,
+        max_speed,
         tank_l: None,
-        flow_lpm: None,
+        flow_lpm,
         endurance_s: None,
         turnaround_s: 180.0,
         kinematics: Kinematics::defaults(autopilot),
@@ -522,7 +568,7 @@ pub fn validate(draft: Draft, o: &Overrides) -> Result<Problem, ScenarioError> {
     let home = conv.pt(&draft.home_key, draft.home)?;
     check_inside(&field, home, "home")?;
 
-    if draft.spray.is_empty() {
+    if draft.spray.is_empty() && draft.area.is_none() {
         return Err(ScenarioError::NoSprayPoints);
     }
     let mut seen: BTreeMap<String, String> = BTreeMap::new();
@@ -608,7 +654,13 @@ pub fn validate(draft: Draft, o: &Overrides) -> Result<Problem, ScenarioError> {
         check_grid_size(&field, planner.grid_resolution)?;
     }
 
+    let area = match &draft.area {
+        Some(a) => Some(area(a, &vehicle, &conv, &field)?),
+        None => None,
+    };
+
     Ok(Problem {
+        area,
         name: draft.name,
         origin,
         field,
@@ -618,6 +670,135 @@ pub fn validate(draft: Draft, o: &Overrides) -> Result<Problem, ScenarioError> {
         vehicle,
         planner,
     })
+}
+
+/// Checks the `area` object (see the module docs of [`super`]).
+fn area(
+    a: &DraftArea,
+    vehicle: &Vehicle,
+    conv: &Converter,
+    field: &[Pt],
+) -> Result<Area, ScenarioError> {
+    let swath_m = at_most(
+        "area.swath_m",
+        positive("area.swath_m", a.swath_m)?,
+        MAX_SWATH_M,
+    )?;
+    let rate_l_ha = at_most(
+        "area.rate_l_ha",
+        positive("area.rate_l_ha", a.rate_l_ha)?,
+        MAX_RATE_L_HA,
+    )?;
+    let headland_passes = int_in(
+        "area.headland_passes",
+        a.headland_passes.unwrap_or(1),
+        0,
+        MAX_HEADLAND_PASSES,
+    )? as usize;
+    let angle_deg = match &a.angle_deg {
+        None => None,
+        Some(RawAngle::Word(w)) if w == "auto" => None,
+        Some(RawAngle::Word(w)) => {
+            return Err(ScenarioError::invalid(
+                "area.angle_deg",
+                format!("must be a bearing in degrees or \"auto\", got \"{w}\""),
+            ))
+        }
+        Some(RawAngle::Deg(d)) => {
+            let d = finite("area.angle_deg", *d)?;
+            if !(-360.0..=360.0).contains(&d) {
+                return Err(ScenarioError::invalid(
+                    "area.angle_deg",
+                    format!("must be within -360..=360 degrees, got {d}"),
+                ));
+            }
+            // a swath and its reverse are the same line
+            Some(d.rem_euclid(180.0))
+        }
+    };
+    let overlap = non_negative("area.overlap", a.overlap.unwrap_or(0.0))?;
+    if overlap > 0.5 {
+        return Err(ScenarioError::invalid(
+            "area.overlap",
+            format!("must be a fraction of the swath within 0..=0.5, got {overlap}"),
+        ));
+    }
+    let Some(flow) = vehicle.flow_lpm else {
+        return Err(ScenarioError::invalid(
+            "area.rate_l_ha",
+            "needs vehicle.flow_lpm (the pump's flow in litres per minute) to set the spraying speed",
+        ));
+    };
+    let speed = spray_speed(flow, rate_l_ha, swath_m);
+    if !(MIN_SPRAY_SPEED..=vehicle.max_speed).contains(&speed) {
+        return Err(ScenarioError::invalid(
+            "area.rate_l_ha",
+            format!(
+                "of {rate_l_ha} L/ha over a {swath_m} m swath at vehicle.flow_lpm {flow} L/min needs a spraying speed of {speed:.3} m/s, \
+                 outside {MIN_SPRAY_SPEED}..={} m/s (vehicle.max_speed)",
+                vehicle.max_speed
+            ),
+        ));
+    }
+    let mut seen: BTreeMap<String, String> = BTreeMap::new();
+    let mut no_spray = Vec::with_capacity(a.no_spray.len());
+    for z in &a.no_spray {
+        if z.id.trim().is_empty() {
+            return Err(ScenarioError::invalid(
+                format!("{}: id", z.label),
+                "must not be empty",
+            ));
+        }
+        if seen.insert(z.id.clone(), z.label.clone()).is_some() {
+            return Err(ScenarioError::DuplicateId {
+                id: z.id.clone(),
+                item: z.label.clone(),
+            });
+        }
+        let ring = conv.ring(&z.ring)?;
+        check_zone_in_field(field, &ring, &z.label)?;
+        no_spray.push(NoSprayZone {
+            id: z.id.clone(),
+            ring,
+        });
+    }
+    Ok(Area {
+        swath_m,
+        rate_l_ha,
+        headland_passes,
+        angle_deg,
+        overlap,
+        no_spray,
+        spray_speed: speed,
+    })
+}
+
+/// A no-spray zone must lie in the field: every vertex inside it or on its
+/// boundary (within 1 cm), and no zone edge may cross the boundary.
+fn check_zone_in_field(field: &[Pt], ring: &[Pt], label: &str) -> Result<(), ScenarioError> {
+    const TOL: f64 = 0.01;
+    for (i, &p) in ring.iter().enumerate() {
+        if !inside_ring(p, field) && dist_to_ring(p, field) > TOL {
+            return Err(ScenarioError::OutsideField {
+                item: format!("{label}: polygon[{i}]"),
+                where_: format!(
+                    "lies outside the field ({:.2} m beyond its boundary): a no-spray zone must be inside the field",
+                    dist_to_ring(p, field)
+                ),
+            });
+        }
+    }
+    let n = ring.len();
+    for i in 0..n {
+        let (a, b) = (ring[i], ring[(i + 1) % n]);
+        if crate::geom::segment_leaves_ring(a, b, field, TOL) {
+            return Err(ScenarioError::OutsideField {
+                item: format!("{label}: polygon edge {i}"),
+                where_: "leaves the field: a no-spray zone must be inside the field".to_string(),
+            });
+        }
+    }
+    Ok(())
 }
 
 fn check_inside(field: &[Pt], p: Pt, item: &str) -> Result<(), ScenarioError> {
