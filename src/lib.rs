@@ -12,6 +12,7 @@
 //! - [`formats`]: `.waypoints`, `.plan`, GeoJSON, SVG: text in, text out. Pure.
 //! - [`link`]: the mission-transfer protocol engine (pure, simulated time) and its tokio driver.
 
+pub mod coverage;
 pub mod formats;
 pub mod geodesy;
 pub mod geom;

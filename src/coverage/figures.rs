@@ -1,0 +1,143 @@
+//! The coverage figures: sprayable area, covered %, overlap %, area sprayed
+//! where it must not be, lengths, turns, litres and time.
+
+use super::region::{polygon, Region};
+use super::Stretch;
+use crate::geom;
+use crate::scenario::model::{Problem, Pt};
+use geo::algorithm::buffer::{BufferStyle, LineCap};
+use geo::{Area as _, BooleanOps, Buffer, LineString, MultiPolygon, Polygon};
+use serde::Serialize;
+
+/// Heading changes above this (degrees) count as a turn (a stop for a multicopter).
+pub const TURN_DEG: f64 = 10.0;
+
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Figures {
+    pub sprayable_ha: f64,
+    /// Union of the planned strips over the sprayable area, %.
+    pub covered_pct: f64,
+    /// Strip area sprayed twice or more, % of the covered area.
+    pub overlap_pct: f64,
+    /// Area of the flown strips (leads included) outside the sprayable
+    /// region: outside the field, over grown obstacles, low obstacles and
+    /// no-spray zones, m².
+    pub forbidden_m2: f64,
+    pub path_m: f64,
+    pub spray_m: f64,
+    pub transit_m: f64,
+    pub turns: usize,
+    pub litres: f64,
+    /// Spraying and transit time plus a stop (v / accel) per turn, seconds.
+    pub time_s: f64,
+}
+
+/// The strip `w` wide centred on `path` (flat ends).
+pub fn strip(path: &[Pt], w: f64) -> MultiPolygon<f64> {
+    match path {
+        [a, b] => {
+            let len = geom::dist(*a, *b);
+            if len <= 0.0 {
+                return MultiPolygon::new(vec![]);
+            }
+            let n = geom::scale(
+                Pt {
+                    x: -(b.y - a.y),
+                    y: b.x - a.x,
+                },
+                w / 2.0 / len,
+            );
+            MultiPolygon::new(vec![polygon(&[
+                geom::sub(*a, n),
+                geom::sub(*b, n),
+                geom::add(*b, n),
+                geom::add(*a, n),
+            ])])
+        }
+        _ if path.len() > 2 => {
+            let ls = LineString::new(path.to_vec());
+            ls.buffer_with_style(BufferStyle::new(w / 2.0).line_cap(LineCap::Butt))
+        }
+        _ => MultiPolygon::new(vec![]),
+    }
+}
+
+/// Heading changes above [`TURN_DEG`] along `pts`.
+pub fn turns(pts: &[Pt]) -> usize {
+    let mut v: Vec<Pt> = pts.to_vec();
+    v.dedup_by(|a, b| geom::dist(*a, *b) < 1e-6);
+    v.windows(3)
+        .filter(|w| {
+            let (d1, d2) = (geom::sub(w[1], w[0]), geom::sub(w[2], w[1]));
+            let ang = geom::cross2(d1, d2).atan2(geom::dot(d1, d2)).abs();
+            ang.to_degrees() > TURN_DEG
+        })
+        .count()
+}
+
+fn union(parts: &[MultiPolygon<f64>]) -> MultiPolygon<f64> {
+    let polys: Vec<&Polygon<f64>> = parts.iter().flat_map(|m| m.0.iter()).collect();
+    geo::unary_union(polys)
+}
+
+pub fn figures(
+    problem: &Problem,
+    region: &Region,
+    stretches: &[Stretch],
+    w: f64,
+    _lead: f64,
+    spray_speed: f64,
+) -> Figures {
+    let sprayed: Vec<&Stretch> = stretches.iter().filter(|s| s.spray).collect();
+    let planned: Vec<MultiPolygon<f64>> = sprayed.iter().map(|s| strip(&s.path, w)).collect();
+    let flown: Vec<MultiPolygon<f64>> = sprayed
+        .iter()
+        .map(|s| match s.kind {
+            super::StretchKind::Swath { .. } => strip(&[s.lead_in, s.lead_out], w),
+            _ => strip(&s.path, w),
+        })
+        .collect();
+    let planned_u = union(&planned);
+    let sprayable = region.sprayable_m2();
+    let covered = planned_u.intersection(&region.sprayable).unsigned_area();
+    let sum: f64 = planned.iter().map(|m| m.unsigned_area()).sum();
+    let u_area = planned_u.unsigned_area();
+    let forbidden = union(&flown).difference(&region.sprayable).unsigned_area();
+    let spray_m: f64 = sprayed.iter().map(|s| s.length_m()).sum();
+    let mut all: Vec<Pt> = Vec::new();
+    for s in stretches {
+        all.extend(s.flown());
+    }
+    let path_m = geom::path_length(&{
+        let mut v = all.clone();
+        v.dedup_by(|a, b| geom::dist(*a, *b) < 1e-9);
+        v
+    });
+    let turns = turns(&all);
+    let v = &problem.vehicle;
+    let transit_m = (path_m - spray_m).max(0.0);
+    let litres = v.flow_lpm.map_or(0.0, |f| spray_m / spray_speed * f / 60.0);
+    let time_s = spray_m / spray_speed
+        + transit_m / v.speed
+        + turns as f64 * spray_speed / v.kinematics.accel.max(0.1);
+    Figures {
+        sprayable_ha: sprayable / 10_000.0,
+        covered_pct: if sprayable > 0.0 {
+            100.0 * covered / sprayable
+        } else {
+            0.0
+        },
+        overlap_pct: if u_area > 0.0 {
+            100.0 * (sum - u_area).max(0.0) / u_area
+        } else {
+            0.0
+        },
+        forbidden_m2: forbidden,
+        path_m,
+        spray_m,
+        transit_m,
+        turns,
+        litres,
+        time_s,
+    }
+}

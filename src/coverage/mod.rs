@@ -1,0 +1,349 @@
+//! Area coverage (issue 10): the whole field sprayed in parallel swaths,
+//! with headland passes, around obstacles and no-spray zones. Pure: no I/O,
+//! no clock, no global RNG.
+//!
+//! # Method
+//! 1. [`region`]: the sprayable region S = field - grown blocking obstacles
+//!    - low obstacles - no-spray zones (geo boolean ops).
+//! 2. Headland: pass k (0-based) is every ring (outer boundary and each
+//!    hole: around obstacles and zones the field continues around) of S
+//!    shrunk by `(k + 1/2) d + 0.15 m`, `d = swath (1 - overlap)`.
+//! 3. Inner area I = S shrunk by `passes * d` (S itself with no headland).
+//!    Swath lines `d` apart cross I at the bearing that minimises the
+//!    estimated job time (spraying time plus a stop, `v / accel`, and a hop
+//!    at every piece end: turns are stops for a multicopter), or
+//!    `angle_deg`. A piece of a line runs as far as its strip reaches into
+//!    I (so slanted edges leave no saw-tooth gaps), and only where the line
+//!    is `lead` inside "safe" = S shrunk by half a swath + 0.15 m, so the
+//!    strip of the flown run never leaves S.
+//! 4. [`swaths::cells`]: pieces are grouped into boustrophedon cells
+//!    (consecutive lines with one overlapping piece each side); each cell
+//!    is flown as a zigzag.
+//! 5. [`route`]: headland rings first (nearest ring, entered at its vertex
+//!    nearest the vehicle), then the cells in the order and from the corner
+//!    found by construction + 2-opt/Or-opt with exact entry choice.
+//!    Transits are the exact leg planner's legs ([`crate::plan::legs::repair_leg`]):
+//!    inside the field, clear of the grown obstacles, rounding corners within
+//!    the waypoint radius.
+//!
+//! # Acceptance radius
+//! An autopilot counts a waypoint reached within its acceptance radius `r`
+//! (ArduPilot `WPNAV_RADIUS`, PX4 the item's param2, which sprayplan sets to
+//! `vehicle.point_accept_radius`): a pump ON after the waypoint at a strip's
+//! start runs from up to `r` before it, a pump OFF after a waypoint `r` past
+//! the strip's end stops between the end and `r` beyond. Every sprayed
+//! stretch is flown as `lead_in` (`r` before the start, pump off), start
+//! (pump ON after it), ..., `lead_out` (`r` past the end, pump OFF after
+//! it): the planned strip is always sprayed, and the pump may run over
+//! `[start - r, end + r]` along the same line, which the planner keeps in S.
+
+pub mod error;
+pub mod figures;
+pub mod region;
+pub mod route;
+pub mod swaths;
+
+pub use error::CoverageError;
+pub use figures::Figures;
+
+use crate::geom::{self, pt};
+use crate::plan::legs::repair_leg;
+use crate::plan::world::World;
+use crate::scenario::model::{Area, Autopilot, Problem, Pt};
+use region::{inset, rings, Region, SAFETY_M};
+use serde::Serialize;
+use swaths::{Axes, Piece};
+
+/// What a stretch of the coverage path is.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum StretchKind {
+    /// A headland pass (0 = outermost) round one ring.
+    Headland { pass: usize },
+    /// A swath of boustrophedon cell `cell`.
+    Swath { cell: usize },
+    /// Pump off: from one sprayed stretch to the next, or home.
+    Transit,
+}
+
+/// One stretch of the coverage path. A sprayed one (`spray`) is "a stretch
+/// flown with the pump on": `path` is the planned strip's centre line (the
+/// strip is the swath wide), flown from `lead_in` to `lead_out` (see the
+/// module docs); builder, checks and figures all use this one type.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Stretch {
+    pub kind: StretchKind,
+    pub spray: bool,
+    /// Index among the sprayed stretches in flying order (headland rings and
+    /// swaths alike); `None` for transits.
+    pub swath: Option<usize>,
+    /// The polyline: a transit from its start to its end, or a strip's centre line.
+    pub path: Vec<Pt>,
+    /// For a sprayed stretch: where the vehicle joins its line (pump off)
+    /// and leaves it (pump OFF issued there); equal to the path ends for transits.
+    pub lead_in: Pt,
+    pub lead_out: Pt,
+    /// Metres along the coverage path at `path[0]`.
+    pub start_m: f64,
+}
+
+impl Stretch {
+    /// The polyline the vehicle flies for this stretch: lead-in, path, lead-out.
+    pub fn flown(&self) -> Vec<Pt> {
+        if !self.spray {
+            return self.path.clone();
+        }
+        let mut v = vec![self.lead_in];
+        v.extend(self.path.iter().copied());
+        v.push(self.lead_out);
+        v.dedup_by(|a, b| geom::dist(*a, *b) < 1e-9);
+        v
+    }
+
+    pub fn length_m(&self) -> f64 {
+        geom::path_length(&self.path)
+    }
+}
+
+/// The planned coverage of an area.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Coverage {
+    /// Home, transit, sprayed, transit, ..., home.
+    pub stretches: Vec<Stretch>,
+    /// Swath bearing, degrees clockwise from north, in [0, 180).
+    pub bearing_deg: f64,
+    pub swath_m: f64,
+    /// Lead before and after each sprayed stretch, metres (the acceptance radius).
+    pub lead_m: f64,
+    /// Speed along sprayed stretches and on transits, m/s.
+    pub spray_speed: f64,
+    pub transit_speed: f64,
+    pub cells: usize,
+    pub headland_rings: usize,
+    /// Sprayable region rings (outer and holes), for drawing.
+    #[serde(skip)]
+    pub sprayable: Vec<Vec<Pt>>,
+    pub figures: Figures,
+}
+
+/// The acceptance radius the autopilot applies at the pump waypoints.
+pub fn lead_m(problem: &Problem) -> f64 {
+    match problem.vehicle.autopilot {
+        Autopilot::ArduPilot => problem.vehicle.waypoint_radius,
+        Autopilot::Px4 => problem.vehicle.point_accept_radius,
+    }
+}
+
+/// A sprayed unit before ordering.
+struct Run {
+    kind: StretchKind,
+    path: Vec<Pt>,
+    lead_in: Pt,
+    lead_out: Pt,
+}
+
+fn ring_run(ring: &[Pt], start: usize, lead: f64, pass: usize) -> Run {
+    let n = ring.len();
+    let mut path: Vec<Pt> = (0..=n).map(|k| ring[(start + k) % n]).collect();
+    path.dedup_by(|a, b| geom::dist(*a, *b) < 1e-9);
+    let v0 = ring[start];
+    let prev = ring[(start + n - 1) % n];
+    let next = ring[(start + 1) % n];
+    let back = geom::dist(prev, v0).max(1e-9);
+    let fwd = geom::dist(v0, next).max(1e-9);
+    Run {
+        kind: StretchKind::Headland { pass },
+        lead_in: geom::lerp(v0, prev, (lead / back).min(1.0)),
+        lead_out: geom::lerp(v0, next, (lead / fwd).min(1.0)),
+        path,
+    }
+}
+
+fn piece_run(axes: &Axes, p: &Piece, forward: bool, lead: f64, cell: usize) -> Run {
+    let (a, b) = if forward { (p.s0, p.s1) } else { (p.s1, p.s0) };
+    let dir = if forward { 1.0 } else { -1.0 };
+    Run {
+        kind: StretchKind::Swath { cell },
+        path: vec![axes.at(a, p.t), axes.at(b, p.t)],
+        lead_in: axes.at(a - dir * lead, p.t),
+        lead_out: axes.at(b + dir * lead, p.t),
+    }
+}
+
+/// Plans the coverage of `problem.area` (see the module docs).
+pub fn plan_area(problem: &Problem) -> Result<Coverage, CoverageError> {
+    let area: &Area = problem
+        .area
+        .as_ref()
+        .ok_or_else(|| CoverageError::NothingToSpray("the scenario has no area".into()))?;
+    let world = World::new(problem)?;
+    let region = Region::new(problem, &world);
+    let w = area.swath_m;
+    let d = w * (1.0 - area.overlap);
+    let lead = lead_m(problem);
+    let v = &problem.vehicle;
+    let stop_s = area.spray_speed / v.kinematics.accel.max(0.1);
+
+    // headland rings, outermost pass first
+    let mut ring_list: Vec<(usize, Vec<Pt>)> = Vec::new();
+    for k in 0..area.headland_passes {
+        let r = inset(&region.sprayable, (k as f64 + 0.5) * d + SAFETY_M);
+        for ring in rings(&r) {
+            if region::ring_length(&ring) > 2.0 * lead + 1.0 {
+                ring_list.push((k, ring));
+            }
+        }
+    }
+    let inner = inset(&region.sprayable, area.headland_passes as f64 * d);
+    let inner_rings = rings(&inner);
+    let safe_rings = rings(&inset(&region.sprayable, w / 2.0 + SAFETY_M));
+    let bearing = match area.angle_deg {
+        Some(a) => a,
+        None if inner_rings.is_empty() => 0.0,
+        None => swaths::best_bearing(&inner_rings, w, d, area.spray_speed, stop_s),
+    };
+    let axes = Axes::bearing(bearing);
+    let pieces = if inner_rings.is_empty() {
+        Vec::new()
+    } else {
+        swaths::pieces(&inner_rings, &safe_rings, &axes, w, d, lead)
+    };
+    if pieces.is_empty() && ring_list.is_empty() {
+        return Err(CoverageError::NothingToSpray(format!(
+            "no {w} m swath fits in the field once obstacles, no-spray zones and the margin are taken off"
+        )));
+    }
+    let cells = swaths::cells(&pieces);
+
+    // headland rings: nearest first, entered at the vertex nearest the vehicle
+    let mut runs: Vec<Run> = Vec::new();
+    let mut here = problem.home;
+    let mut left: Vec<usize> = (0..ring_list.len()).collect();
+    while !left.is_empty() {
+        let mut best = (f64::INFINITY, 0usize, 0usize);
+        for (li, &r) in left.iter().enumerate() {
+            for (vi, p) in ring_list[r].1.iter().enumerate() {
+                let dd = geom::dist(here, *p);
+                if dd < best.0 {
+                    best = (dd, li, vi);
+                }
+            }
+        }
+        let r = left.remove(best.1);
+        let run = ring_run(&ring_list[r].1, best.2, lead, ring_list[r].0);
+        here = run.lead_out;
+        runs.push(run);
+    }
+
+    // cells: four entries each (first/last line, either end), zigzag inside
+    let cell_runs = |c: usize, e: usize| -> Vec<Run> {
+        let mut ps: Vec<&Piece> = cells[c].iter().map(|&i| &pieces[i]).collect();
+        if e >= 2 {
+            ps.reverse();
+        }
+        let first_forward = e % 2 == 0;
+        ps.iter()
+            .enumerate()
+            .map(|(i, p)| piece_run(&axes, p, first_forward == (i % 2 == 0), lead, c))
+            .collect()
+    };
+    let ends: Vec<route::CellEnds> = (0..cells.len())
+        .map(|c| {
+            let mut e4 = [(pt(0.0, 0.0), pt(0.0, 0.0)); 4];
+            for (e, slot) in e4.iter_mut().enumerate() {
+                let rs = cell_runs(c, e);
+                if let (Some(f), Some(l)) = (rs.first(), rs.last()) {
+                    *slot = (f.lead_in, l.lead_out);
+                }
+            }
+            route::CellEnds { ends: e4 }
+        })
+        .collect();
+    for (c, e) in route::order(&ends, here, problem.home) {
+        runs.extend(cell_runs(c, e));
+    }
+
+    // stretches with transits by the exact leg planner
+    let radius = v.waypoint_radius;
+    let mut stretches: Vec<Stretch> = Vec::new();
+    let mut at = problem.home;
+    let mut metres = 0.0;
+    let transit = |a: Pt, b: Pt, what: &str| -> Result<Vec<Pt>, CoverageError> {
+        if geom::dist(a, b) < 1e-9 {
+            return Ok(vec![a]);
+        }
+        repair_leg(&world, a, b, &problem.planner, radius).ok_or_else(|| {
+            CoverageError::Unreachable {
+                what: what.to_string(),
+            }
+        })
+    };
+    for (idx, run) in runs.into_iter().enumerate() {
+        let what = match run.kind {
+            StretchKind::Headland { pass } => {
+                format!(
+                    "headland pass {} near ({:.1}, {:.1}) m",
+                    pass + 1,
+                    run.path[0].x,
+                    run.path[0].y
+                )
+            }
+            _ => format!("swath near ({:.1}, {:.1}) m", run.path[0].x, run.path[0].y),
+        };
+        let leg = transit(at, run.lead_in, &what)?;
+        if leg.len() >= 2 {
+            let len = geom::path_length(&leg);
+            stretches.push(Stretch {
+                kind: StretchKind::Transit,
+                spray: false,
+                swath: None,
+                lead_in: leg[0],
+                lead_out: *leg.last().unwrap_or(&leg[0]),
+                path: leg,
+                start_m: metres,
+            });
+            metres += len;
+        }
+        metres += geom::dist(run.lead_in, run.path[0]);
+        let len = geom::path_length(&run.path);
+        let end = *run.path.last().unwrap_or(&run.path[0]);
+        stretches.push(Stretch {
+            kind: run.kind,
+            spray: true,
+            swath: Some(idx),
+            path: run.path,
+            lead_in: run.lead_in,
+            lead_out: run.lead_out,
+            start_m: metres,
+        });
+        metres += len + geom::dist(end, run.lead_out);
+        at = run.lead_out;
+    }
+    let leg = transit(at, problem.home, "home")?;
+    if leg.len() >= 2 {
+        stretches.push(Stretch {
+            kind: StretchKind::Transit,
+            spray: false,
+            swath: None,
+            lead_in: leg[0],
+            lead_out: problem.home,
+            path: leg,
+            start_m: metres,
+        });
+    }
+    let figures = figures::figures(problem, &region, &stretches, w, lead, area.spray_speed);
+    Ok(Coverage {
+        bearing_deg: bearing,
+        swath_m: w,
+        lead_m: lead,
+        spray_speed: area.spray_speed,
+        transit_speed: v.speed,
+        cells: cells.len(),
+        headland_rings: ring_list.len(),
+        sprayable: rings(&region.sprayable),
+        stretches,
+        figures,
+    })
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,132 @@
+//! Coverage planner: covered area, nothing sprayed where forbidden, clear transits.
+
+use super::*;
+use crate::plan::testutil::test_problem;
+use crate::scenario::model::{Area, NoSprayZone, Obstacle, Shape};
+
+pub(crate) fn area(swath: f64) -> Area {
+    Area {
+        swath_m: swath,
+        rate_l_ha: 50.0,
+        headland_passes: 1,
+        angle_deg: None,
+        overlap: 0.0,
+        no_spray: vec![],
+        spray_speed: 4.0,
+    }
+}
+
+fn field_problem(field: Vec<Pt>, home: Pt, obstacles: Vec<Obstacle>, a: Area) -> Problem {
+    let mut p = test_problem(field, home, &[], obstacles);
+    p.vehicle.flow_lpm = Some(6.0);
+    p.area = Some(a);
+    p
+}
+
+fn rect(x0: f64, y0: f64, x1: f64, y1: f64) -> Vec<Pt> {
+    vec![pt(x0, y0), pt(x1, y0), pt(x1, y1), pt(x0, y1)]
+}
+
+/// Every transit is clear of the grown obstacles and inside the field, as flown.
+fn assert_transits_clear(p: &Problem, c: &Coverage) {
+    let world = World::new(p).unwrap();
+    for s in &c.stretches {
+        assert!(
+            world.flown_path_clear(&s.flown(), p.vehicle.waypoint_radius),
+            "stretch {:?} not clear: {:?}",
+            s.kind,
+            s.flown()
+        );
+    }
+}
+
+#[test]
+fn a_rectangle_is_covered_with_nothing_sprayed_outside() {
+    let p = field_problem(
+        rect(0.0, 0.0, 200.0, 100.0),
+        pt(3.0, 3.0),
+        vec![],
+        area(5.0),
+    );
+    let c = plan_area(&p).unwrap();
+    let f = c.figures;
+    assert!((f.sprayable_ha - 2.0).abs() < 1e-6, "{f:?}");
+    assert!(f.covered_pct >= 99.0, "{f:?}");
+    assert!(f.forbidden_m2 < 0.01, "{f:?}");
+    // the swaths run along the long side
+    assert!((c.bearing_deg - 90.0).abs() < 1e-9, "{}", c.bearing_deg);
+    assert_eq!(c.headland_rings, 1);
+    assert_eq!(c.cells, 1);
+    assert_transits_clear(&p, &c);
+    // the path starts and ends at home, stretches chain up
+    let first = c.stretches.first().unwrap().flown()[0];
+    let last = *c.stretches.last().unwrap().flown().last().unwrap();
+    assert!(geom::dist(first, p.home) < 1e-9 && geom::dist(last, p.home) < 1e-9);
+    for w in c.stretches.windows(2) {
+        let a = *w[0].flown().last().unwrap();
+        let b = w[1].flown()[0];
+        assert!(
+            geom::dist(a, b) < 1e-9,
+            "gap between {:?} and {:?}",
+            w[0].kind,
+            w[1].kind
+        );
+    }
+    // litres: spraying length at 4 m/s and 6 L/min
+    assert!((f.litres - f.spray_m / 4.0 * 6.0 / 60.0).abs() < 1e-9);
+    // same input, same output
+    assert_eq!(plan_area(&p).unwrap(), c);
+}
+
+#[test]
+fn a_fixed_angle_is_kept() {
+    let mut a = area(5.0);
+    a.angle_deg = Some(0.0);
+    let p = field_problem(rect(0.0, 0.0, 200.0, 100.0), pt(3.0, 3.0), vec![], a);
+    let c = plan_area(&p).unwrap();
+    assert_eq!(c.bearing_deg, 0.0);
+    for s in c
+        .stretches
+        .iter()
+        .filter(|s| matches!(s.kind, StretchKind::Swath { .. }))
+    {
+        assert!((s.path[0].x - s.path[1].x).abs() < 1e-9, "{:?}", s.path);
+    }
+    assert!(c.figures.covered_pct >= 99.0);
+}
+
+#[test]
+fn obstacles_low_sheds_and_no_spray_zones_are_not_sprayed() {
+    let barn = Obstacle {
+        id: "barn".into(),
+        shape: Shape::Polygon(rect(60.0, 40.0, 90.0, 60.0)),
+        height: 12.0,
+    };
+    let shed = Obstacle {
+        id: "shed".into(),
+        shape: Shape::Polygon(rect(140.0, 20.0, 150.0, 28.0)),
+        height: 2.0,
+    };
+    let mut a = area(5.0);
+    a.no_spray = vec![NoSprayZone {
+        id: "pond".into(),
+        ring: rect(120.0, 60.0, 160.0, 85.0),
+    }];
+    let p = field_problem(
+        rect(0.0, 0.0, 200.0, 100.0),
+        pt(3.0, 3.0),
+        vec![barn, shed],
+        a,
+    );
+    let c = plan_area(&p).unwrap();
+    let f = c.figures;
+    let expect = (20_000.0 - 34.0 * 24.0 - 80.0 - 1000.0) / 10_000.0;
+    // the grown barn's corners are 32-gon arcs, a little less than 34 x 24
+    assert!((f.sprayable_ha - expect).abs() < 0.002, "{f:?} vs {expect}");
+    assert!(f.covered_pct >= 99.0, "{f:?}");
+    assert!(f.forbidden_m2 < 0.01, "{f:?}");
+    // rings round the field, the barn, the shed and the pond
+    assert_eq!(c.headland_rings, 4);
+    assert!(c.cells > 1);
+    assert_transits_clear(&p, &c);
+}
