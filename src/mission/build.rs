@@ -271,7 +271,7 @@ pub fn build(
         });
     }
 
-    let fence = build_fence(&b.frame, problem, plan)?;
+    let fence = build_fence(&b.frame, problem, &plan.grown)?;
     let rally = vec![MissionItem {
         x: hx,
         y: hy,
@@ -358,10 +358,10 @@ fn fence_item(command: u16, x: i32, y: i32, param1: f32) -> MissionItem {
     }
 }
 
-fn build_fence(
+pub(crate) fn build_fence(
     frame: &LocalFrame,
     problem: &Problem,
-    plan: &Plan,
+    grown: &[crate::plan::GrownObstacle],
 ) -> Result<Vec<MissionItem>, MissionError> {
     let bad = |what: String| MissionError::BadValue {
         seq: 0,
@@ -379,7 +379,7 @@ fn build_fence(
         ));
     }
     // polygons first, then circles: the order a `.plan` keeps them in
-    for g in plan.grown.iter().filter(|g| g.circle.is_none()) {
+    for g in grown.iter().filter(|g| g.circle.is_none()) {
         // Few vertices, inside the grown ring, at least half the margin
         // around the obstacle (see `fence.rs`).
         let ring = match problem.obstacles.iter().find(|o| o.id == g.id) {
@@ -400,7 +400,7 @@ fn build_fence(
             ));
         }
     }
-    for g in &plan.grown {
+    for g in grown {
         if let Some((c, r)) = g.circle {
             let (x, y) = latlon_e7(frame, c).ok_or_else(|| bad(format!("obstacle {}", g.id)))?;
             out.push(fence_item(cmd::NAV_FENCE_CIRCLE_EXCLUSION, x, y, r as f32));

@@ -220,6 +220,9 @@ fn check_geometry(world: &World, w: &Walk, radius: f64) -> Result<(), MissionErr
 
 /// Checks a built mission against its problem (see the module docs).
 pub fn check_built(problem: &Problem, built: &BuiltMission) -> Result<(), MissionError> {
+    if problem.area.is_some() {
+        return super::area::check_area(problem, built, None);
+    }
     let world = World::new(problem).map_err(|e| fail(0, e.to_string()))?;
     let model = PumpModel::Known(problem.vehicle.pump.clone());
     let items = &built.set.mission;

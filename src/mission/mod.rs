@@ -8,6 +8,7 @@
 //! - [`check`]: the pre-write checks (a walk of the items as an autopilot runs them).
 //! - [`names`]: command and frame names for tables.
 
+pub mod area;
 pub mod build;
 pub mod check;
 pub mod error;

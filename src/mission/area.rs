@@ -1,0 +1,550 @@
+//! Area jobs (issue 10): a [`Coverage`] to mission items, and the checks
+//! of a mission that sprays while it moves (pure).
+//!
+//! # Item pattern (one sortie)
+//! - seq 0 home, `NAV_TAKEOFF`, `DO_CHANGE_SPEED` to `vehicle.speed` (as for spots);
+//! - per transit: a `NAV_WAYPOINT` at each corner and at its end, the
+//!   sprayed stretch's lead-in point;
+//! - per sprayed stretch: `DO_CHANGE_SPEED` to the spraying speed (when not
+//!   already), `NAV_WAYPOINT` at the strip's start, pump ON, a
+//!   `NAV_WAYPOINT` at each turn point of a headland ring, `NAV_WAYPOINT`
+//!   at the lead-out (`lead_m` past the end), pump OFF; back to
+//!   `vehicle.speed` before a transit longer than [`FAST_TRANSIT_M`];
+//! - `NAV_RETURN_TO_LAUNCH` or `NAV_LAND` at home.
+//!
+//! On PX4 the lead-in, start and lead-out waypoints carry param2 (acceptance
+//! radius) = `vehicle.point_accept_radius`, and the lead is that radius; on
+//! ArduPilot (which takes no per-item radius on a copter) the lead is
+//! `vehicle.waypoint_radius` (`WPNAV_RADIUS`). See [`crate::coverage`].
+//!
+//! # Checks
+//! [`check_area`] walks the items as the autopilot runs them (a DO item
+//! acts when the NAV item before it completes) and collects every segment
+//! flown with the pump on, plus the lead before its start (where the pump
+//! may already run). It proves: every position is in the field and outside
+//! every grown obstacle, every path (as flown, corners rounded within the
+//! waypoint radius) is clear; the pump is off on takeoff, landing, RTL and
+//! at the end; given the coverage, every pump-on segment lies on a planned
+//! sprayed stretch; and the strips of the pump-on segments (the swath wide)
+//! cover nothing outside the field, over a no-spray zone, a low or a grown
+//! obstacle (at most [`FORBIDDEN_TOL_M2`], the polygon arithmetic's noise).
+
+use super::build::{build_fence, item_limit, latlon_e7, BuiltMission};
+use super::error::MissionError;
+use super::item::{cmd, frame, MissionItem, MissionSet};
+use super::pump::{self, PumpEffect, PumpModel};
+use crate::coverage::figures::strip;
+use crate::coverage::region::Region;
+use crate::coverage::Coverage;
+use crate::geodesy::LocalFrame;
+use crate::geom;
+use crate::plan::world::World;
+use crate::scenario::model::{Autopilot, Finish, Problem, Pt, Pump};
+use geo::{Area as _, BooleanOps, MultiPolygon, Polygon};
+
+/// Transits longer than this (metres) are flown at `vehicle.speed`; shorter
+/// ones (the turn between two swaths) keep the spraying speed.
+pub const FAST_TRANSIT_M: f64 = 30.0;
+/// Forbidden strip area below this (m²) is the polygon arithmetic's noise.
+pub const FORBIDDEN_TOL_M2: f64 = 0.05;
+
+fn fail(seq: usize, reason: impl Into<String>) -> MissionError {
+    MissionError::Check {
+        seq,
+        reason: reason.into(),
+    }
+}
+
+struct B<'a> {
+    frame: LocalFrame,
+    problem: &'a Problem,
+    items: Vec<MissionItem>,
+    enu: Vec<Option<Pt>>,
+    speed: f64,
+}
+
+impl B<'_> {
+    fn push(&mut self, mut it: MissionItem, at: Option<Pt>) {
+        it.seq = self.items.len() as u16;
+        self.items.push(it);
+        self.enu.push(at);
+    }
+    fn yaw(&self) -> f32 {
+        match self.problem.vehicle.autopilot {
+            Autopilot::Px4 => f32::NAN,
+            Autopilot::ArduPilot => 0.0,
+        }
+    }
+    fn wp(&mut self, at: Pt, accept: bool) -> Result<(), MissionError> {
+        let (x, y) = latlon_e7(&self.frame, at).ok_or_else(|| MissionError::BadValue {
+            seq: self.items.len(),
+            reason: format!(
+                "position ({:.3}, {:.3}) m does not convert to a valid latitude/longitude",
+                at.x, at.y
+            ),
+        })?;
+        let v = &self.problem.vehicle;
+        let param2 = match (v.autopilot, accept) {
+            (Autopilot::Px4, true) => v.point_accept_radius as f32,
+            _ => 0.0,
+        };
+        let it = MissionItem {
+            param2,
+            param4: self.yaw(),
+            x,
+            y,
+            z: v.altitude as f32,
+            ..MissionItem::new(frame::GLOBAL_RELATIVE_ALT, cmd::NAV_WAYPOINT)
+        };
+        self.push(it, Some(at));
+        Ok(())
+    }
+    fn speed(&mut self, s: f64) {
+        if (s - self.speed).abs() < 1e-9 {
+            return;
+        }
+        self.speed = s;
+        self.push(
+            MissionItem {
+                param1: 1.0,
+                param2: s as f32,
+                param3: -1.0,
+                ..MissionItem::new(frame::MISSION, cmd::DO_CHANGE_SPEED)
+            },
+            None,
+        );
+    }
+}
+
+/// The ArduPilot `DO_SPRAYER` parameters that make its speed-proportional
+/// pump give `flow_lpm` (taken as the flow at full pump output) at the
+/// spraying speed: `SPRAY_PUMP_RATE` = 100 / speed (% of full output per
+/// m/s), `SPRAY_SPEED_MIN` = 50 cm/s (the slowest spraying speed
+/// sprayplan plans; below it the pump stops).
+pub fn sprayer_settings(spray_speed: f64) -> (f64, f64) {
+    (100.0 / spray_speed, 50.0)
+}
+
+/// Builds the mission of an area job (one sortie), fence and rally, and
+/// checks it ([`check_area`] with the coverage).
+pub fn build_area(
+    problem: &Problem,
+    cov: &Coverage,
+    max_items: Option<usize>,
+) -> Result<BuiltMission, MissionError> {
+    let v = &problem.vehicle;
+    pump::validate(&v.pump, v.autopilot)?;
+    let mut b = B {
+        frame: LocalFrame::new(problem.origin),
+        problem,
+        items: Vec::new(),
+        enu: Vec::new(),
+        speed: v.speed,
+    };
+    let home = problem.home;
+    let (hx, hy) = latlon_e7(&b.frame, home).ok_or_else(|| MissionError::BadValue {
+        seq: 0,
+        reason: "home does not convert to a valid latitude/longitude".into(),
+    })?;
+    b.push(
+        MissionItem {
+            current: 1,
+            x: hx,
+            y: hy,
+            z: problem.origin.alt as f32,
+            ..MissionItem::new(frame::GLOBAL, cmd::NAV_WAYPOINT)
+        },
+        Some(home),
+    );
+    let yaw = b.yaw();
+    b.push(
+        MissionItem {
+            param4: yaw,
+            x: hx,
+            y: hy,
+            z: v.altitude as f32,
+            ..MissionItem::new(frame::GLOBAL_RELATIVE_ALT, cmd::NAV_TAKEOFF)
+        },
+        Some(home),
+    );
+    b.push(
+        MissionItem {
+            param1: 1.0,
+            param2: v.speed as f32,
+            param3: -1.0,
+            ..MissionItem::new(frame::MISSION, cmd::DO_CHANGE_SPEED)
+        },
+        None,
+    );
+    let mut here = home;
+    let n = cov.stretches.len();
+    for (k, s) in cov.stretches.iter().enumerate() {
+        if !s.spray {
+            let last = k + 1 == n;
+            let pts = &s.path;
+            let end = if last {
+                pts.len().saturating_sub(1)
+            } else {
+                pts.len()
+            };
+            for p in pts.iter().take(end).skip(1) {
+                let accept = !last && std::ptr::eq(p, pts.last().unwrap_or(p));
+                b.wp(*p, accept)?;
+                here = *p;
+            }
+            continue;
+        }
+        if geom::dist(here, s.lead_in) > 1e-6 {
+            b.wp(s.lead_in, true)?;
+        }
+        b.speed(cov.spray_speed);
+        let first = s.path.first().copied().unwrap_or(s.lead_in);
+        b.wp(first, true)?;
+        b.push(pump::switch_item(&v.pump, true), None);
+        for p in s.path.iter().skip(1) {
+            b.wp(*p, false)?;
+        }
+        b.wp(s.lead_out, true)?;
+        b.push(pump::switch_item(&v.pump, false), None);
+        here = s.lead_out;
+        let next_long = cov
+            .stretches
+            .get(k + 1)
+            .is_none_or(|t| !t.spray && t.length_m() > FAST_TRANSIT_M);
+        if next_long {
+            b.speed(v.speed);
+        }
+    }
+    match v.finish {
+        Finish::Rtl => b.push(
+            MissionItem::new(frame::MISSION, cmd::NAV_RETURN_TO_LAUNCH),
+            None,
+        ),
+        Finish::Land => {
+            b.push(
+                MissionItem {
+                    param4: yaw,
+                    x: hx,
+                    y: hy,
+                    ..MissionItem::new(frame::GLOBAL_RELATIVE_ALT, cmd::NAV_LAND)
+                },
+                Some(home),
+            );
+        }
+    }
+    let (limit, why) = item_limit(v.autopilot, max_items);
+    if b.items.len() > limit {
+        return Err(MissionError::TooManyItems {
+            count: b.items.len(),
+            limit,
+            why,
+        });
+    }
+    let world = World::new(problem).map_err(|e| fail(0, e.to_string()))?;
+    let fence = build_fence(&b.frame, problem, world.grown())?;
+    let rally = vec![MissionItem {
+        x: hx,
+        y: hy,
+        z: v.altitude as f32,
+        ..MissionItem::new(frame::GLOBAL_RELATIVE_ALT, cmd::NAV_RALLY_POINT)
+    }];
+    let mut notes = Vec::new();
+    if v.pump == Pump::Sprayer {
+        let (rate, min) = sprayer_settings(cov.spray_speed);
+        notes.push(format!(
+            "ardupilot sprayer: set SPRAY_PUMP_RATE = {rate:.1} (% of full pump output per m/s) and SPRAY_SPEED_MIN = {min:.0} (cm/s): at {:.2} m/s the pump then runs at full output, taken as vehicle.flow_lpm",
+            cov.spray_speed
+        ));
+    }
+    let built = BuiltMission {
+        set: MissionSet {
+            autopilot: Some(v.autopilot),
+            mission: b.items,
+            fence,
+            rally,
+        },
+        notes,
+        params: pump::required_params(&v.pump),
+        enu: b.enu,
+    };
+    check_area(problem, &built, Some(cov))?;
+    Ok(built)
+}
+
+/// Segments flown with the pump on, each with the lead before it where the
+/// pump may already run: `(seq of the NAV item ending it, from, to)`.
+type Sprayed = Vec<(usize, Pt, Pt)>;
+
+fn walk(
+    problem: &Problem,
+    built: &BuiltMission,
+    lead: f64,
+) -> Result<(Sprayed, Vec<(usize, Vec<Pt>)>), MissionError> {
+    let items = &built.set.mission;
+    let model = PumpModel::Known(problem.vehicle.pump.clone());
+    let home = problem.home;
+    let mut here = home;
+    let mut prev = home;
+    let mut on = false;
+    let mut just_on = false;
+    let mut sprayed = Vec::new();
+    let mut paths: Vec<(usize, Vec<Pt>)> = vec![(0, vec![home])];
+    for (seq, it) in items.iter().enumerate().skip(1) {
+        if !super::check::is_nav(it.command) {
+            match model.effect(it) {
+                PumpEffect::On => {
+                    on = true;
+                    just_on = true;
+                }
+                PumpEffect::Off => on = false,
+                PumpEffect::None => {}
+                PumpEffect::Unknown => {
+                    return Err(fail(
+                        seq,
+                        "pump command sets neither the pump's on nor its off value",
+                    ))
+                }
+            }
+            continue;
+        }
+        let vertical = matches!(
+            it.command,
+            cmd::NAV_TAKEOFF | cmd::NAV_LAND | cmd::NAV_RETURN_TO_LAUNCH
+        );
+        if on && vertical {
+            return Err(fail(
+                seq,
+                format!(
+                    "the pump is on during a climb, landing or return (command {})",
+                    it.command
+                ),
+            ));
+        }
+        let target = match (it.command, built.enu.get(seq).copied().flatten()) {
+            (cmd::NAV_RETURN_TO_LAUNCH, _) => home,
+            (_, Some(p)) => p,
+            (_, None) => here,
+        };
+        if on && geom::dist(here, target) > 1e-6 {
+            let from = if just_on {
+                // the pump may start up to `lead` before the waypoint that turns it on
+                let back = geom::dist(prev, here);
+                if back > 1e-9 {
+                    geom::lerp(here, prev, (lead / back).min(1.0))
+                } else {
+                    here
+                }
+            } else {
+                here
+            };
+            if just_on {
+                sprayed.push((seq, from, here));
+            }
+            sprayed.push((seq, here, target));
+            just_on = false;
+        }
+        if geom::dist(here, target) > 1e-6 {
+            if let Some((_, p)) = paths.last_mut() {
+                p.push(target);
+            }
+            prev = here;
+            here = target;
+        }
+        if vertical {
+            paths.push((seq, vec![here]));
+        }
+    }
+    if on {
+        return Err(fail(
+            items.len().saturating_sub(1),
+            "the pump is still on when the mission ends",
+        ));
+    }
+    Ok((sprayed, paths))
+}
+
+/// Checks an area mission (see the module docs). Without `cov` the
+/// "only along a planned swath" rule is skipped; the others always hold.
+pub fn check_area(
+    problem: &Problem,
+    built: &BuiltMission,
+    cov: Option<&Coverage>,
+) -> Result<(), MissionError> {
+    let items = &built.set.mission;
+    if built.enu.len() != items.len() {
+        return Err(fail(0, "positions do not match the items"));
+    }
+    let world = World::new(problem).map_err(|e| fail(0, e.to_string()))?;
+    let lead = crate::coverage::lead_m(problem);
+    let (sprayed, paths) = walk(problem, built, lead)?;
+    for (seq, p) in built.enu.iter().enumerate() {
+        if let Some(p) = p {
+            if !world.point_free(*p) {
+                return Err(fail(
+                    seq,
+                    format!(
+                        "position ({:.2}, {:.2}) m is outside the field or inside a grown obstacle",
+                        p.x, p.y
+                    ),
+                ));
+            }
+        }
+    }
+    for (start, path) in &paths {
+        if path.len() > 1 && !world.flown_path_clear(path, problem.vehicle.waypoint_radius) {
+            return Err(fail(*start, format!(
+                "the path flown from here, rounding waypoints within {} m, leaves the field or touches a grown obstacle",
+                problem.vehicle.waypoint_radius
+            )));
+        }
+    }
+    if let Some(cov) = cov {
+        for &(seq, a, b) in &sprayed {
+            let on_plan = cov.stretches.iter().filter(|s| s.spray).any(|s| {
+                s.flown().windows(2).any(|w| {
+                    geom::dist_point_segment(a, w[0], w[1]) < 1e-3
+                        && geom::dist_point_segment(b, w[0], w[1]) < 1e-3
+                })
+            });
+            if !on_plan {
+                return Err(fail(seq, format!(
+                    "the pump is on from ({:.2}, {:.2}) to ({:.2}, {:.2}) m, which is no planned swath",
+                    a.x, a.y, b.x, b.y
+                )));
+            }
+        }
+    }
+    let Some(a) = &problem.area else {
+        return Ok(());
+    };
+    let region = Region::new(problem, &world);
+    let mut worst: Option<(usize, f64)> = None;
+    for &(seq, p, q) in &sprayed {
+        let st: MultiPolygon<f64> = strip(&[p, q], a.swath_m);
+        let bad = st.difference(&region.sprayable).unsigned_area();
+        if bad > FORBIDDEN_TOL_M2 && worst.is_none_or(|w| bad > w.1) {
+            worst = Some((seq, bad));
+        }
+    }
+    if let Some((seq, bad)) = worst {
+        let polys: Vec<Polygon<f64>> = region.forbidden.0.clone();
+        let _ = polys;
+        return Err(fail(
+            seq,
+            format!(
+            "the pump is on over {bad:.2} m² outside the field, over a no-spray zone or an obstacle"
+        ),
+        ));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::coverage::plan_area;
+    use crate::geom::pt;
+    use crate::plan::testutil::test_problem;
+    use crate::scenario::model::{Area, NoSprayZone};
+
+    fn problem(autopilot: Autopilot) -> Problem {
+        let field = vec![pt(0.0, 0.0), pt(120.0, 0.0), pt(120.0, 60.0), pt(0.0, 60.0)];
+        let mut p = test_problem(field, pt(3.0, 3.0), &[], vec![]);
+        p.vehicle.autopilot = autopilot;
+        p.vehicle.pump = match autopilot {
+            Autopilot::ArduPilot => Pump::Servo {
+                channel: 9,
+                on_pwm: 1900,
+                off_pwm: 1100,
+            },
+            Autopilot::Px4 => Pump::Actuator {
+                index: 1,
+                on_value: 1.0,
+                off_value: -1.0,
+            },
+        };
+        p.vehicle.flow_lpm = Some(6.0);
+        p.area = Some(Area {
+            swath_m: 5.0,
+            rate_l_ha: 50.0,
+            headland_passes: 1,
+            angle_deg: None,
+            overlap: 0.0,
+            no_spray: vec![NoSprayZone {
+                id: "pond".into(),
+                ring: vec![
+                    pt(50.0, 20.0),
+                    pt(70.0, 20.0),
+                    pt(70.0, 40.0),
+                    pt(50.0, 40.0),
+                ],
+            }],
+            spray_speed: 4.0,
+        });
+        p
+    }
+
+    #[test]
+    fn area_missions_build_and_pass_their_checks_on_both_autopilots() {
+        for ap in [Autopilot::ArduPilot, Autopilot::Px4] {
+            let p = problem(ap);
+            let cov = plan_area(&p).unwrap();
+            let built = build_area(&p, &cov, Some(5000)).unwrap();
+            let items = &built.set.mission;
+            let ons = items
+                .iter()
+                .filter(|i| {
+                    pump::PumpModel::Known(p.vehicle.pump.clone()).effect(i) == PumpEffect::On
+                })
+                .count();
+            assert_eq!(ons, cov.stretches.iter().filter(|s| s.spray).count());
+            // the spraying speed is set, and the transit speed restored
+            assert!(items
+                .iter()
+                .any(|i| i.command == cmd::DO_CHANGE_SPEED && i.param2 == 4.0));
+            // the check hook finds it sound without the coverage too
+            crate::mission::check_built(&p, &built).unwrap();
+            if ap == Autopilot::Px4 {
+                assert!(items
+                    .iter()
+                    .any(|i| i.command == cmd::NAV_WAYPOINT && i.param2 == 0.3));
+            }
+        }
+    }
+
+    #[test]
+    fn a_pump_left_on_over_the_pond_is_refused() {
+        let p = problem(Autopilot::ArduPilot);
+        let cov = plan_area(&p).unwrap();
+        let mut built = build_area(&p, &cov, Some(5000)).unwrap();
+        // drop every pump OFF but the last: the pump stays on across transits and the pond
+        let model = PumpModel::Known(p.vehicle.pump.clone());
+        let offs: Vec<usize> = built
+            .set
+            .mission
+            .iter()
+            .enumerate()
+            .filter(|(_, i)| model.effect(i) == PumpEffect::Off)
+            .map(|(k, _)| k)
+            .collect();
+        for &k in offs.iter().rev().skip(1) {
+            built.set.mission.remove(k);
+            built.enu.remove(k);
+        }
+        let e = check_area(&p, &built, Some(&cov)).unwrap_err().to_string();
+        assert!(e.contains("no planned swath"), "{e}");
+        let e = check_area(&p, &built, None).unwrap_err().to_string();
+        assert!(
+            e.contains("outside the field, over a no-spray zone or an obstacle"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn the_sprayer_settings_give_full_output_at_the_spraying_speed() {
+        let (rate, min) = sprayer_settings(4.0);
+        // AC_Sprayer: output % = SPRAY_PUMP_RATE * ground speed (m/s)
+        assert!((rate * 4.0 - 100.0).abs() < 1e-9);
+        assert!(min <= 400.0);
+    }
+}
