@@ -5,6 +5,7 @@ use super::{bad_input, failure, CliResult, Failure};
 use anyhow::anyhow;
 use clap::{Args, ValueEnum};
 use serde_json::json;
+use sprayplan::coverage::{self, Coverage};
 use sprayplan::formats::{self, MissionFormat};
 use sprayplan::mission::{self, BuiltMission, MissionSet};
 use sprayplan::plan::{self, Plan, PlanError, Stop};
@@ -250,6 +251,8 @@ impl PlanArgs {
 struct Planned {
     problem: Problem,
     plan: Plan,
+    /// The coverage of an area job.
+    coverage: Option<Coverage>,
     built: BuiltMission,
     planning_ms: f64,
 }
@@ -276,6 +279,9 @@ fn plan_scenario(
     } else {
         None
     };
+    if problem.area.is_some() {
+        return plan_area_job(path, problem, max_items);
+    }
     let started = Instant::now();
     let result = plan::pipeline::plan(&problem, &mut |done, total| {
         if let Some(bar) = &bar {
@@ -299,8 +305,100 @@ fn plan_scenario(
     Ok(Planned {
         problem,
         plan,
+        coverage: None,
         built,
         planning_ms,
+    })
+}
+
+/// An area job: coverage, then its mission (one sortie).
+fn plan_area_job(
+    path: &Path,
+    problem: Problem,
+    max_items: Option<usize>,
+) -> Result<Planned, Failure> {
+    if !problem.spray_points.is_empty() {
+        return Err(bad_input(anyhow!(
+            "{}: spray_points with an area: spots after the area are not supported yet; plan them as a separate job",
+            path.display()
+        )));
+    }
+    let started = Instant::now();
+    let cov = coverage::plan_area(&problem).map_err(|e| {
+        let err = anyhow!("{}: {e}", path.display());
+        if e.is_input_error() {
+            bad_input(err)
+        } else {
+            failure(err)
+        }
+    })?;
+    let planning_ms = started.elapsed().as_secs_f64() * 1000.0;
+    let built = mission::area::build_area(&problem, &cov, max_items).map_err(|e| {
+        let err = anyhow!("{}: {e}", path.display());
+        if e.is_input_error() {
+            bad_input(err)
+        } else {
+            failure(err)
+        }
+    })?;
+    let world = plan::world::World::new(&problem).map_err(|e| plan_failure(path, e))?;
+    let plan = Plan {
+        order: Vec::new(),
+        legs: Vec::new(),
+        length_m: cov.figures.path_m,
+        fitness: plan::Fitness {
+            f_l: 0.0,
+            f_c: 0.0,
+            f_h: 0.0,
+            f: 0.0,
+        },
+        convergence: Vec::new(),
+        grown: world.grown().to_vec(),
+        overflown: world.overflown().to_vec(),
+    };
+    Ok(Planned {
+        problem,
+        plan,
+        coverage: Some(cov),
+        built,
+        planning_ms,
+    })
+}
+
+/// The area figures for the report.
+fn area_json(c: &Coverage) -> serde_json::Value {
+    let f = &c.figures;
+    let stretches: Vec<serde_json::Value> = c
+        .stretches
+        .iter()
+        .map(|s| {
+            json!({
+                "kind": s.kind,
+                "spray": s.spray,
+                "swath": s.swath,
+                "start_m": r3(s.start_m),
+                "path": s.path.iter().map(|p| [r3(p.x), r3(p.y)]).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    json!({
+        "bearing_deg": r3(c.bearing_deg),
+        "swath_m": c.swath_m,
+        "spray_speed": r3(c.spray_speed),
+        "lead_m": c.lead_m,
+        "cells": c.cells,
+        "headland_rings": c.headland_rings,
+        "sprayable_ha": r3(f.sprayable_ha),
+        "covered_pct": r3(f.covered_pct),
+        "overlap_pct": r3(f.overlap_pct),
+        "forbidden_m2": r3(f.forbidden_m2),
+        "path_m": r3(f.path_m),
+        "spray_m": r3(f.spray_m),
+        "transit_m": r3(f.transit_m),
+        "turns": f.turns,
+        "litres": r3(f.litres),
+        "time_s": r3(f.time_s),
+        "stretches": stretches,
     })
 }
 
@@ -374,6 +472,10 @@ fn report_json(p: &Planned) -> String {
         "planner": problem.planner,
         "planning_ms": r3(p.planning_ms),
     });
+    let mut report = report;
+    if let (Some(c), Some(obj)) = (&p.coverage, report.as_object_mut()) {
+        obj.insert("area".to_string(), area_json(c));
+    }
     let mut s = serde_json::to_string_pretty(&report).unwrap_or_default();
     s.push('\n');
     s
@@ -411,10 +513,11 @@ pub fn run(args: PlanArgs) -> CliResult {
         outputs.push((path.clone(), report_json(&planned)));
     }
     if let Some(path) = &args.svg {
-        outputs.push((
-            path.clone(),
-            formats::svg::route_svg(&planned.problem, &planned.plan),
-        ));
+        let svg = match &planned.coverage {
+            Some(c) => formats::svg::area_svg(&planned.problem, &planned.plan, c),
+            None => formats::svg::route_svg(&planned.problem, &planned.plan),
+        };
+        outputs.push((path.clone(), svg));
     }
     if let Some(path) = &args.convergence {
         let title = format!("{}: best fitness per iteration", planned.problem.name);
@@ -433,7 +536,58 @@ pub fn run(args: PlanArgs) -> CliResult {
     Ok(())
 }
 
+fn print_area_summary(p: &Planned, c: &Coverage, outputs: &[(PathBuf, String)]) {
+    let f = &c.figures;
+    say!(
+        "{}: area {:.3} ha sprayable, covered {:.2} %, overlap {:.2} %, sprayed where forbidden {:.2} m², {} mission items ({} ms)",
+        p.problem.name,
+        f.sprayable_ha,
+        f.covered_pct,
+        f.overlap_pct,
+        f.forbidden_m2,
+        p.built.set.mission.len(),
+        p.planning_ms.round()
+    );
+    say!(
+        "swaths at bearing {:.1}°, {} cells, {} headland rings; path {:.1} m (spraying {:.1} m, transit {:.1} m), {} turns",
+        c.bearing_deg,
+        c.cells,
+        c.headland_rings,
+        f.path_m,
+        f.spray_m,
+        f.transit_m,
+        f.turns
+    );
+    say!(
+        "spraying speed {:.3} m/s, {:.1} L, predicted time {:.0} s",
+        c.spray_speed,
+        f.litres,
+        f.time_s
+    );
+    if !p.plan.overflown.is_empty() {
+        say!(
+            "overflown (low) obstacles, not sprayed: {}",
+            p.plan.overflown.join(", ")
+        );
+    }
+    for note in &p.built.notes {
+        say!("note: {note}");
+    }
+    if !p.built.params.is_empty() {
+        say!("vehicle parameters this mission relies on:");
+        for r in &p.built.params {
+            say!("  {}", r.text);
+        }
+    }
+    for (path, _) in outputs {
+        say!("wrote {}", path.display());
+    }
+}
+
 fn print_summary(p: &Planned, outputs: &[(PathBuf, String)]) {
+    if let Some(c) = &p.coverage {
+        return print_area_summary(p, c, outputs);
+    }
     let problem = &p.problem;
     let plan = &p.plan;
     let order: Vec<String> = plan
