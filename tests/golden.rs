@@ -147,6 +147,10 @@ fn generate() -> Vec<(String, String)> {
             .expect("utf-8 name")
             .to_string();
         let own = parse(&path, None);
+        if own.area.is_some() {
+            out.extend(area_goldens(&path, &stem, &own));
+            continue;
+        }
         let plan = sprayplan::plan::pipeline::plan(&own, &mut |_, _| {})
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
         for (autopilot, method, pump) in combos(&own.vehicle.pump) {
@@ -181,6 +185,35 @@ fn generate() -> Vec<(String, String)> {
             out.push((format!("{base}.waypoints"), wpl));
             out.push((format!("{base}.plan"), plan_text));
         }
+    }
+    out
+}
+
+/// An area scenario (issue 10): planned per autopilot (the acceptance
+/// radius the coverage leads by differs), built into every pump method.
+fn area_goldens(path: &Path, stem: &str, own: &Problem) -> Vec<(String, String)> {
+    let mut out = Vec::new();
+    for (autopilot, method, pump) in combos(&own.vehicle.pump) {
+        let p = parse(path, Some((autopilot, pump)));
+        let base = format!("{stem}.{}.{method}", ap_name(autopilot));
+        let cov = sprayplan::coverage::plan_area(&p).unwrap_or_else(|e| panic!("{base}: {e}"));
+        assert!(cov.figures.covered_pct >= 99.0, "{base}: {:?}", cov.figures);
+        assert!(cov.figures.forbidden_m2 < 0.05, "{base}: {:?}", cov.figures);
+        let built = sprayplan::mission::area::build_area(&p, &cov, None)
+            .unwrap_or_else(|e| panic!("{base}: {e}"));
+        // the sprayer method says how to set its speed-proportional pump
+        let expect_notes = usize::from(method == "sprayer");
+        assert_eq!(built.notes.len(), expect_notes, "{base}: {:?}", built.notes);
+        let wpl = write_mission(&built.set, MissionFormat::Waypoints).expect("waypoints");
+        let plan_text = write_plan_file(&p, &built);
+        let back = read_mission(&wpl, MissionFormat::Waypoints).expect("read waypoints");
+        assert_eq!(back.mission.len(), built.set.mission.len(), "{base}");
+        let back_plan = read_mission(&plan_text, MissionFormat::Plan).expect("read plan");
+        assert_eq!(back_plan.mission.len(), built.set.mission.len(), "{base}");
+        // (`show`'s file-only check does not know moving-spray missions yet:
+        // another branch teaches it; build_area ran check_area above.)
+        out.push((format!("{base}.waypoints"), wpl));
+        out.push((format!("{base}.plan"), plan_text));
     }
     out
 }
