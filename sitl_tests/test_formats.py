@@ -20,7 +20,9 @@ from pymavlink import mavwp
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 GOLDEN = pathlib.Path(os.environ.get("SPRAYPLAN_GOLDEN_DIR", ROOT / "missions" / "golden"))
-FILES = sorted(GOLDEN.glob("*.waypoints"))
+# area jobs (issue 10) spray while moving: their own test below
+FILES = sorted(p for p in GOLDEN.glob("*.waypoints") if not p.name.startswith("area-"))
+AREA_FILES = sorted(GOLDEN.glob("area-*.waypoints"))
 
 NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RTL, NAV_LAND, NAV_TAKEOFF = 16, 19, 20, 21, 22
 DO_CHANGE_SPEED = 178
@@ -174,3 +176,39 @@ def test_plan_beside_it_holds_the_same_items(path):
     assert len(inclusions) == 1, "the field is the one inclusion polygon"
     assert all(not c["inclusion"] for c in fence["circles"])
     assert doc["rallyPoints"]["points"][0][:2] == pytest.approx(home[:2], abs=1e-9)
+
+
+@pytest.mark.parametrize("path", AREA_FILES, ids=[p.name for p in AREA_FILES])
+def test_area_missions_switch_the_pump_after_waypoints_and_never_on_a_climb_or_return(path):
+    """An area mission: home, takeoff, speed; every pump ON and OFF follows a
+    NAV_WAYPOINT, ON and OFF alternate, the spraying speed is set before each
+    ON, the pump is off on takeoff, landing and RTL and at the end."""
+    items = load(path)
+    assert items[0].command == NAV_WAYPOINT and items[0].frame == FRAME_GLOBAL
+    assert items[1].command == NAV_TAKEOFF
+    assert items[2].command == DO_CHANGE_SPEED
+    on = False
+    ons = 0
+    on_value = None
+    speed = items[2].param2
+    spray_speed = None
+    for prev, it in zip(items, items[1:]):
+        if it.command in PUMP_COMMANDS:
+            assert prev.command in (NAV_WAYPOINT, DO_CHANGE_SPEED), f"seq {it.seq}: pump item after {prev.command}"
+            (_, value) = pump_value(it)
+            on_value = value if ons == 0 and not on else on_value
+            turning_on = not on
+            assert (value == on_value) == turning_on, f"seq {it.seq}: pump switched {'on' if on else 'off'} twice"
+            on = not on
+            if turning_on:
+                ons += 1
+                assert speed != items[2].param2, f"seq {it.seq}: pump on at the transit speed"
+                spray_speed = speed if spray_speed is None else spray_speed
+                assert speed == spray_speed, f"seq {it.seq}: another spraying speed"
+        elif it.command == DO_CHANGE_SPEED:
+            speed = it.param2
+        elif it.command in (NAV_TAKEOFF, NAV_LAND, NAV_RTL):
+            assert not on, f"seq {it.seq}: pump on during command {it.command}"
+    assert not on, "pump still on at the end"
+    assert ons > 0
+    assert items[-1].command in (NAV_RTL, NAV_LAND)

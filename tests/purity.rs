@@ -12,6 +12,7 @@ const PURE: &[&str] = &[
     "src/mission",
     "src/formats",
     "src/sortie",
+    "src/coverage",
     // the link layer's protocol engine and its helpers: only
     // `src/link/driver.rs` knows tokio, sockets and the clock
     "src/link/engine.rs",

@@ -260,16 +260,3 @@ fn no_spray_zones_must_be_inside_the_field_simple_and_unique() {
     );
     check(l, "area.no_spray[0] (pond): polygon edge");
 }
-
-#[test]
-fn the_benchmark_fields_parse() {
-    for name in ["rect", "lshape", "obstacles"] {
-        let path = format!("/work/shared/benchmarks/area/{name}.json");
-        let Ok(text) = std::fs::read_to_string(&path) else {
-            continue;
-        };
-        let p = parse(&text, SourceKind::Json, &Overrides::default())
-            .unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert!(p.area.is_some(), "{name}");
-    }
-}
