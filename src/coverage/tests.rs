@@ -130,3 +130,63 @@ fn obstacles_low_sheds_and_no_spray_zones_are_not_sprayed() {
     assert!(c.cells > 1);
     assert_transits_clear(&p, &c);
 }
+
+mod props {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// A star-shaped field round the origin (convex or not), radii 150-250 m,
+    /// with a hole in the middle: a blocking barn, a no-spray pond or a low
+    /// shed (every part of the field stays far more than three swaths wide).
+    fn layout() -> impl Strategy<Value = (Vec<Pt>, u8, f64, f64, Option<f64>)> {
+        (
+            proptest::collection::vec(150.0f64..250.0, 6..11),
+            0u8..3,
+            10.0f64..35.0,
+            4.0f64..8.0,
+            prop_oneof![Just(None), (0.0f64..180.0).prop_map(Some)],
+        )
+            .prop_map(|(radii, hole, size, swath, angle)| {
+                let n = radii.len();
+                let field = radii
+                    .iter()
+                    .enumerate()
+                    .map(|(i, r)| {
+                        let a = i as f64 / n as f64 * std::f64::consts::TAU;
+                        pt(r * a.cos(), r * a.sin())
+                    })
+                    .collect();
+                (field, hole, size, swath, angle)
+            })
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 24, ..ProptestConfig::default() })]
+        #[test]
+        fn random_fields_are_covered_with_nothing_sprayed_where_forbidden(
+            (field, hole, size, swath, angle) in layout()
+        ) {
+            let home = geom::scale(field[0], 0.9);
+            let sq = rect(-size / 2.0, -size / 2.0, size / 2.0, size / 2.0);
+            let mut a = area(swath);
+            a.angle_deg = angle;
+            let mut obstacles = vec![];
+            match hole {
+                0 => obstacles.push(Obstacle { id: "barn".into(), shape: Shape::Polygon(sq), height: 10.0 }),
+                1 => a.no_spray.push(NoSprayZone { id: "pond".into(), ring: sq }),
+                _ => obstacles.push(Obstacle { id: "shed".into(), shape: Shape::Polygon(sq), height: 1.0 }),
+            }
+            let p = field_problem(field, home, obstacles, a);
+            let c = plan_area(&p).unwrap();
+            let f = c.figures;
+            prop_assert!(f.covered_pct >= 99.0, "{:?}", f);
+            prop_assert!(f.forbidden_m2 < 0.05, "{:?}", f);
+            let world = World::new(&p).unwrap();
+            for s in &c.stretches {
+                prop_assert!(world.flown_path_clear(&s.flown(), p.vehicle.waypoint_radius), "{:?}", s);
+            }
+            let built = crate::mission::area::build_area(&p, &c, Some(100_000)).unwrap();
+            prop_assert!(crate::mission::area::check_area(&p, &built, Some(&c)).is_ok());
+        }
+    }
+}
