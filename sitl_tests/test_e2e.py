@@ -459,3 +459,26 @@ def test_benchmark_tool_prints_the_side_by_side_table(sprayplan_bin):
     assert p.returncode == 0, p.stderr
     table = [ln for ln in p.stdout.splitlines() if ln.startswith("| lossless | px4 | 20 |")]
     assert len(table) == 1 and table[0].count("| yes |") == 2, p.stdout
+
+
+# ------------------------------------------------------------ area jobs (issue 10)
+
+@pytest.mark.parametrize("personality,pump", [("ardupilot", "servo"), ("px4", "actuator")])
+def test_area_mission_is_uploaded_and_verified_item_for_item(sprayplan_bin, mock, tmp_path, personality, pump):
+    """The bundled area job, planned for each autopilot, goes up verified;
+    the vehicle holds every pump switch and both speeds."""
+    scenario = ROOT / "missions" / "area-field.json"
+    wps = tmp_path / "area.waypoints"
+    p = ok(sp(sprayplan_bin, "plan", scenario, "-o", wps, "--autopilot", personality, "--pump", pump,
+              timeout=120))
+    assert "covered" in p.stdout and "sprayed where forbidden 0.00 m²" in p.stdout, p.stdout
+    rows = read_waypoints(str(wps))
+    m = mock("--personality", personality)
+    ok(upload(sprayplan_bin, wps, m))
+    stored_matches_file(m, rows, personality)
+    stored = m.store()["mission"]
+    pump_cmd = 183 if pump == "servo" else 187
+    switches = [s for s in stored if s["command"] == pump_cmd]
+    assert len(switches) >= 20 and len(switches) % 2 == 0
+    speeds = {round(s["param2"], 3) for s in stored if s["command"] == 178}
+    assert speeds == {6.0, 3.333}, speeds
