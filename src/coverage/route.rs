@@ -15,6 +15,7 @@ pub struct CellEnds {
 }
 
 /// Cost of flying `order` with the best entry choices, and those choices.
+#[allow(clippy::needless_range_loop)] // four entry choices, indexed in step
 pub fn best_entries(cells: &[CellEnds], order: &[usize], start: Pt, home: Pt) -> (f64, Vec<usize>) {
     if order.is_empty() {
         return (geom::dist(start, home), Vec::new());

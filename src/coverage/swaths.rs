@@ -53,7 +53,7 @@ pub fn intervals(rings: &[Vec<Pt>], axes: &Axes, t: f64) -> Vec<(f64, f64)> {
 /// wide, `spacing` apart, the excess split evenly on both sides.
 pub fn lines(t_min: f64, t_max: f64, w: f64, spacing: f64) -> Vec<f64> {
     let span = t_max - t_min;
-    if !(span > 0.0) {
+    if span.is_nan() || span <= 0.0 {
         return Vec::new();
     }
     let m = (((span - w) / spacing).ceil().max(0.0) as usize) + 1;

@@ -591,6 +591,91 @@ pub fn convergence_svg(convergence: &[f64], title: &str) -> String {
     s
 }
 
+/// The map of an area job: [`route_svg`]'s field and obstacles, with the
+/// no-spray zones hatched, the headland passes and swaths drawn as strips
+/// the swath wide, and the transits as thin dashed lines.
+pub fn area_svg(problem: &Problem, plan: &Plan, cov: &crate::coverage::Coverage) -> String {
+    let base = route_svg(problem, plan);
+    // the same view as route_svg (an area plan has no route of its own)
+    let mut all: Vec<Pt> = problem.field.clone();
+    all.push(problem.home);
+    all.extend(problem.spray_points.iter().map(|s| s.at));
+    for g in &plan.grown {
+        all.extend(g.ring.iter().copied());
+    }
+    for o in &problem.obstacles {
+        match &o.shape {
+            Shape::Polygon(r) => all.extend(r.iter().copied()),
+            Shape::Circle { center, radius } => {
+                all.push(Pt {
+                    x: center.x - radius,
+                    y: center.y - radius,
+                });
+                all.push(Pt {
+                    x: center.x + radius,
+                    y: center.y + radius,
+                });
+            }
+        }
+    }
+    let (x0, y0, x1, y1) = bounds(all.iter());
+    let span = (x1 - x0).max(y1 - y0).max(1e-6);
+    let scale = MAP_PX / span;
+    let view = View {
+        x0,
+        y1,
+        scale,
+        left: PAD,
+        top: TITLE_H + PAD,
+    };
+    let mut g = String::new();
+    g.push_str("<g class=\"area\">\n");
+    g.push_str(r##"<pattern id="nospray" width="8" height="8" patternUnits="userSpaceOnUse" patternTransform="rotate(-45)"><rect width="8" height="8" fill="#dcebf7"/><line x1="0" y1="0" x2="0" y2="8" stroke="#2b6ca3" stroke-width="2"/></pattern>"##);
+    g.push('\n');
+    if let Some(a) = &problem.area {
+        for z in &a.no_spray {
+            let _ = writeln!(
+                g,
+                r##"<polygon class="nospray" points="{}" fill="url(#nospray)" stroke="#2b6ca3" stroke-width="1.5"><title>{} (no spray)</title></polygon>"##,
+                view.points(&z.ring),
+                esc(&z.id)
+            );
+        }
+    }
+    let width = f2((cov.swath_m * scale).max(1.0));
+    for st in &cov.stretches {
+        let pts = view.points(&st.flown());
+        match st.kind {
+            crate::coverage::StretchKind::Headland { pass } => {
+                let _ = writeln!(
+                    g,
+                    r##"<polyline class="headland" points="{pts}" fill="none" stroke="#7fbf3f" stroke-opacity="0.55" stroke-width="{width}" stroke-linejoin="round"><title>headland pass {}</title></polyline>"##,
+                    pass + 1
+                );
+            }
+            crate::coverage::StretchKind::Swath { cell } => {
+                let _ = writeln!(
+                    g,
+                    r##"<polyline class="swath" points="{pts}" fill="none" stroke="#3f9f5f" stroke-opacity="0.45" stroke-width="{width}"><title>swath {} (cell {})</title></polyline>"##,
+                    st.swath.map_or(0, |k| k + 1),
+                    cell + 1
+                );
+            }
+            crate::coverage::StretchKind::Transit => {
+                let _ = writeln!(
+                    g,
+                    r##"<polyline class="transit" points="{pts}" fill="none" stroke="#1f5fbf" stroke-width="1" stroke-dasharray="4,3"/>"##
+                );
+            }
+        }
+    }
+    g.push_str("</g>\n");
+    match base.find("<rect class=\"home\"") {
+        Some(i) => format!("{}{}{}", &base[..i], g, &base[i..]),
+        None => base,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -833,90 +918,5 @@ mod tests {
             proptest::prop_assert!(well_formed(&svg));
             proptest::prop_assert!(!svg.contains("NaN") && !svg.contains("inf"));
         }
-    }
-}
-
-/// The map of an area job: [`route_svg`]'s field and obstacles, with the
-/// no-spray zones hatched, the headland passes and swaths drawn as strips
-/// the swath wide, and the transits as thin dashed lines.
-pub fn area_svg(problem: &Problem, plan: &Plan, cov: &crate::coverage::Coverage) -> String {
-    let base = route_svg(problem, plan);
-    // the same view as route_svg (an area plan has no route of its own)
-    let mut all: Vec<Pt> = problem.field.clone();
-    all.push(problem.home);
-    all.extend(problem.spray_points.iter().map(|s| s.at));
-    for g in &plan.grown {
-        all.extend(g.ring.iter().copied());
-    }
-    for o in &problem.obstacles {
-        match &o.shape {
-            Shape::Polygon(r) => all.extend(r.iter().copied()),
-            Shape::Circle { center, radius } => {
-                all.push(Pt {
-                    x: center.x - radius,
-                    y: center.y - radius,
-                });
-                all.push(Pt {
-                    x: center.x + radius,
-                    y: center.y + radius,
-                });
-            }
-        }
-    }
-    let (x0, y0, x1, y1) = bounds(all.iter());
-    let span = (x1 - x0).max(y1 - y0).max(1e-6);
-    let scale = MAP_PX / span;
-    let view = View {
-        x0,
-        y1,
-        scale,
-        left: PAD,
-        top: TITLE_H + PAD,
-    };
-    let mut g = String::new();
-    g.push_str("<g class=\"area\">\n");
-    g.push_str(r##"<pattern id="nospray" width="8" height="8" patternUnits="userSpaceOnUse" patternTransform="rotate(-45)"><rect width="8" height="8" fill="#dcebf7"/><line x1="0" y1="0" x2="0" y2="8" stroke="#2b6ca3" stroke-width="2"/></pattern>"##);
-    g.push('\n');
-    if let Some(a) = &problem.area {
-        for z in &a.no_spray {
-            let _ = writeln!(
-                g,
-                r##"<polygon class="nospray" points="{}" fill="url(#nospray)" stroke="#2b6ca3" stroke-width="1.5"><title>{} (no spray)</title></polygon>"##,
-                view.points(&z.ring),
-                esc(&z.id)
-            );
-        }
-    }
-    let width = f2((cov.swath_m * scale).max(1.0));
-    for st in &cov.stretches {
-        let pts = view.points(&st.flown());
-        match st.kind {
-            crate::coverage::StretchKind::Headland { pass } => {
-                let _ = writeln!(
-                    g,
-                    r##"<polyline class="headland" points="{pts}" fill="none" stroke="#7fbf3f" stroke-opacity="0.55" stroke-width="{width}" stroke-linejoin="round"><title>headland pass {}</title></polyline>"##,
-                    pass + 1
-                );
-            }
-            crate::coverage::StretchKind::Swath { cell } => {
-                let _ = writeln!(
-                    g,
-                    r##"<polyline class="swath" points="{pts}" fill="none" stroke="#3f9f5f" stroke-opacity="0.45" stroke-width="{width}"><title>swath {} (cell {})</title></polyline>"##,
-                    st.swath.map_or(0, |k| k + 1),
-                    cell + 1
-                );
-            }
-            crate::coverage::StretchKind::Transit => {
-                let _ = writeln!(
-                    g,
-                    r##"<polyline class="transit" points="{pts}" fill="none" stroke="#1f5fbf" stroke-width="1" stroke-dasharray="4,3"/>"##
-                );
-            }
-        }
-    }
-    g.push_str("</g>\n");
-    match base.find("<rect class=\"home\"") {
-        Some(i) => format!("{}{}{}", &base[..i], g, &base[i..]),
-        None => base,
     }
 }

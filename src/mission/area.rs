@@ -40,7 +40,7 @@ use crate::geodesy::LocalFrame;
 use crate::geom;
 use crate::plan::world::World;
 use crate::scenario::model::{Autopilot, Finish, Problem, Pt, Pump};
-use geo::{Area as _, BooleanOps, MultiPolygon, Polygon};
+use geo::{Area as _, BooleanOps, MultiPolygon};
 
 /// Transits longer than this (metres) are flown at `vehicle.speed`; shorter
 /// ones (the turn between two swaths) keep the spraying speed.
@@ -274,12 +274,14 @@ pub fn build_area(
 /// Segments flown with the pump on, each with the lead before it where the
 /// pump may already run: `(seq of the NAV item ending it, from, to)`.
 type Sprayed = Vec<(usize, Pt, Pt)>;
+/// Flown polylines between climbs and returns: `(seq of their first item, points)`.
+type Paths = Vec<(usize, Vec<Pt>)>;
 
 fn walk(
     problem: &Problem,
     built: &BuiltMission,
     lead: f64,
-) -> Result<(Sprayed, Vec<(usize, Vec<Pt>)>), MissionError> {
+) -> Result<(Sprayed, Paths), MissionError> {
     let items = &built.set.mission;
     let model = PumpModel::Known(problem.vehicle.pump.clone());
     let home = problem.home;
@@ -427,8 +429,6 @@ pub fn check_area(
         }
     }
     if let Some((seq, bad)) = worst {
-        let polys: Vec<Polygon<f64>> = region.forbidden.0.clone();
-        let _ = polys;
         return Err(fail(
             seq,
             format!(
