@@ -196,16 +196,60 @@ pub fn plan_area(problem: &Problem) -> Result<Coverage, CoverageError> {
     let inner = inset(&region.sprayable, area.headland_passes as f64 * d);
     let inner_rings = rings(&inner);
     let safe_rings = rings(&inset(&region.sprayable, w / 2.0 + SAFETY_M));
-    let bearing = match area.angle_deg {
-        Some(a) => a,
-        None if inner_rings.is_empty() => 0.0,
-        None => swaths::best_bearing(&inner_rings, w, d, area.spray_speed, stop_s),
+    let bearings = match area.angle_deg {
+        Some(a) => vec![a],
+        None if inner_rings.is_empty() => vec![0.0],
+        None => swaths::ranked_bearings(&inner_rings, w, d, area.spray_speed, stop_s, AUTO_TRIALS),
     };
+    // plan the few best-estimated bearings in full; keep the fastest job
+    let mut best: Option<Coverage> = None;
+    for b in bearings {
+        let c = plan_at(
+            problem,
+            &world,
+            &region,
+            &ring_list,
+            &inner_rings,
+            &safe_rings,
+            b,
+        )?;
+        if best
+            .as_ref()
+            .is_none_or(|x| c.figures.time_s < x.figures.time_s - 1e-9)
+        {
+            best = Some(c);
+        }
+    }
+    best.ok_or_else(|| CoverageError::NothingToSpray("no swath bearing".into()))
+}
+
+/// How many of the best-estimated bearings `"auto"` plans in full.
+pub const AUTO_TRIALS: usize = 4;
+
+/// The coverage with swaths along `bearing` (the rest of [`plan_area`]).
+fn plan_at(
+    problem: &Problem,
+    world: &World,
+    region: &Region,
+    ring_list: &[(usize, Vec<Pt>)],
+    inner_rings: &[Vec<Pt>],
+    safe_rings: &[Vec<Pt>],
+    bearing: f64,
+) -> Result<Coverage, CoverageError> {
+    let Some(area) = problem.area.as_ref() else {
+        return Err(CoverageError::NothingToSpray(
+            "the scenario has no area".into(),
+        ));
+    };
+    let w = area.swath_m;
+    let d = w * (1.0 - area.overlap);
+    let lead = lead_m(problem);
+    let v = &problem.vehicle;
     let axes = Axes::bearing(bearing);
     let pieces = if inner_rings.is_empty() {
         Vec::new()
     } else {
-        swaths::pieces(&inner_rings, &safe_rings, &axes, w, d, lead)
+        swaths::pieces(inner_rings, safe_rings, &axes, w, d, lead)
     };
     if pieces.is_empty() && ring_list.is_empty() {
         return Err(CoverageError::NothingToSpray(format!(
@@ -271,7 +315,7 @@ pub fn plan_area(problem: &Problem) -> Result<Coverage, CoverageError> {
         if geom::dist(a, b) < 1e-9 {
             return Ok(vec![a]);
         }
-        repair_leg(&world, a, b, &problem.planner, radius).ok_or_else(|| {
+        repair_leg(world, a, b, &problem.planner, radius).ok_or_else(|| {
             CoverageError::Unreachable {
                 what: what.to_string(),
             }
@@ -330,7 +374,7 @@ pub fn plan_area(problem: &Problem) -> Result<Coverage, CoverageError> {
             start_m: metres,
         });
     }
-    let figures = figures::figures(problem, &region, &stretches, w, lead, area.spray_speed);
+    let figures = figures::figures(problem, region, &stretches, w, lead, area.spray_speed);
     Ok(Coverage {
         bearing_deg: bearing,
         swath_m: w,

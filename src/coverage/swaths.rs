@@ -168,9 +168,17 @@ pub fn estimate(
     len / speed + ends as f64 * (stop_s + spacing / speed / 2.0)
 }
 
-/// The swath bearing (degrees in [0, 180)) that minimises [`estimate`]:
-/// every whole degree and every edge direction of `inner` tried.
-pub fn best_bearing(inner: &[Vec<Pt>], w: f64, spacing: f64, speed: f64, stop_s: f64) -> f64 {
+/// Candidate swath bearings (degrees in [0, 180)), best [`estimate`]
+/// first: every whole degree and every edge direction of `inner`, ties to
+/// the smaller angle, at most `k`, each at least 3° from the ones before it.
+pub fn ranked_bearings(
+    inner: &[Vec<Pt>],
+    w: f64,
+    spacing: f64,
+    speed: f64,
+    stop_s: f64,
+    k: usize,
+) -> Vec<f64> {
     let mut cands: Vec<f64> = (0..180).map(f64::from).collect();
     for r in inner {
         for (a, b) in geom::edges(r) {
@@ -180,15 +188,38 @@ pub fn best_bearing(inner: &[Vec<Pt>], w: f64, spacing: f64, speed: f64, stop_s:
             }
         }
     }
-    let mut best = (f64::INFINITY, 0.0);
-    for c in cands {
-        let e = estimate(inner, &Axes::bearing(c), w, spacing, speed, stop_s);
-        // ties: the smaller angle (deterministic)
-        if e < best.0 - 1e-9 || (e <= best.0 + 1e-9 && c < best.1) {
-            best = (e, c);
+    let mut scored: Vec<(f64, f64)> = cands
+        .into_iter()
+        .map(|c| {
+            (
+                estimate(inner, &Axes::bearing(c), w, spacing, speed, stop_s),
+                c,
+            )
+        })
+        .collect();
+    scored.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let mut out: Vec<f64> = Vec::new();
+    for (_, c) in scored {
+        let far = out.iter().all(|&o| {
+            let d = (o - c).rem_euclid(180.0);
+            d.min(180.0 - d) >= 3.0
+        });
+        if far {
+            out.push(c);
+            if out.len() == k {
+                break;
+            }
         }
     }
-    best.1
+    out
+}
+
+/// The swath bearing with the best [`estimate`] (see [`ranked_bearings`]).
+pub fn best_bearing(inner: &[Vec<Pt>], w: f64, spacing: f64, speed: f64, stop_s: f64) -> f64 {
+    ranked_bearings(inner, w, spacing, speed, stop_s, 1)
+        .first()
+        .copied()
+        .unwrap_or(0.0)
 }
 
 /// Boustrophedon cells: chains of pieces on consecutive lines where each
