@@ -13,6 +13,7 @@ const PURE: &[&str] = &[
     "src/formats",
     "src/sortie",
     "src/job",
+    "src/coverage",
     // the link layer's protocol engine and its helpers: only
     // `src/link/driver.rs` knows tokio, sockets and the clock
     "src/link/engine.rs",

@@ -5,10 +5,11 @@ use super::{bad_input, failure, CliResult, Failure};
 use anyhow::anyhow;
 use clap::{Args, ValueEnum};
 use serde_json::json;
+use sprayplan::coverage::{self, Coverage};
 use sprayplan::formats::{self, MissionFormat};
 use sprayplan::job;
 use sprayplan::mission::{self, BuiltMission, MissionSet};
-use sprayplan::plan::{Plan, Stop};
+use sprayplan::plan::{self, Plan, Stop};
 use sprayplan::scenario::{self, Overrides, Problem, SourceKind};
 use sprayplan::scenario::{Autopilot, Finish, Heuristic, LegPlannerKind, Mode, Pump};
 use sprayplan::sortie::{self, SortieError, SortiePlan};
@@ -288,6 +289,8 @@ pub(crate) struct Planned {
     /// The scenario as read, for the job file.
     pub(crate) text: String,
     pub(crate) kind: SourceKind,
+    /// The coverage of an area job.
+    pub(crate) coverage: Option<Coverage>,
 }
 
 /// Reads, validates, plans, builds and checks; writes nothing.
@@ -312,6 +315,9 @@ pub(crate) fn plan_scenario(
     } else {
         None
     };
+    if problem.area.is_some() {
+        return plan_area_job(path, problem, max_items, &text, kind);
+    }
     let started = Instant::now();
     let result = sortie::plan_sorties(&problem, max_items, &mut |done, total| {
         if let Some(bar) = &bar {
@@ -353,10 +359,149 @@ pub(crate) fn plan_scenario(
         problem,
         plan: sorties.whole.clone(),
         sorties,
+        coverage: None,
         built,
         planning_ms,
         text,
         kind,
+    })
+}
+
+/// An area job: coverage, then its mission (one sortie).
+fn plan_area_job(
+    path: &Path,
+    problem: Problem,
+    max_items: Option<usize>,
+    text: &str,
+    kind: SourceKind,
+) -> Result<Planned, Failure> {
+    if !problem.spray_points.is_empty() {
+        return Err(bad_input(anyhow!(
+            "{}: spray_points with an area: spots after the area are not supported yet; plan them as a separate job",
+            path.display()
+        )));
+    }
+    let started = Instant::now();
+    let cov = coverage::plan_area(&problem).map_err(|e| {
+        let err = anyhow!("{}: {e}", path.display());
+        if e.is_input_error() {
+            bad_input(err)
+        } else {
+            failure(err)
+        }
+    })?;
+    let planning_ms = started.elapsed().as_secs_f64() * 1000.0;
+    let built = mission::area::build_area(&problem, &cov, max_items).map_err(|e| {
+        let err = anyhow!("{}: {e}", path.display());
+        if e.is_input_error() {
+            bad_input(err)
+        } else {
+            failure(err)
+        }
+    })?;
+    let world = plan::world::World::new(&problem).map_err(|e| plan_failure(path, e.into()))?;
+    let plan = Plan {
+        order: Vec::new(),
+        legs: Vec::new(),
+        length_m: cov.figures.path_m,
+        fitness: plan::Fitness {
+            f_l: 0.0,
+            f_c: 0.0,
+            f_h: 0.0,
+            f: 0.0,
+        },
+        convergence: Vec::new(),
+        grown: world.grown().to_vec(),
+        overflown: world.overflown().to_vec(),
+    };
+    let predicted_s = sortie::time::predict(
+        &sortie::time::TimeModel::new(&problem.vehicle),
+        &built.set.mission,
+        &built.enu,
+    )
+    .total_s;
+    // Area jobs are not cut into sorties yet: refuse one that a tank or a
+    // battery cannot fly whole rather than write a mission that runs dry.
+    if let Some(tank) = problem.vehicle.tank_l {
+        if cov.figures.litres > tank {
+            return Err(bad_input(anyhow!(
+                "{}: the area needs {:.1} L, more than the {tank} L tank, and area jobs are not split into sorties yet",
+                path.display(),
+                cov.figures.litres
+            )));
+        }
+    }
+    if let Some(e) = problem.vehicle.endurance_s {
+        if predicted_s > e {
+            return Err(bad_input(anyhow!(
+                "{}: the area is predicted at {predicted_s:.0} s, more than endurance_s {e} s, and area jobs are not split into sorties yet",
+                path.display()
+            )));
+        }
+    }
+    let sortie = sortie::Sortie {
+        index: 1,
+        points: Vec::new(),
+        problem: problem.clone(),
+        plan: plan.clone(),
+        litres: cov.figures.litres,
+        distance_m: cov.figures.path_m,
+        predicted_s,
+        items: built.set.mission.len(),
+    };
+    let (item_limit, _) = mission::item_limit(problem.vehicle.autopilot, max_items);
+    let sorties = SortiePlan {
+        sorties: vec![sortie],
+        job_time_s: predicted_s,
+        whole: plan.clone(),
+        item_limit,
+    };
+    Ok(Planned {
+        problem,
+        plan,
+        sorties,
+        coverage: Some(cov),
+        built: vec![built],
+        planning_ms,
+        text: text.to_string(),
+        kind,
+    })
+}
+
+/// The area figures for the report.
+fn area_json(c: &Coverage) -> serde_json::Value {
+    let f = &c.figures;
+    let stretches: Vec<serde_json::Value> = c
+        .stretches
+        .iter()
+        .map(|s| {
+            json!({
+                "kind": s.kind,
+                "spray": s.spray,
+                "swath": s.swath,
+                "start_m": r3(s.start_m),
+                "path": s.path.iter().map(|p| [r3(p.x), r3(p.y)]).collect::<Vec<_>>(),
+            })
+        })
+        .collect();
+    json!({
+        "bearing_deg": r3(c.bearing_deg),
+        "swath_m": c.swath_m,
+        "spray_speed": r3(c.spray_speed),
+        "lead_m": c.lead_m,
+        "cells": c.cells,
+        "headland_rings": c.headland_rings,
+        "sprayable_ha": r3(f.sprayable_ha),
+        "covered_pct": r3(f.covered_pct),
+        "overlap_pct": r3(f.overlap_pct),
+        "forbidden_m2": r3(f.forbidden_m2),
+        "path_m": r3(f.path_m),
+        "spray_m": r3(f.spray_m),
+        "transit_m": r3(f.transit_m),
+        "turns": f.turns,
+        "litres": r3(f.litres),
+        "time_s": r3(f.time_s),
+        "stretches": stretches,
     })
 }
 
@@ -501,6 +646,10 @@ fn report_json(p: &Planned, files: &SortieFiles) -> String {
         "job_time_s": r3(p.sorties.job_time_s),
         "planning_ms": r3(p.planning_ms),
     });
+    let mut report = report;
+    if let (Some(c), Some(obj)) = (&p.coverage, report.as_object_mut()) {
+        obj.insert("area".to_string(), area_json(c));
+    }
     let mut s = serde_json::to_string_pretty(&report).unwrap_or_default();
     s.push('\n');
     s
@@ -679,7 +828,9 @@ pub fn run(args: PlanArgs) -> CliResult {
         outputs.push((path.clone(), report_json(&planned, &files)));
     }
     if let Some(path) = &args.svg {
-        let text = if count > 1 {
+        let text = if let Some(c) = &planned.coverage {
+            formats::svg::area_svg(&planned.problem, &planned.plan, c)
+        } else if count > 1 {
             let routes: Vec<Vec<_>> = planned
                 .sorties
                 .sorties
@@ -772,7 +923,59 @@ pub(crate) fn sortie_table(p: &Planned) -> Vec<String> {
     lines
 }
 
+fn print_area_summary(p: &Planned, c: &Coverage, outputs: &[(PathBuf, String)]) {
+    let f = &c.figures;
+    say!(
+        "{}: area {:.3} ha sprayable, covered {:.2} %, overlap {:.2} %, sprayed where forbidden {:.2} m², {} mission items ({} ms)",
+        p.problem.name,
+        f.sprayable_ha,
+        f.covered_pct,
+        f.overlap_pct,
+        f.forbidden_m2,
+        p.built.iter().map(|b| b.set.mission.len()).sum::<usize>(),
+        p.planning_ms.round()
+    );
+    say!(
+        "swaths at bearing {:.1}°, {} cells, {} headland rings; path {:.1} m (spraying {:.1} m, transit {:.1} m), {} turns",
+        c.bearing_deg,
+        c.cells,
+        c.headland_rings,
+        f.path_m,
+        f.spray_m,
+        f.transit_m,
+        f.turns
+    );
+    say!(
+        "spraying speed {:.3} m/s, {:.1} L, predicted time {:.0} s",
+        c.spray_speed,
+        f.litres,
+        f.time_s
+    );
+    if !p.plan.overflown.is_empty() {
+        say!(
+            "overflown (low) obstacles, not sprayed: {}",
+            p.plan.overflown.join(", ")
+        );
+    }
+    let (params, notes) = job_params_and_notes(p);
+    for note in &notes {
+        say!("note: {note}");
+    }
+    if !params.is_empty() {
+        say!("vehicle parameters this mission relies on:");
+        for r in &params {
+            say!("  {r}");
+        }
+    }
+    for (path, _) in outputs {
+        say!("wrote {}", path.display());
+    }
+}
+
 fn print_summary(p: &Planned, outputs: &[(PathBuf, String)]) {
+    if let Some(c) = &p.coverage {
+        return print_area_summary(p, c, outputs);
+    }
     let problem = &p.problem;
     let plan = &p.plan;
     let order: Vec<String> = point_ids(problem, &plan.order);
