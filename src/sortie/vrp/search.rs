@@ -15,7 +15,7 @@ use crate::plan::order::kmeans::{self, ClusterOrder};
 use crate::plan::order::pso::{decode, encode, inertia, initial_keys, move_particle};
 use crate::plan::order::{DenseCosts, Matrix};
 use crate::scenario::model::PlannerConfig;
-use rand::SeedableRng;
+use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Granular neighbourhood: the nearest customers of each customer.
@@ -24,6 +24,63 @@ const GRANULAR: usize = 20;
 /// of feasible local optima.
 const ADAPT_EVERY: usize = 50;
 const TARGET_FEASIBLE: f64 = 0.45;
+/// Share of particle moves made by an order crossover of two personal
+/// bests instead of eq. 14 (the swarm alone stagnates after a few dozen
+/// iterations on CVRPLIB X instances).
+const CROSSOVER_SHARE: f64 = 0.5;
+/// Educations (split + local search) after initialisation: about
+/// `EDUCATION_WORK / n`, within `MIN_EDUCATIONS..=MAX_EDUCATIONS`, at most one per
+/// particle and iteration. Measured on CVRPLIB X-n101-k25 (2-core machine):
+/// about 2 ms of CPU per education at n = 100.
+const EDUCATION_WORK: usize = 50_000;
+const MIN_EDUCATIONS: usize = 50;
+const MAX_EDUCATIONS: usize = 600;
+
+/// Scratch space of the order crossover.
+#[derive(Default)]
+struct Crossover {
+    packed: Vec<u64>,
+    a: Vec<usize>,
+    b: Vec<usize>,
+    child: Vec<usize>,
+    taken: Vec<bool>,
+}
+
+/// Order crossover (OX) of the giant tours of keys `pa` and `pb`: a random
+/// slice of the first kept in place, the rest filled in the second's order
+/// after the slice. The child's ranks are written into `out`.
+fn crossover(pa: &[f64], pb: &[f64], out: &mut [f64], xo: &mut Crossover, rng: &mut ChaCha8Rng) {
+    let m = out.len();
+    decode(pa, &mut xo.packed, &mut xo.a);
+    decode(pb, &mut xo.packed, &mut xo.b);
+    let i = rng.random_range(0..m);
+    let mut j = rng.random_range(0..m);
+    while m > 1 && j == i {
+        j = rng.random_range(0..m);
+    }
+    xo.taken.clear();
+    xo.taken.resize(m + 1, false);
+    xo.child.clear();
+    xo.child.resize(m, 0);
+    let mut p = i;
+    loop {
+        xo.child[p] = xo.a[p];
+        xo.taken[xo.a[p]] = true;
+        if p == j {
+            break;
+        }
+        p = (p + 1) % m;
+    }
+    let mut fill = (j + 1) % m;
+    for k in 0..m {
+        let v = xo.b[(j + 1 + k) % m];
+        if !xo.taken[v] {
+            xo.child[fill] = v;
+            fill = (fill + 1) % m;
+        }
+    }
+    encode(&xo.child, out);
+}
 
 /// The k nearest other customers of each customer (symmetrised costs),
 /// nearest first, ties by index; the depot's list is empty.
@@ -197,22 +254,39 @@ pub(super) fn run(
         let (routes, cost) = edu.educate(keys, &mut rng);
         bests.consider(i, keys, routes, cost);
     }
+    let mut xo = Crossover::default();
     let mut convergence = Vec::with_capacity(iterations + 1);
     convergence.push(bests.cost);
     progress(0, iterations);
+    // The work: `budget` educations after initialisation, spread evenly
+    // over the iterations, particles taken in turn.
+    let budget = (EDUCATION_WORK / inst.n).clamp(MIN_EDUCATIONS, MAX_EDUCATIONS);
+    let mut next = 0usize;
+    let mut done = 0usize;
     for t in 1..=iterations {
         let w = inertia(cfg, t);
         let step = ((1.0 - t as f64) * cfg.beta).exp();
-        for (i, (keys, vel)) in x.iter_mut().zip(v.iter_mut()).enumerate() {
-            move_particle(
-                keys,
-                vel,
-                &bests.pbest[i],
-                &bests.gbest,
-                cfg,
-                (w, step),
-                &mut rng,
-            );
+        let quota = (budget * t / iterations.max(1)).min(particles * t) - done;
+        for _ in 0..quota {
+            let i = next;
+            next = (next + 1) % particles;
+            done += 1;
+            let (keys, vel) = (&mut x[i], &mut v[i]);
+            if particles >= 2 && rng.random_bool(CROSSOVER_SHARE) {
+                let a = bests.tournament(&mut rng);
+                let b = bests.tournament(&mut rng);
+                crossover(&bests.pbest[a], &bests.pbest[b], keys, &mut xo, &mut rng);
+            } else {
+                move_particle(
+                    keys,
+                    vel,
+                    &bests.pbest[i],
+                    &bests.gbest,
+                    cfg,
+                    (w, step),
+                    &mut rng,
+                );
+            }
             let (routes, cost) = edu.educate(keys, &mut rng);
             bests.consider(i, keys, routes, cost);
         }
@@ -236,6 +310,18 @@ struct Bests {
 }
 
 impl Bests {
+    /// Binary tournament on the personal bests.
+    fn tournament(&self, rng: &mut ChaCha8Rng) -> usize {
+        let k = self.pbest.len();
+        let a = rng.random_range(0..k);
+        let b = rng.random_range(0..k);
+        if self.pbest_cost[b] < self.pbest_cost[a] {
+            b
+        } else {
+            a
+        }
+    }
+
     fn consider(&mut self, i: usize, keys: &[f64], routes: Vec<Vec<usize>>, cost: f64) {
         if cost < self.pbest_cost[i] {
             self.pbest_cost[i] = cost;
