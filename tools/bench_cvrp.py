@@ -145,21 +145,20 @@ def solve_pyvrp(inst, seconds, seed=1):
         **kw,
     )
     locs = [m.add_location(x=0, y=0) for _ in range(n)]
-    depot = m.add_depot(locs[0])
-    clients = [
+    m.add_depot(locs[0])
+    for i in range(1, n):
         m.add_client(locs[i], delivery=int(round(inst["demand"][i] * demand_scale)),
                      service_duration=int(round(inst["service"][i] * scale)))
-        for i in range(1, n)
-    ]
-    nodes = [depot] + clients
     for i in range(n):
         for j in range(n):
             if i != j:
                 w = int(round(c[i][j] * scale))
-                m.add_edge(nodes[i], nodes[j], distance=w, duration=w)
+                m.add_edge(locs[i], locs[j], distance=w, duration=w)
     res = m.solve(stop=MaxRuntime(seconds), seed=seed, display=False)
     elapsed = time.perf_counter() - start
-    routes = [list(r.visits()) if hasattr(r, "visits") else list(r) for r in res.best.routes()]
+    # A route lists its activities; a client's `idx` counts the clients
+    # from 0 (the one depot comes first among the nodes).
+    routes = [[a.idx + 1 for a in r if a.is_client()] for r in res.best.routes()]
     ok = res.best.is_feasible() and feasible(inst, routes)
     return (objective(inst, routes) if ok else None), elapsed
 

@@ -6,7 +6,10 @@
 //! objective. Personal and global bests are feasible solutions. The swarm
 //! moves by the paper's eq. 14-15 and the Cauchy mutation
 //! ([`crate::plan::order::pso::move_particle`]), initialised from K-means
-//! clusters as the order optimiser is.
+//! clusters as the order optimiser is; half of the moves are instead an
+//! order crossover of two personal bests (binary tournament), written into
+//! the particle's keys. The number of educations (split + local search)
+//! is a budget scaled by n, spread over the iterations, particles in turn.
 
 use super::ls::{LocalSearch, Penalty};
 use super::split::split_routes;
@@ -19,7 +22,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 /// Granular neighbourhood: the nearest customers of each customer.
-const GRANULAR: usize = 20;
+const GRANULAR: usize = 12;
 /// Penalty adaptation: every this many local searches, towards this share
 /// of feasible local optima.
 const ADAPT_EVERY: usize = 50;
@@ -32,9 +35,9 @@ const CROSSOVER_SHARE: f64 = 0.5;
 /// `EDUCATION_WORK / n`, within `MIN_EDUCATIONS..=MAX_EDUCATIONS`, at most one per
 /// particle and iteration. Measured on CVRPLIB X-n101-k25 (2-core machine):
 /// about 2 ms of CPU per education at n = 100.
-const EDUCATION_WORK: usize = 50_000;
+const EDUCATION_WORK: usize = 70_000;
 const MIN_EDUCATIONS: usize = 50;
-const MAX_EDUCATIONS: usize = 600;
+const MAX_EDUCATIONS: usize = 800;
 
 /// Scratch space of the order crossover.
 #[derive(Default)]
