@@ -360,6 +360,11 @@ class Flight:
                     self.disarm()
             self.ack(partner, c, mavlink.MAV_RESULT_ACCEPTED if ok else mavlink.MAV_RESULT_DENIED)
             return True
+        if c == mavlink.MAV_CMD_REQUEST_MESSAGE and int(p[0]) == 42:
+            # MISSION_CURRENT on request, as both firmwares answer it
+            self.ack(partner, c, mavlink.MAV_RESULT_ACCEPTED)
+            self.mock.emit(self.mission_current())
+            return True
         if c == mavlink.MAV_CMD_DO_SET_MODE:
             mode = px4_mode(int(p[1]), int(p[2])) if self.px4 else int(p[1])
             self.set_mode(mode, "commanded")
@@ -418,6 +423,10 @@ class Flight:
     def disarm(self):
         self.armed = False
         self.items = None
+        # ArduPilot's mission keeps its current item after a disarm (an RTL'd
+        # mission still reports the item it was on): MISSION_CURRENT says so
+        if self.seq is not None:
+            self.held_seq = self.seq
         self.seq = None
         self.plan = []
         self.log({"event": "mode", "mode": self.mode_name(), "armed": False})
@@ -487,8 +496,8 @@ class Flight:
         return [("climb", alt), ("go", 0.0, 0.0, alt), ("wait", RTL_LOITER_S), ("land",)]
 
     def mission_current(self):
-        seq = self.seq if self.seq is not None else 0
-        total = len(self.items) if self.items else 0
+        seq = self.seq if self.seq is not None else getattr(self, "held_seq", 0)
+        total = len(self.items) if self.items else len(self.vehicle.stores[0])
         return mavlink.MAVLink_mission_current_message(seq, total, 3 if self.armed else 1, 1 if self.in_auto() else 0)
 
     # ---- time

@@ -248,6 +248,28 @@ fn autopilot_flavour(a: Autopilot) -> Flavour {
     }
 }
 
+/// A job's sortie for `watch` and `resume`: `index`, else the one last
+/// uploaded; its mission file checked against the job.
+pub(crate) fn job_sortie_for(
+    job_path: &Path,
+    index: Option<usize>,
+) -> Result<(sprayplan::job::Job, usize, PathBuf), Failure> {
+    let text = fsio::read_text(job_path).map_err(bad_input)?;
+    let j = sprayplan::job::Job::from_json(&text)
+        .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
+    let k = match index.or(j.last_uploaded) {
+        Some(k) => k,
+        None => {
+            return Err(bad_input(anyhow!(
+                "{}: no sortie was uploaded from this job yet; give --sortie K",
+                job_path.display()
+            )))
+        }
+    };
+    let (j, k, path) = job_sortie_file(job_path, Some(k), true)?;
+    Ok((j, k, path))
+}
+
 /// The mission file of the sortie an `upload --job` sends, checked against
 /// the job: the job itself, the sortie's index, and the file.
 fn job_sortie_file(
@@ -274,16 +296,19 @@ fn job_sortie_file(
             ))
         })?,
     };
+    if s.state == SortieState::Superseded {
+        return Err(bad_input(anyhow!(
+            "{}: sortie {} is superseded: its points were planned again by `resume` into later sorties",
+            job_path.display(),
+            s.index
+        )));
+    }
     if s.state != SortieState::Planned && !force {
         return Err(bad_input(anyhow!(
             "{}: sortie {} is {}, not planned (use --force to upload it anyway)",
             job_path.display(),
             s.index,
-            match s.state {
-                SortieState::Flown => "flown",
-                SortieState::Interrupted => "interrupted",
-                SortieState::Planned => "planned",
-            }
+            s.state.name()
         )));
     }
     let file = s

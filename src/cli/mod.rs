@@ -14,6 +14,7 @@ macro_rules! say {
 
 pub mod files_cmd;
 pub mod fsio;
+pub mod job_cmds;
 pub mod link_cmds;
 pub mod plan_cmd;
 pub mod watch_cmd;
@@ -73,6 +74,10 @@ pub enum Command {
     Clear(link_cmds::ClearArgs),
     /// Follow a sortie in flight: pump OFF when it is interrupted, points done.
     Watch(watch_cmd::WatchArgs),
+    /// A job at a glance: sorties and their state, points done and left, litres sprayed, time flown and left.
+    Job(job_cmds::JobArgs),
+    /// Work out what of a job is done (from the job file and, with --connect, the vehicle) and plan the rest as new sorties.
+    Resume(job_cmds::ResumeArgs),
 }
 
 /// Parses arguments, runs the command, prints a failure as one line; returns the exit status.
@@ -93,6 +98,8 @@ pub fn run() -> i32 {
         Command::Download(args) => link_cmds::download(args),
         Command::Clear(args) => link_cmds::clear(args),
         Command::Watch(args) => watch_cmd::run(args),
+        Command::Job(args) => job_cmds::show(args),
+        Command::Resume(args) => job_cmds::resume(args),
     };
     match result {
         Ok(()) => 0,

@@ -304,7 +304,19 @@ pub(crate) fn plan_scenario(
     let kind = SourceKind::from_path(path, &text);
     let problem = scenario::parse(&text, kind, overrides)
         .map_err(|e| bad_input(anyhow!("{}: {e}", path.display())))?;
+    plan_problem(path, problem, max_items, show_progress, text, kind)
+}
 
+/// Plans, builds and checks a validated problem (`path` names it in
+/// messages; `text`/`kind` are what the job file embeds); writes nothing.
+pub(crate) fn plan_problem(
+    path: &Path,
+    problem: Problem,
+    max_items: Option<usize>,
+    show_progress: bool,
+    text: String,
+    kind: SourceKind,
+) -> Result<Planned, Failure> {
     let bar = if show_progress && std::io::stderr().is_terminal() {
         let bar = indicatif::ProgressBar::new(problem.planner.iterations as u64);
         bar.set_style(
@@ -693,39 +705,7 @@ fn job_json(
     files: &SortieFiles,
 ) -> String {
     let problem = &p.problem;
-    let hash_of = |path: &PathBuf| {
-        outputs
-            .iter()
-            .find(|(q, _)| q == path)
-            .map(|(_, text)| job::sha256_hex(text.as_bytes()))
-            .unwrap_or_default()
-    };
-    let sorties = p
-        .sorties
-        .sorties
-        .iter()
-        .enumerate()
-        .map(|(k, s)| job::JobSortie {
-            index: s.index,
-            state: job::SortieState::Planned,
-            points: point_ids(problem, &s.points),
-            litres: r3(s.litres),
-            distance_m: r3(s.distance_m),
-            predicted_s: r3(s.predicted_s),
-            items: s.items,
-            files: files
-                .get(k)
-                .map(|f| {
-                    f.iter()
-                        .map(|path| job::JobFile {
-                            path: job_relative(job_path, path),
-                            sha256: hash_of(path),
-                        })
-                        .collect()
-                })
-                .unwrap_or_default(),
-        })
-        .collect();
+    let sorties = job_sorties(p, job_path, outputs, files);
     let mut points: Vec<job::JobPoint> = Vec::with_capacity(problem.spray_points.len());
     for (i, sp) in problem.spray_points.iter().enumerate() {
         let sortie = p
@@ -765,24 +745,74 @@ fn job_json(
     j.to_json()
 }
 
-pub fn run(args: PlanArgs) -> CliResult {
-    let overrides = args.overrides();
-    let planned = plan_scenario(&args.scenario, &overrides, args.max_items, !args.quiet)?;
-    let count = planned.sorties.sorties.len();
+/// The job file's record of each sortie of a planning run.
+pub(crate) fn job_sorties(
+    p: &Planned,
+    job_path: &Path,
+    outputs: &[(PathBuf, String)],
+    files: &SortieFiles,
+) -> Vec<job::JobSortie> {
+    let problem = &p.problem;
+    let hash_of = |path: &PathBuf| {
+        outputs
+            .iter()
+            .find(|(q, _)| q == path)
+            .map(|(_, text)| job::sha256_hex(text.as_bytes()))
+            .unwrap_or_default()
+    };
+    p.sorties
+        .sorties
+        .iter()
+        .enumerate()
+        .map(|(k, s)| job::JobSortie {
+            index: s.index,
+            state: job::SortieState::Planned,
+            points: point_ids(problem, &s.points),
+            litres: r3(s.litres),
+            distance_m: r3(s.distance_m),
+            predicted_s: r3(s.predicted_s),
+            items: s.items,
+            files: files
+                .get(k)
+                .map(|f| {
+                    f.iter()
+                        .map(|path| job::JobFile {
+                            path: job_relative(job_path, path),
+                            sha256: hash_of(path),
+                        })
+                        .collect()
+                })
+                .unwrap_or_default(),
+            flown_s: None,
+        })
+        .collect()
+}
 
-    // Render every output first, so a failure writes nothing.
+/// Where a planning run writes (the file flags of `plan` and `resume`).
+pub(crate) struct OutputArgs<'a> {
+    pub(crate) output: Option<PathBuf>,
+    pub(crate) format: Option<MissionFormat>,
+    pub(crate) plan_file: Option<&'a Path>,
+    pub(crate) geojson: Option<&'a Path>,
+    pub(crate) report: Option<&'a Path>,
+    pub(crate) svg: Option<&'a Path>,
+    pub(crate) convergence: Option<&'a Path>,
+    /// Name sortie files `-sK` even when there is one (resume continues a job).
+    pub(crate) always_suffix: bool,
+}
+
+/// Renders every output (nothing is written): the texts by path, and the
+/// mission files of each sortie.
+pub(crate) fn render_outputs(
+    planned: &Planned,
+    o: &OutputArgs,
+) -> Result<(Vec<(PathBuf, String)>, SortieFiles), Failure> {
+    let count = planned.sorties.sorties.len();
+    let named = if o.always_suffix { count.max(2) } else { count };
     let mut outputs: Vec<(PathBuf, String)> = Vec::new();
     let mut files: SortieFiles = vec![Vec::new(); count];
-    let mut mission_out = args.output.clone();
-    if mission_out.is_none() && args.plan_file.is_none() && args.job.is_some() {
-        // a job needs its sortie files: beside the job file by default
-        mission_out = args.job.as_ref().map(|j| j.with_extension("waypoints"));
-    }
-    if let Some(out) = &mission_out {
-        let fmt = match &args.output {
-            Some(_) => args.output_format(out)?,
-            None => MissionFormat::Waypoints,
-        };
+    if let Some(out) = &o.output {
+        let fmt = o.format.unwrap_or(MissionFormat::Waypoints);
         for (k, (s, built)) in planned
             .sorties
             .sorties
@@ -790,7 +820,7 @@ pub fn run(args: PlanArgs) -> CliResult {
             .zip(&planned.built)
             .enumerate()
         {
-            let path = sortie_path(out, s.index, count);
+            let path = sortie_path(out, s.index, named);
             let text = match fmt {
                 MissionFormat::Plan => formats::write_plan_file(&s.problem, built),
                 MissionFormat::GeoJson => formats::write_geojson(&s.problem, &s.plan),
@@ -803,7 +833,7 @@ pub fn run(args: PlanArgs) -> CliResult {
             outputs.push((path, text));
         }
     }
-    if let Some(plan_file) = &args.plan_file {
+    if let Some(plan_file) = o.plan_file {
         for (k, (s, built)) in planned
             .sorties
             .sorties
@@ -811,23 +841,23 @@ pub fn run(args: PlanArgs) -> CliResult {
             .zip(&planned.built)
             .enumerate()
         {
-            let path = sortie_path(plan_file, s.index, count);
+            let path = sortie_path(plan_file, s.index, named);
             files[k].push(path.clone());
             outputs.push((path, formats::write_plan_file(&s.problem, built)));
         }
     }
-    if let Some(geo) = &args.geojson {
+    if let Some(geo) = o.geojson {
         for s in &planned.sorties.sorties {
             outputs.push((
-                sortie_path(geo, s.index, count),
+                sortie_path(geo, s.index, named),
                 formats::write_geojson(&s.problem, &s.plan),
             ));
         }
     }
-    if let Some(path) = &args.report {
-        outputs.push((path.clone(), report_json(&planned, &files)));
+    if let Some(path) = o.report {
+        outputs.push((path.to_path_buf(), report_json(planned, &files)));
     }
-    if let Some(path) = &args.svg {
+    if let Some(path) = o.svg {
         let text = if let Some(c) = &planned.coverage {
             formats::svg::area_svg(&planned.problem, &planned.plan, c)
         } else if count > 1 {
@@ -841,15 +871,46 @@ pub fn run(args: PlanArgs) -> CliResult {
         } else {
             formats::svg::route_svg(&planned.problem, &planned.plan)
         };
-        outputs.push((path.clone(), text));
+        outputs.push((path.to_path_buf(), text));
     }
-    if let Some(path) = &args.convergence {
+    if let Some(path) = o.convergence {
         let title = format!("{}: best fitness per iteration", planned.problem.name);
         outputs.push((
-            path.clone(),
+            path.to_path_buf(),
             formats::svg::convergence_svg(&planned.plan.convergence, &title),
         ));
     }
+    Ok((outputs, files))
+}
+
+pub fn run(args: PlanArgs) -> CliResult {
+    let overrides = args.overrides();
+    let planned = plan_scenario(&args.scenario, &overrides, args.max_items, !args.quiet)?;
+
+    // Render every output first, so a failure writes nothing.
+    let mut mission_out = args.output.clone();
+    let mut format = match &args.output {
+        Some(out) => Some(args.output_format(out)?),
+        None => None,
+    };
+    if mission_out.is_none() && args.plan_file.is_none() && args.job.is_some() {
+        // a job needs its sortie files: beside the job file by default
+        mission_out = args.job.as_ref().map(|j| j.with_extension("waypoints"));
+        format = Some(MissionFormat::Waypoints);
+    }
+    let (mut outputs, files) = render_outputs(
+        &planned,
+        &OutputArgs {
+            output: mission_out,
+            format,
+            plan_file: args.plan_file.as_deref(),
+            geojson: args.geojson.as_deref(),
+            report: args.report.as_deref(),
+            svg: args.svg.as_deref(),
+            convergence: args.convergence.as_deref(),
+            always_suffix: false,
+        },
+    )?;
     if let Some(path) = &args.job {
         let text = job_json(
             &planned,

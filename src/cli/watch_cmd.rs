@@ -29,8 +29,14 @@ pub struct WatchArgs {
     #[command(flatten)]
     pub link: LinkArgs,
     /// The mission the vehicle flies (.waypoints, .plan); default: read it back from the vehicle.
-    #[arg(long, value_name = "FILE")]
+    #[arg(long, value_name = "FILE", conflicts_with = "job")]
     pub mission: Option<PathBuf>,
+    /// Follow a sortie of this job file and record in it what was sprayed.
+    #[arg(long, value_name = "JOB.json")]
+    pub job: Option<PathBuf>,
+    /// The job's sortie (default: the sortie last uploaded).
+    #[arg(long, value_name = "K", requires = "job")]
+    pub sortie: Option<usize>,
     /// Give up when the vehicle sends nothing for this many seconds.
     #[arg(long, value_name = "S", default_value_t = 30.0)]
     pub link_dead_s: f64,
@@ -50,6 +56,9 @@ pub struct Sortie {
 }
 
 pub fn run(args: WatchArgs) -> CliResult {
+    if let Some(job_path) = args.job.clone() {
+        return run_job(&args, &job_path);
+    }
     let sortie = match &args.mission {
         Some(p) => Sortie {
             rows: Some(load(p)?.mission),
@@ -63,6 +72,53 @@ pub fn run(args: WatchArgs) -> CliResult {
         },
     };
     watch(&args, sortie, &mut |_| Ok(())).map(|_| ())
+}
+
+/// `watch --job`: the sortie's mission and ids from the job; each point done
+/// is written to the job file at once (whole or not at all), and the
+/// sortie's end (flown, or interrupted) when the vehicle has landed.
+fn run_job(args: &WatchArgs, job_path: &std::path::Path) -> CliResult {
+    use super::fsio::write_atomic;
+    let (mut job, index, file) = super::link_cmds::job_sortie_for(job_path, args.sortie)?;
+    let set = load(&file)?;
+    let ids = job
+        .sortie(index)
+        .map(|s| s.points.clone())
+        .unwrap_or_default();
+    let sortie = Sortie {
+        rows: Some(set.mission),
+        ids: Some(ids),
+        what: format!("{} sortie {index}", job_path.display()),
+    };
+    let mut record = |e: &Event| -> Result<(), Failure> {
+        if let Event::PointDone { id, t, .. } = e {
+            let at = format!(
+                "{} (vehicle link t = {:.1} s)",
+                humantime::format_rfc3339_seconds(std::time::SystemTime::now()),
+                t.as_secs_f64()
+            );
+            if job.mark_done(id, &at) {
+                write_atomic(job_path, job.to_json().as_bytes()).map_err(failure)?;
+            }
+        }
+        Ok(())
+    };
+    let result = watch(args, sortie, &mut record);
+    // the job as recorded so far (points written as they were done)
+    let text = super::fsio::read_text(job_path).map_err(bad_input)?;
+    let mut job = sprayplan::job::Job::from_json(&text)
+        .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
+    if let Ok(end) = &result {
+        if end.finished {
+            job.end_sortie(index, Some(secs(end.status.flown)));
+            write_atomic(job_path, job.to_json().as_bytes()).map_err(failure)?;
+            if !args.link.quiet && !args.link.json {
+                let state = job.sortie(index).map(|s| s.state.name()).unwrap_or("?");
+                eprintln!("{}: sortie {index} recorded as {state}", job_path.display());
+            }
+        }
+    }
+    result.map(|_| ())
 }
 
 fn secs(t: Time) -> f64 {

@@ -102,6 +102,20 @@ pub enum SortieState {
     Flown,
     /// Ended early; its points not done are planned again.
     Interrupted,
+    /// Not flown; its points moved into sorties planned later by `resume`.
+    /// Never uploaded again.
+    Superseded,
+}
+
+impl SortieState {
+    pub fn name(self) -> &'static str {
+        match self {
+            SortieState::Planned => "planned",
+            SortieState::Flown => "flown",
+            SortieState::Interrupted => "interrupted",
+            SortieState::Superseded => "superseded",
+        }
+    }
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -132,6 +146,9 @@ pub struct JobSortie {
     pub predicted_s: f64,
     pub items: usize,
     pub files: Vec<JobFile>,
+    /// Flight time recorded by `watch` (arming to disarmed), seconds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub flown_s: Option<f64>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -213,6 +230,81 @@ impl Job {
     /// Sortie `index` (from 1).
     pub fn sortie(&self, index: usize) -> Option<&JobSortie> {
         self.sorties.iter().find(|s| s.index == index)
+    }
+
+    /// Marks point `id` done at `at`; false when the job has no such point.
+    pub fn mark_done(&mut self, id: &str, at: &str) -> bool {
+        match self.points.iter_mut().find(|p| p.id == id) {
+            Some(p) => {
+                if p.state != PointState::Done {
+                    p.state = PointState::Done;
+                    p.done_at = Some(at.to_string());
+                }
+                true
+            }
+            None => false,
+        }
+    }
+
+    /// Ids of the points not done, in the job's order of points.
+    pub fn points_left(&self) -> Vec<String> {
+        self.points
+            .iter()
+            .filter(|p| p.state != PointState::Done)
+            .map(|p| p.id.clone())
+            .collect()
+    }
+
+    /// Records the end of sortie `index`'s flight: `flown` when every one of
+    /// its points is done, else `interrupted`.
+    pub fn end_sortie(&mut self, index: usize, flown_s: Option<f64>) {
+        let done: std::collections::BTreeSet<&str> = self
+            .points
+            .iter()
+            .filter(|p| p.state == PointState::Done)
+            .map(|p| p.id.as_str())
+            .collect();
+        if let Some(s) = self.sorties.iter_mut().find(|s| s.index == index) {
+            s.state = if s.points.iter().all(|id| done.contains(id.as_str())) {
+                SortieState::Flown
+            } else {
+                SortieState::Interrupted
+            };
+            if flown_s.is_some() {
+                s.flown_s = flown_s;
+            }
+        }
+    }
+
+    /// After `resume` re-planned every point not done into `new` (indices
+    /// after the last sortie): the sortie that was interrupted stays so,
+    /// sorties not flown whose points moved are `superseded`, and each point
+    /// left is in its new sortie.
+    pub fn append_replanned(&mut self, interrupted: Option<usize>, new: Vec<JobSortie>) {
+        let moved: std::collections::BTreeMap<String, usize> = new
+            .iter()
+            .flat_map(|s| s.points.iter().map(move |id| (id.clone(), s.index)))
+            .collect();
+        for s in &mut self.sorties {
+            if Some(s.index) == interrupted {
+                s.state = SortieState::Interrupted;
+            } else if s.state == SortieState::Planned
+                && s.points.iter().any(|id| moved.contains_key(id))
+            {
+                s.state = SortieState::Superseded;
+            }
+        }
+        for p in &mut self.points {
+            if let Some(&k) = moved.get(&p.id) {
+                p.sortie = k;
+            }
+        }
+        self.sorties.extend(new);
+    }
+
+    /// The next sortie index (after the last).
+    pub fn next_index(&self) -> usize {
+        self.sorties.iter().map(|s| s.index).max().unwrap_or(0) + 1
     }
 
     /// The first sortie still `planned`.

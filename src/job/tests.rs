@@ -42,6 +42,7 @@ fn job() -> Job {
                 distance_m: 100.0,
                 predicted_s: 40.0,
                 items: 8,
+                flown_s: None,
                 files: vec![JobFile {
                     path: "m-s1.waypoints".to_string(),
                     sha256: sha256_hex(b"x"),
@@ -55,6 +56,7 @@ fn job() -> Job {
                 distance_m: 100.0,
                 predicted_s: 40.0,
                 items: 8,
+                flown_s: None,
                 files: vec![],
             },
         ],

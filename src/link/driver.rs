@@ -127,6 +127,8 @@ pub struct Link {
     opts: LinkOptions,
     /// The vehicle's last HOME_POSITION and GLOBAL_POSITION_INT seen.
     home: Option<Position>,
+    /// The vehicle's current mission item (`MISSION_CURRENT`), when seen.
+    current: Option<u16>,
     position: Option<Position>,
 }
 
@@ -318,6 +320,7 @@ impl Link {
             },
             opts,
             home: None,
+            current: None,
             position: None,
         };
         link.vehicle = link.wait_heartbeat().await?;
@@ -393,6 +396,7 @@ impl Link {
                     alt_m: h.altitude as f32 / 1000.0,
                 })
             }
+            MavMessage::MISSION_CURRENT(c) => self.current = Some(c.seq),
             MavMessage::GLOBAL_POSITION_INT(g) if g.lat != 0 || g.lon != 0 => {
                 self.position = Some(Position {
                     lat_e7: g.lat,
@@ -473,6 +477,59 @@ impl Link {
             };
             if let Some(p) = got {
                 return Ok(Some((p, source)));
+            }
+        }
+        Ok(None)
+    }
+
+    /// The vehicle's current mission item (`MISSION_CURRENT`, asked for
+    /// with `MAV_CMD_REQUEST_MESSAGE` when it does not stream it); `None`
+    /// when it never says. Bounded: at most 3 asks of `timeout` (at least
+    /// 300 ms) each.
+    pub async fn mission_current(&mut self) -> Result<Option<u16>, LinkError> {
+        use mavlink::dialects::ardupilotmega::{MavCmd, COMMAND_LONG_DATA};
+        let wait = self.opts.timing.timeout.max(Duration::from_millis(300));
+        // a fresh reading, not one from before
+        self.current = None;
+        for _ in 0..3 {
+            let ask = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
+                param1: 42.0,
+                param2: 0.0,
+                param3: 0.0,
+                param4: 0.0,
+                param5: 0.0,
+                param6: 0.0,
+                param7: 0.0,
+                command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
+                target_system: self.vehicle.peer.system,
+                target_component: self.vehicle.peer.component,
+                confirmation: 0,
+            });
+            self.send(&ask, self.now()).await?;
+            let until = Instant::now() + wait;
+            while self.current.is_none() {
+                match tokio::time::timeout_at(until, self.rx.recv()).await {
+                    Err(_) => break,
+                    Ok(None) => {
+                        return Err(LinkError::Lost {
+                            url: self.url.clone(),
+                            error: "connection closed".into(),
+                        })
+                    }
+                    Ok(Some(Err(error))) => {
+                        return Err(LinkError::Lost {
+                            url: self.url.clone(),
+                            error,
+                        })
+                    }
+                    Ok(Some(Ok((header, msg, _, bytes)))) => {
+                        record(&self.tlog, self.now(), &bytes);
+                        self.note(&header, &msg);
+                    }
+                }
+            }
+            if self.current.is_some() {
+                return Ok(self.current);
             }
         }
         Ok(None)

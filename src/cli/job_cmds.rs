@@ -1,0 +1,401 @@
+//! `sprayplan job` (the operation at a glance) and `sprayplan resume` (what
+//! is done, from the job and the vehicle; the rest planned again as new
+//! sorties). The job's rules live in `sprayplan::job`, the done/cut-short
+//! rule in `link::follow::point_states`; this file reads, asks, prints and
+//! writes.
+
+use super::fsio::{read_text, write_atomic};
+use super::link_cmds::{link_failure, options, runtime, LinkArgs};
+use super::plan_cmd::{self, OutputArgs};
+use super::{bad_input, failure, CliResult, Failure};
+use anyhow::anyhow;
+use clap::Args;
+use sprayplan::formats::MissionFormat;
+use sprayplan::job::{Job, PointState, SortieState};
+use sprayplan::link::driver::Link;
+use sprayplan::link::engine::Operation;
+use sprayplan::link::follow::{self, FollowMission};
+use sprayplan::link::{items, verify};
+use sprayplan::mission::MissionType;
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct JobArgs {
+    /// The job file (written by `plan --job`).
+    pub job: PathBuf,
+    /// Print the job as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Args, Debug)]
+pub struct ResumeArgs {
+    /// The job file (written by `plan --job`).
+    pub job: PathBuf,
+    /// Also ask the vehicle: the mission it holds (compared with the job's
+    /// sortie) and its current item.
+    #[arg(long, value_name = "URL")]
+    pub connect: Option<String>,
+    /// The interrupted sortie (default: the sortie last uploaded).
+    #[arg(long, value_name = "K")]
+    pub sortie: Option<usize>,
+    /// Upload the first new sortie and verify it (needs --connect).
+    #[arg(long, requires = "connect")]
+    pub upload: bool,
+    /// Base name of the new sortie files (.waypoints, .plan or .geojson);
+    /// default: the job's own naming, beside the job file.
+    #[arg(short = 'o', long = "output")]
+    pub output: Option<PathBuf>,
+    /// Also write QGroundControl .plan files of the new sorties.
+    #[arg(long = "plan", value_name = "FILE")]
+    pub plan_file: Option<PathBuf>,
+    /// Also write GeoJSON of the new sorties.
+    #[arg(long, value_name = "FILE")]
+    pub geojson: Option<PathBuf>,
+    /// Write the `plan` report of the new sorties.
+    #[arg(long, value_name = "FILE")]
+    pub report: Option<PathBuf>,
+    /// Longest wait for the vehicle's heartbeat, seconds.
+    #[arg(long, value_name = "S", default_value_t = 5.0)]
+    pub heartbeat_timeout: f64,
+    /// Print nothing but errors.
+    #[arg(short, long)]
+    pub quiet: bool,
+}
+
+fn read_job(path: &Path) -> Result<Job, Failure> {
+    let text = read_text(path).map_err(bad_input)?;
+    Job::from_json(&text).map_err(|e| bad_input(anyhow!("{}: {e}", path.display())))
+}
+
+fn fmt_s(s: f64) -> String {
+    let t = s.round().max(0.0) as u64;
+    format!("{}m{:02}s", t / 60, t % 60)
+}
+
+/// `sprayplan job JOB.json`.
+pub fn show(args: JobArgs) -> CliResult {
+    let job = read_job(&args.job)?;
+    if args.json {
+        say!("{}", job.to_json().trim_end());
+        return Ok(());
+    }
+    let problem = job
+        .problem()
+        .map_err(|e| bad_input(anyhow!("{}: {e}", args.job.display())))?;
+    let dose = |id: &str| {
+        problem
+            .spray_points
+            .iter()
+            .position(|p| p.id == id)
+            .map(|i| problem.dose_l(i))
+            .unwrap_or(0.0)
+    };
+    let done: Vec<&str> = job
+        .points
+        .iter()
+        .filter(|p| p.state == PointState::Done)
+        .map(|p| p.id.as_str())
+        .collect();
+    say!(
+        "{}: {} sorties, {} of {} points done, {} left",
+        job.name,
+        job.sorties.len(),
+        done.len(),
+        job.points.len(),
+        job.points.len() - done.len()
+    );
+    say!(
+        "{:>6}  {:<11}  {:>6}  {:>4}  {:>8}  {:>9}  {:>7}  {:>5}",
+        "sortie",
+        "state",
+        "points",
+        "done",
+        "litres",
+        "predicted",
+        "flown",
+        "items"
+    );
+    for s in &job.sorties {
+        let d = s
+            .points
+            .iter()
+            .filter(|id| done.contains(&id.as_str()))
+            .count();
+        say!(
+            "{:>6}  {:<11}  {:>6}  {:>4}  {:>8.2}  {:>9}  {:>7}  {:>5}{}",
+            s.index,
+            s.state.name(),
+            s.points.len(),
+            d,
+            s.litres,
+            fmt_s(s.predicted_s),
+            s.flown_s.map(fmt_s).unwrap_or_else(|| "-".to_string()),
+            s.items,
+            if job.last_uploaded == Some(s.index) {
+                "  (last uploaded)"
+            } else {
+                ""
+            }
+        );
+    }
+    let sprayed: f64 = done.iter().map(|id| dose(id)).sum();
+    let flown: f64 = job.sorties.iter().filter_map(|s| s.flown_s).sum();
+    let planned: Vec<_> = job
+        .sorties
+        .iter()
+        .filter(|s| s.state == SortieState::Planned)
+        .collect();
+    let left: f64 = planned.iter().map(|s| s.predicted_s).sum::<f64>()
+        + problem.vehicle.turnaround_s * planned.len().saturating_sub(1) as f64;
+    say!(
+        "sprayed {sprayed:.2} L, flown {}, predicted time left {} ({} sorties planned)",
+        fmt_s(flown),
+        fmt_s(left),
+        planned.len()
+    );
+    Ok(())
+}
+
+/// The job's naming of sortie files: `DIR/STEM.EXT` from its first sortie
+/// file (`m-s1.waypoints` -> `m.waypoints`), else beside the job file.
+fn default_base(job_path: &Path, job: &Job) -> PathBuf {
+    let first = job.sorties.iter().flat_map(|s| s.files.iter()).next();
+    match first {
+        Some(f) => {
+            let p = plan_cmd::resolve_job_path(job_path, &f.path);
+            let stem = p
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_default();
+            let stem = match stem.rfind("-s") {
+                Some(i)
+                    if stem[i + 2..].chars().all(|c| c.is_ascii_digit()) && i + 2 < stem.len() =>
+                {
+                    stem[..i].to_string()
+                }
+                _ => stem,
+            };
+            let ext = p
+                .extension()
+                .map(|e| e.to_string_lossy().into_owned())
+                .unwrap_or_else(|| "waypoints".to_string());
+            p.with_file_name(format!("{stem}.{ext}"))
+        }
+        None => job_path.with_extension("waypoints"),
+    }
+}
+
+/// What the vehicle says: points done and cut short of sortie `index` (by
+/// its current item), after checking it holds that sortie's mission.
+async fn vehicle_states(
+    link: &mut Link,
+    job_path: &Path,
+    index: usize,
+    file: &Path,
+    ids: &[String],
+) -> Result<(Vec<String>, Vec<String>), Failure> {
+    let set = super::files_cmd::read_mission_file(file)?;
+    let flavour = link.vehicle.flavour;
+    let sent = items::to_wire(flavour, MissionType::Mission, &set.mission);
+    let held = link
+        .run(Operation::Download(MissionType::Mission), &mut |_, _| {})
+        .await
+        .map_err(link_failure)?
+        .items;
+    if let Err(e) = verify::compare(flavour, MissionType::Mission, &sent, &held) {
+        return Err(failure(anyhow!(
+            "{}: the vehicle holds another mission than sortie {index} ({e}); nothing changed",
+            job_path.display()
+        )));
+    }
+    let current = link
+        .mission_current()
+        .await
+        .map_err(link_failure)?
+        .ok_or_else(|| {
+            failure(anyhow!(
+                "{}: the vehicle did not say its current mission item (MISSION_CURRENT); nothing changed",
+                job_path.display()
+            ))
+        })?;
+    let m = FollowMission::from_items(&held, Some(ids))
+        .map_err(|e| failure(anyhow!("{}: sortie {index}: {e}", job_path.display())))?;
+    let states = follow::point_states(&m, current);
+    let mut done = Vec::new();
+    let mut cut = Vec::new();
+    for (p, s) in m.points.iter().zip(states) {
+        match s {
+            follow::PointState::Done => done.push(p.id.clone()),
+            follow::PointState::CutShort => cut.push(p.id.clone()),
+            follow::PointState::NotDone => {}
+        }
+    }
+    Ok((done, cut))
+}
+
+/// `sprayplan resume JOB.json`.
+pub fn resume(args: ResumeArgs) -> CliResult {
+    let mut job = read_job(&args.job)?;
+    let index = args.sortie.or(job.last_uploaded);
+    let link_args = args.connect.as_ref().map(|url| LinkArgs {
+        connect: url.clone(),
+        target_system: None,
+        mavlink1: false,
+        timeout_ms: 250,
+        retries: 20,
+        heartbeat_timeout: args.heartbeat_timeout,
+        quiet: true,
+        json: false,
+        tlog: None,
+    });
+    let rt = runtime()?;
+    let mut link: Option<Link> = None;
+    if let Some(la) = &link_args {
+        let Some(k) = index else {
+            return Err(bad_input(anyhow!(
+                "{}: no sortie was uploaded from this job; give --sortie K",
+                args.job.display()
+            )));
+        };
+        let (_, k, file) = super::link_cmds::job_sortie_for(&args.job, Some(k))?;
+        let ids = job.sortie(k).map(|s| s.points.clone()).unwrap_or_default();
+        let opts = options(la)?;
+        let (l, done, cut) = rt.block_on(async {
+            let mut l = Link::connect(opts).await.map_err(link_failure)?;
+            let (done, cut) = vehicle_states(&mut l, &args.job, k, &file, &ids).await?;
+            Ok::<_, Failure>((l, done, cut))
+        })?;
+        link = Some(l);
+        let at = format!(
+            "{} (from the vehicle's current item)",
+            humantime::format_rfc3339_seconds(std::time::SystemTime::now())
+        );
+        for id in &done {
+            job.mark_done(id, &at);
+        }
+        if !args.quiet {
+            for id in &cut {
+                if !job
+                    .points
+                    .iter()
+                    .any(|p| &p.id == id && p.state == PointState::Done)
+                {
+                    eprintln!("point {id}: its dwell was cut short; it is not done and is sprayed again in full");
+                }
+            }
+        }
+    }
+    let left = job.points_left();
+    if left.is_empty() {
+        if let Some(k) = index {
+            job.end_sortie(k, None);
+        }
+        write_atomic(&args.job, job.to_json().as_bytes()).map_err(failure)?;
+        if !args.quiet {
+            say!(
+                "{}: every point is done; nothing to plan",
+                args.job.display()
+            );
+        }
+        return Ok(());
+    }
+
+    // plan the points not done, with the job's scenario, settings and seed
+    let mut problem = job
+        .problem()
+        .map_err(|e| bad_input(anyhow!("{}: {e}", args.job.display())))?;
+    problem.spray_points.retain(|p| left.contains(&p.id));
+    let mut planned = plan_cmd::plan_problem(
+        &args.job,
+        problem,
+        job.settings.max_items,
+        false,
+        job.scenario.text.clone(),
+        job.scenario.kind.into(),
+    )?;
+    let first_new = job.next_index();
+    for s in &mut planned.sorties.sorties {
+        s.index += first_new - 1;
+    }
+    let base = args
+        .output
+        .clone()
+        .unwrap_or_else(|| default_base(&args.job, &job));
+    let format = MissionFormat::from_path(&base).ok_or_else(|| {
+        bad_input(anyhow!(
+            "{}: unknown mission format (use .waypoints, .plan or .geojson)",
+            base.display()
+        ))
+    })?;
+    let (mut outputs, files) = plan_cmd::render_outputs(
+        &planned,
+        &OutputArgs {
+            output: Some(base),
+            format: Some(format),
+            plan_file: args.plan_file.as_deref(),
+            geojson: args.geojson.as_deref(),
+            report: args.report.as_deref(),
+            svg: None,
+            convergence: None,
+            always_suffix: true,
+        },
+    )?;
+    let new = plan_cmd::job_sorties(&planned, &args.job, &outputs, &files);
+    let interrupted = index.filter(|k| {
+        job.sortie(*k)
+            .map(|s| s.state != SortieState::Flown)
+            .unwrap_or(false)
+    });
+    job.append_replanned(interrupted, new);
+    job.job_time_s = planned.sorties.job_time_s;
+    outputs.push((args.job.clone(), job.to_json()));
+    for (path, text) in &outputs {
+        write_atomic(path, text.as_bytes()).map_err(failure)?;
+    }
+    if !args.quiet {
+        say!(
+            "{}: {} points left, planned into sorties {}..={}",
+            args.job.display(),
+            left.len(),
+            first_new,
+            first_new + planned.sorties.sorties.len() - 1
+        );
+        for line in plan_cmd::sortie_table(&planned) {
+            say!("{line}");
+        }
+        for (path, _) in &outputs {
+            say!("wrote {}", path.display());
+        }
+    }
+    if args.upload {
+        if let Some(mut l) = link.take() {
+            let (j, k, file) = super::link_cmds::job_sortie_for(&args.job, Some(first_new))?;
+            let set = super::files_cmd::read_mission_file(&file)?;
+            let flavour = l.vehicle.flavour;
+            let wire = items::to_wire(flavour, MissionType::Mission, &set.mission);
+            rt.block_on(async {
+                l.run(
+                    Operation::Upload(MissionType::Mission, wire.clone()),
+                    &mut |_, _| {},
+                )
+                .await
+                .map_err(link_failure)?;
+                let down = l
+                    .run(Operation::Download(MissionType::Mission), &mut |_, _| {})
+                    .await
+                    .map_err(link_failure)?;
+                verify::compare(flavour, MissionType::Mission, &wire, &down.items)
+                    .map_err(failure)?;
+                Ok::<_, Failure>(())
+            })?;
+            let mut j = j;
+            j.last_uploaded = Some(k);
+            write_atomic(&args.job, j.to_json().as_bytes()).map_err(failure)?;
+            if !args.quiet {
+                say!("sortie {k} uploaded and verified");
+            }
+        }
+    }
+    Ok(())
+}
