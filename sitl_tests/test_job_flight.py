@@ -81,10 +81,25 @@ def test_an_interrupted_job_is_resumed_and_every_point_gets_exactly_one_full_dwe
     assert j["sorties"][0]["state"] == "interrupted"
     assert [p["id"] for p in j["points"] if p["state"] == "done"] == [first]
 
-    # resume asks the vehicle too: it holds sortie 1 and its current item is point 2's dwell
-    p = ok(sp(sprayplan_bin, "resume", job, "--connect", m1.url, "--heartbeat-timeout", "10", timeout=120))
+    # resume asks the vehicle too: it holds sortie 1 and its current item is point 2's dwell;
+    # --upload sends the first new sortie and verifies it
+    before = job.read_text()
+    p = ok(sp(sprayplan_bin, "resume", job, "--connect", m1.url, "--heartbeat-timeout", "10", "--upload",
+              timeout=120))
     assert f"point {second}: its dwell was cut short" in p.stderr
+    assert "sortie 4 uploaded and verified" in p.stdout
     j = json.loads(job.read_text())
+    assert j["last_uploaded"] == 4
+    s4 = next(s for s in j["sorties"] if s["index"] == 4)
+    stored = m1.store()["mission"]
+    assert [(r["command"], r["x"], r["y"]) for r in stored[1:]] == \
+        [(r["command"], r["x"], r["y"]) for r in read_waypoints(str(tmp_path / s4["files"][0]["path"]))[1:]]
+    # resuming again against a vehicle that now holds another mission than sortie 1: exit 1, nothing changed
+    after = job.read_text()
+    p = sp(sprayplan_bin, "resume", job, "--connect", m1.url, "--sortie", "1", "--heartbeat-timeout", "10",
+           timeout=120)
+    assert p.returncode == 1 and "holds another mission than sortie 1" in p.stderr, p.stderr
+    assert job.read_text() == after != before
     new = [s for s in j["sorties"] if s["index"] > 3]
     assert [s["index"] for s in new] == list(range(4, 4 + len(new)))
     assert sorted(pid for s in new for pid in s["points"]) == sorted(set(where) - {first})

@@ -1018,19 +1018,7 @@ fn print_area_summary(p: &Planned, c: &Coverage, outputs: &[(PathBuf, String)]) 
             p.plan.overflown.join(", ")
         );
     }
-    let (params, notes) = job_params_and_notes(p);
-    for note in &notes {
-        say!("note: {note}");
-    }
-    if !params.is_empty() {
-        say!("vehicle parameters this mission relies on:");
-        for r in &params {
-            say!("  {r}");
-        }
-    }
-    for (path, _) in outputs {
-        say!("wrote {}", path.display());
-    }
+    print_notes_params_files(p, outputs);
 }
 
 fn print_summary(p: &Planned, outputs: &[(PathBuf, String)]) {
@@ -1074,6 +1062,11 @@ fn print_summary(p: &Planned, outputs: &[(PathBuf, String)]) {
     if !plan.overflown.is_empty() {
         say!("overflown (low) obstacles: {}", plan.overflown.join(", "));
     }
+    print_notes_params_files(p, outputs);
+}
+
+/// The summary's last lines: notes, the vehicle parameters relied on, the files written.
+fn print_notes_params_files(p: &Planned, outputs: &[(PathBuf, String)]) {
     let (params, notes) = job_params_and_notes(p);
     for note in &notes {
         say!("note: {note}");

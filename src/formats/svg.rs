@@ -135,24 +135,8 @@ pub fn route_svg(problem: &Problem, plan: &Plan) -> String {
     map_svg(problem, plan, &[])
 }
 
-/// Colours of the sorties on the map, in turn.
-const SORTIE_COLOURS: [&str; 8] = [
-    "#1f5fbf", "#c2185b", "#2e7d32", "#6a1b9a", "#00838f", "#ad5700", "#455a64", "#9e9d24",
-];
-
-/// [`route_svg`] of a job of several sorties: `plan` is the whole job,
-/// `sorties` each sortie's route (home to home), drawn each in its own
-/// colour with a legend entry.
-pub fn sorties_svg(problem: &Problem, plan: &Plan, sorties: &[Vec<Pt>]) -> String {
-    map_svg(problem, plan, sorties)
-}
-
-fn map_svg(problem: &Problem, plan: &Plan, sorties: &[Vec<Pt>]) -> String {
-    let route = plan.route();
-    let mut all: Vec<Pt> = problem.field.clone();
-    all.push(problem.home);
-    all.extend(problem.spray_points.iter().map(|s| s.at));
-    all.extend(route.iter().copied());
+/// Adds the grown and the real obstacles' extents to the map's points.
+fn extend_with_obstacles(all: &mut Vec<Pt>, problem: &Problem, plan: &Plan) {
     for g in &plan.grown {
         all.extend(g.ring.iter().copied());
     }
@@ -171,6 +155,27 @@ fn map_svg(problem: &Problem, plan: &Plan, sorties: &[Vec<Pt>]) -> String {
             }
         }
     }
+}
+
+/// Colours of the sorties on the map, in turn.
+const SORTIE_COLOURS: [&str; 8] = [
+    "#1f5fbf", "#c2185b", "#2e7d32", "#6a1b9a", "#00838f", "#ad5700", "#455a64", "#9e9d24",
+];
+
+/// [`route_svg`] of a job of several sorties: `plan` is the whole job,
+/// `sorties` each sortie's route (home to home), drawn each in its own
+/// colour with a legend entry.
+pub fn sorties_svg(problem: &Problem, plan: &Plan, sorties: &[Vec<Pt>]) -> String {
+    map_svg(problem, plan, sorties)
+}
+
+fn map_svg(problem: &Problem, plan: &Plan, sorties: &[Vec<Pt>]) -> String {
+    let route = plan.route();
+    let mut all: Vec<Pt> = problem.field.clone();
+    all.push(problem.home);
+    all.extend(problem.spray_points.iter().map(|s| s.at));
+    all.extend(route.iter().copied());
+    extend_with_obstacles(&mut all, problem, plan);
     let (x0, y0, x1, y1) = bounds(all.iter());
     let span = (x1 - x0).max(y1 - y0).max(1e-6);
     let scale = MAP_PX / span;
@@ -649,24 +654,7 @@ pub fn area_svg(problem: &Problem, plan: &Plan, cov: &crate::coverage::Coverage)
     let mut all: Vec<Pt> = problem.field.clone();
     all.push(problem.home);
     all.extend(problem.spray_points.iter().map(|s| s.at));
-    for g in &plan.grown {
-        all.extend(g.ring.iter().copied());
-    }
-    for o in &problem.obstacles {
-        match &o.shape {
-            Shape::Polygon(r) => all.extend(r.iter().copied()),
-            Shape::Circle { center, radius } => {
-                all.push(Pt {
-                    x: center.x - radius,
-                    y: center.y - radius,
-                });
-                all.push(Pt {
-                    x: center.x + radius,
-                    y: center.y + radius,
-                });
-            }
-        }
-    }
+    extend_with_obstacles(&mut all, problem, plan);
     let (x0, y0, x1, y1) = bounds(all.iter());
     let span = (x1 - x0).max(y1 - y0).max(1e-6);
     let scale = MAP_PX / span;

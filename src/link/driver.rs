@@ -413,69 +413,16 @@ impl Link {
     /// (`GLOBAL_POSITION_INT`); `None` when it sends neither. Bounded: at
     /// most 3 asks of `timeout` (at least 300 ms) each.
     pub async fn vehicle_home(&mut self) -> Result<Option<(Position, PositionSource)>, LinkError> {
-        use mavlink::dialects::ardupilotmega::{MavCmd, COMMAND_LONG_DATA};
-        let wait = self.opts.timing.timeout.max(Duration::from_millis(300));
-        for (id, source) in [
-            (242.0, PositionSource::Home),
-            (33.0, PositionSource::Current),
-        ] {
-            for _ in 0..3 {
-                let got = match source {
-                    PositionSource::Home => self.home,
-                    PositionSource::Current => self.position,
-                };
-                if let Some(p) = got {
-                    return Ok(Some((p, source)));
-                }
-                let ask = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-                    param1: id,
-                    param2: 0.0,
-                    param3: 0.0,
-                    param4: 0.0,
-                    param5: 0.0,
-                    param6: 0.0,
-                    param7: 0.0,
-                    command: MavCmd::MAV_CMD_REQUEST_MESSAGE,
-                    target_system: self.vehicle.peer.system,
-                    target_component: self.vehicle.peer.component,
-                    confirmation: 0,
-                });
-                self.send(&ask, self.now()).await?;
-                let until = Instant::now() + wait;
-                loop {
-                    let seen = match source {
-                        PositionSource::Home => self.home.is_some(),
-                        PositionSource::Current => self.position.is_some(),
-                    };
-                    if seen {
-                        break;
-                    }
-                    match tokio::time::timeout_at(until, self.rx.recv()).await {
-                        Err(_) => break,
-                        Ok(None) => {
-                            return Err(LinkError::Lost {
-                                url: self.url.clone(),
-                                error: "connection closed".into(),
-                            })
-                        }
-                        Ok(Some(Err(error))) => {
-                            return Err(LinkError::Lost {
-                                url: self.url.clone(),
-                                error,
-                            })
-                        }
-                        Ok(Some(Ok((header, msg, _, bytes)))) => {
-                            record(&self.tlog, self.now(), &bytes);
-                            self.note(&header, &msg);
-                        }
-                    }
-                }
-            }
-            let got = match source {
-                PositionSource::Home => self.home,
-                PositionSource::Current => self.position,
+        for (id, source) in [(242, PositionSource::Home), (33, PositionSource::Current)] {
+            let got = |l: &Link| match source {
+                PositionSource::Home => l.home,
+                PositionSource::Current => l.position,
             };
-            if let Some(p) = got {
+            if got(self).is_none() {
+                self.request_message(id, &|l: &Link| got(l).is_some())
+                    .await?;
+            }
+            if let Some(p) = got(self) {
                 return Ok(Some((p, source)));
             }
         }
@@ -484,16 +431,31 @@ impl Link {
 
     /// The vehicle's current mission item (`MISSION_CURRENT`, asked for
     /// with `MAV_CMD_REQUEST_MESSAGE` when it does not stream it); `None`
-    /// when it never says. Bounded: at most 3 asks of `timeout` (at least
-    /// 300 ms) each.
+    /// when it never says. Bounded as [`Link::request_message`].
     pub async fn mission_current(&mut self) -> Result<Option<u16>, LinkError> {
-        use mavlink::dialects::ardupilotmega::{MavCmd, COMMAND_LONG_DATA};
-        let wait = self.opts.timing.timeout.max(Duration::from_millis(300));
         // a fresh reading, not one from before
         self.current = None;
+        self.request_message(42, &|l: &Link| l.current.is_some())
+            .await?;
+        Ok(self.current)
+    }
+
+    /// Asks for message `id` with `MAV_CMD_REQUEST_MESSAGE` until `seen`
+    /// holds (what arrives meanwhile is noted): at most 3 asks of `timeout`
+    /// (at least 300 ms) each.
+    async fn request_message(
+        &mut self,
+        id: u32,
+        seen: &dyn Fn(&Link) -> bool,
+    ) -> Result<(), LinkError> {
+        use mavlink::dialects::ardupilotmega::{MavCmd, COMMAND_LONG_DATA};
+        let wait = self.opts.timing.timeout.max(Duration::from_millis(300));
         for _ in 0..3 {
+            if seen(self) {
+                return Ok(());
+            }
             let ask = MavMessage::COMMAND_LONG(COMMAND_LONG_DATA {
-                param1: 42.0,
+                param1: id as f32,
                 param2: 0.0,
                 param3: 0.0,
                 param4: 0.0,
@@ -507,7 +469,7 @@ impl Link {
             });
             self.send(&ask, self.now()).await?;
             let until = Instant::now() + wait;
-            while self.current.is_none() {
+            while !seen(self) {
                 match tokio::time::timeout_at(until, self.rx.recv()).await {
                     Err(_) => break,
                     Ok(None) => {
@@ -528,11 +490,8 @@ impl Link {
                     }
                 }
             }
-            if self.current.is_some() {
-                return Ok(self.current);
-            }
         }
-        Ok(None)
+        Ok(())
     }
 
     async fn send(&self, msg: &MavMessage, now: Duration) -> Result<(), LinkError> {
