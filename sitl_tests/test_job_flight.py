@@ -32,7 +32,7 @@ SCENARIO = {
 }
 
 
-def fly(sprayplan_bin, mock, tmp_path, job, k, name, faults=(), interrupt_seq=None, speedup=5):
+def fly(sprayplan_bin, mock, tmp_path, job, k, name, faults=(), interrupt_seq=None, speedup=10):
     """Uploads sortie k from the job, flies it with `watch --job` on the second link; returns
     (watch events, output log, the sortie's rows)."""
     log = tmp_path / f"{name}.jsonl"
@@ -112,7 +112,7 @@ def test_an_interrupted_job_is_resumed_and_every_point_gets_exactly_one_full_dwe
     logs = [log1]
     for s in new:
         _, events, log, _ = fly(sprayplan_bin, mock, tmp_path, job, s["index"], f"s{s['index']}", faults,
-                                speedup=8)
+                                speedup=15)
         assert sorted(e["point"] for e in events if e["event"] == "point_done") == sorted(s["points"])
         logs.append(log)
     j = json.loads(job.read_text())
