@@ -257,6 +257,11 @@ pub fn instance(problem: &Problem, tm: &TimeModel, table: &LegTable, limit: usiz
             if i == j {
                 continue;
             }
+            if i > 0 && j > 0 && i > j && !table.detoured(i, j) {
+                // a straight stop-to-stop leg takes the same time both ways
+                cost[i * n + j] = cost[j * n + i];
+                continue;
+            }
             let path = table.path(i, j);
             arc_items[i * n + j] = path.len().saturating_sub(2) as u32;
             cost[i * n + j] = if j == 0 {
