@@ -470,28 +470,33 @@ impl Link {
             self.send(&ask, self.now()).await?;
             let until = Instant::now() + wait;
             while !seen(self) {
-                match tokio::time::timeout_at(until, self.rx.recv()).await {
-                    Err(_) => break,
-                    Ok(None) => {
-                        return Err(LinkError::Lost {
-                            url: self.url.clone(),
-                            error: "connection closed".into(),
-                        })
-                    }
-                    Ok(Some(Err(error))) => {
-                        return Err(LinkError::Lost {
-                            url: self.url.clone(),
-                            error,
-                        })
-                    }
-                    Ok(Some(Ok((header, msg, _, bytes)))) => {
-                        record(&self.tlog, self.now(), &bytes);
-                        self.note(&header, &msg);
-                    }
+                if self.recv_noted(until).await?.is_none() {
+                    break;
                 }
             }
         }
         Ok(())
+    }
+
+    /// The next message before `until` (`None` when none came), recorded
+    /// in the tlog and noted (home, position, current item).
+    async fn recv_noted(&mut self, until: Instant) -> Result<Option<MavMessage>, LinkError> {
+        match tokio::time::timeout_at(until, self.rx.recv()).await {
+            Err(_) => Ok(None),
+            Ok(None) => Err(LinkError::Lost {
+                url: self.url.clone(),
+                error: "connection closed".into(),
+            }),
+            Ok(Some(Err(error))) => Err(LinkError::Lost {
+                url: self.url.clone(),
+                error,
+            }),
+            Ok(Some(Ok((header, msg, _, bytes)))) => {
+                record(&self.tlog, self.now(), &bytes);
+                self.note(&header, &msg);
+                Ok(Some(msg))
+            }
+        }
     }
 
     async fn send(&self, msg: &MavMessage, now: Duration) -> Result<(), LinkError> {
@@ -609,30 +614,13 @@ impl Link {
             }
             let until = Instant::now() + wait;
             while out.values().any(Option::is_none) {
-                let got = tokio::time::timeout_at(until, self.rx.recv()).await;
-                match got {
-                    Err(_) => break,
-                    Ok(None) => {
-                        return Err(LinkError::Lost {
-                            url: self.url.clone(),
-                            error: "connection closed".into(),
-                        })
-                    }
-                    Ok(Some(Err(error))) => {
-                        return Err(LinkError::Lost {
-                            url: self.url.clone(),
-                            error,
-                        })
-                    }
-                    Ok(Some(Ok((header, msg, _, bytes)))) => {
-                        record(&self.tlog, self.now(), &bytes);
-                        self.note(&header, &msg);
-                        if let MavMessage::PARAM_VALUE(p) = msg {
-                            let id = p.param_id.to_str().unwrap_or("").trim_end_matches('\0');
-                            if let Some(slot) = out.get_mut(id) {
-                                *slot = Some(param_number(p.param_value, p.param_type));
-                            }
-                        }
+                let Some(msg) = self.recv_noted(until).await? else {
+                    break;
+                };
+                if let MavMessage::PARAM_VALUE(p) = msg {
+                    let id = p.param_id.to_str().unwrap_or("").trim_end_matches('\0');
+                    if let Some(slot) = out.get_mut(id) {
+                        *slot = Some(param_number(p.param_value, p.param_type));
                     }
                 }
             }

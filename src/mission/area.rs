@@ -29,9 +29,9 @@
 //! cover nothing outside the field, over a no-spray zone, a low or a grown
 //! obstacle (at most [`FORBIDDEN_TOL_M2`], the polygon arithmetic's noise).
 
-use super::build::{build_fence, item_limit, latlon_e7, BuiltMission};
+use super::build::{assemble, latlon_e7, BuiltMission, Parts};
 use super::error::MissionError;
-use super::item::{cmd, frame, MissionItem, MissionSet};
+use super::item::{cmd, frame, MissionItem};
 use super::pump::{self, PumpEffect, PumpModel};
 use crate::coverage::figures::strip;
 use crate::coverage::region::Region;
@@ -232,22 +232,7 @@ pub fn build_area(
             );
         }
     }
-    let (limit, why) = item_limit(v.autopilot, max_items);
-    if b.items.len() > limit {
-        return Err(MissionError::TooManyItems {
-            count: b.items.len(),
-            limit,
-            why,
-        });
-    }
     let world = World::new(problem).map_err(|e| fail(0, e.to_string()))?;
-    let fence = build_fence(&b.frame, problem, world.grown())?;
-    let rally = vec![MissionItem {
-        x: hx,
-        y: hy,
-        z: v.altitude as f32,
-        ..MissionItem::new(frame::GLOBAL_RELATIVE_ALT, cmd::NAV_RALLY_POINT)
-    }];
     let mut notes = Vec::new();
     if v.pump == Pump::Sprayer {
         let (rate, min) = sprayer_settings(cov.spray_speed);
@@ -256,17 +241,18 @@ pub fn build_area(
             cov.spray_speed
         ));
     }
-    let built = BuiltMission {
-        set: MissionSet {
-            autopilot: Some(v.autopilot),
-            mission: b.items,
-            fence,
-            rally,
+    let built = assemble(
+        problem,
+        Parts {
+            frame: &b.frame,
+            home_e7: (hx, hy),
+            items: b.items,
+            enu: b.enu,
+            grown: world.grown(),
+            notes,
         },
-        notes,
-        params: pump::required_params(&v.pump),
-        enu: b.enu,
-    };
+        max_items,
+    )?;
     check_area(problem, &built, Some(cov))?;
     Ok(built)
 }

@@ -263,40 +263,18 @@ pub fn build(
         }
     }
 
-    let (limit, why) = item_limit(v.autopilot, max_items);
-    if b.items.len() > limit {
-        return Err(MissionError::TooManyItems {
-            count: b.items.len(),
-            limit,
-            why,
-        });
-    }
-    if b.items.len() > usize::from(u16::MAX) {
-        return Err(MissionError::TooManyItems {
-            count: b.items.len(),
-            limit: usize::from(u16::MAX),
-            why: "mavlink numbers items with 16 bits".to_string(),
-        });
-    }
-
-    let fence = build_fence(&b.frame, problem, &plan.grown)?;
-    let rally = vec![MissionItem {
-        x: hx,
-        y: hy,
-        z: alt,
-        ..MissionItem::new(frame::GLOBAL_RELATIVE_ALT, cmd::NAV_RALLY_POINT)
-    }];
-    let built = BuiltMission {
-        set: MissionSet {
-            autopilot: Some(v.autopilot),
-            mission: b.items,
-            fence,
-            rally,
+    let built = assemble(
+        problem,
+        Parts {
+            frame: &b.frame,
+            home_e7: (hx, hy),
+            items: b.items,
+            enu: b.enu,
+            grown: &plan.grown,
+            notes,
         },
-        notes,
-        params: pump::required_params(&v.pump),
-        enu: b.enu,
-    };
+        max_items,
+    )?;
     check_built(problem, &built)?;
     Ok(built)
 }
@@ -364,6 +342,61 @@ fn fence_item(command: u16, x: i32, y: i32, param1: f32) -> MissionItem {
         y,
         ..MissionItem::new(frame::GLOBAL, command)
     }
+}
+
+/// What a builder made: the items, their positions, the notes.
+pub(crate) struct Parts<'a> {
+    pub(crate) frame: &'a LocalFrame,
+    /// Home as lat/lon × 1e7.
+    pub(crate) home_e7: (i32, i32),
+    pub(crate) items: Vec<MissionItem>,
+    pub(crate) enu: Vec<Option<Pt>>,
+    pub(crate) grown: &'a [crate::plan::GrownObstacle],
+    pub(crate) notes: Vec<String>,
+}
+
+/// The mission set every builder returns: its items counted against the
+/// capacity (and MAVLink's 16-bit numbering), the geofence, the rally point
+/// at home at the spray altitude, the pump's parameters. Not yet checked.
+pub(crate) fn assemble(
+    problem: &Problem,
+    p: Parts,
+    max_items: Option<usize>,
+) -> Result<BuiltMission, MissionError> {
+    let v = &problem.vehicle;
+    let (limit, why) = item_limit(v.autopilot, max_items);
+    if p.items.len() > limit {
+        return Err(MissionError::TooManyItems {
+            count: p.items.len(),
+            limit,
+            why,
+        });
+    }
+    if p.items.len() > usize::from(u16::MAX) {
+        return Err(MissionError::TooManyItems {
+            count: p.items.len(),
+            limit: usize::from(u16::MAX),
+            why: "mavlink numbers items with 16 bits".to_string(),
+        });
+    }
+    let fence = build_fence(p.frame, problem, p.grown)?;
+    let rally = vec![MissionItem {
+        x: p.home_e7.0,
+        y: p.home_e7.1,
+        z: v.altitude as f32,
+        ..MissionItem::new(frame::GLOBAL_RELATIVE_ALT, cmd::NAV_RALLY_POINT)
+    }];
+    Ok(BuiltMission {
+        set: MissionSet {
+            autopilot: Some(v.autopilot),
+            mission: p.items,
+            fence,
+            rally,
+        },
+        notes: p.notes,
+        params: pump::required_params(&v.pump),
+        enu: p.enu,
+    })
 }
 
 pub(crate) fn build_fence(
