@@ -277,6 +277,8 @@ pub struct Transfer {
     boot_until: Option<Time>,
     /// Download: MAV_MISSION_ERROR acks since the last item came (see `on_ack`).
     stray_errors: u32,
+    /// Download: times it started again from MISSION_REQUEST_LIST (see `handle_timeout`).
+    restarts: u32,
     messages_sent: u32,
     items_sent: u32,
 }
@@ -284,6 +286,12 @@ pub struct Transfer {
 const EAGER_WINDOW: u32 = 4;
 /// Download: error acks tolerated in a row before the transfer counts as stopped.
 const MAX_STRAY_ERRORS: u32 = 3;
+/// Download: how often it may start again from MISSION_REQUEST_LIST after the
+/// vehicle dropped it.
+const MAX_RESTARTS: u32 = 5;
+/// Download (PX4): time without an item after which the transfer counts as
+/// dropped by the vehicle.
+const RESTART_AFTER: Duration = Duration::from_secs(1);
 
 impl Transfer {
     /// Starts `op` at time `now`; the first message is ready in [`Self::poll_transmit`].
@@ -353,6 +361,7 @@ impl Transfer {
             booting: cfg.booting,
             boot_until: None,
             stray_errors: 0,
+            restarts: 0,
             messages_sent: 0,
             items_sent: 0,
         };
@@ -578,6 +587,27 @@ impl Transfer {
             }
             State::DownItems => {
                 let seq = u16::try_from(self.down.len()).unwrap_or(u16::MAX);
+                // An error ack came and the request after it went unanswered,
+                // or (PX4) no item came for a second: PX4 ended the transfer
+                // ("Req. WP was unexpected": a late copy of an old request on a
+                // reordering link; its error ack may be lost too) and now
+                // ignores requests ("No active transfer"). Start again from
+                // the list. (A real PX4 busy storing the mission just uploaded
+                // took 0.11 s to answer the first request: well inside.)
+                let dropped = self.stray_errors > 0
+                    || (self.cfg.flavour == Flavour::Px4
+                        && now.saturating_sub(self.progress_at) >= RESTART_AFTER);
+                if dropped && self.restarts < MAX_RESTARTS {
+                    self.restarts += 1;
+                    self.stray_errors = 0;
+                    self.eager_rounds = 0;
+                    self.down.clear();
+                    self.state = State::DownList;
+                    self.sends = 0;
+                    self.progress_at = now;
+                    let msg = self.request_list();
+                    return self.send_control(now, msg);
+                }
                 if self.stalled(now) {
                     return self.fail(self.stalled_error(seq, self.down_count));
                 }

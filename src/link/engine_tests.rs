@@ -4,7 +4,7 @@
 
 use super::engine::*;
 use super::items::{from_vehicle, to_wire};
-use super::sim::{Faults, Harness, SimVehicle, VehicleConfig};
+use super::sim::{Dir, Faults, Harness, SimVehicle, VehicleConfig};
 use super::verify::compare;
 use crate::mission::{MissionItem, MissionType};
 use mavlink::dialects::ardupilotmega::{
@@ -1105,4 +1105,41 @@ fn repeated_error_acks_during_download_end_it_with_the_result() {
         Some(Err(e)) => assert!(e.to_string().contains("MAV_MISSION_ERROR"), "{e}"),
         other => panic!("a vehicle that keeps refusing must end the download: {other:?}"),
     }
+}
+
+/// A link that reorders: each message is late by up to several round trips.
+fn reordering() -> Faults {
+    Faults {
+        loss_up: 0.1,
+        loss_down: 0.1,
+        duplicate: 0.1,
+        delay: Duration::from_millis(2),
+        jitter: Duration::from_millis(40),
+    }
+}
+
+#[test]
+fn px4_download_restarts_after_a_reordered_request_aborts_it() {
+    // PX4 ends a download with MAV_MISSION_ERROR when a request is neither
+    // the expected item nor the one before ("Req. WP was unexpected") and
+    // then ignores requests ("No active transfer"): a late copy of an old
+    // request on a reordering link does that. The read-back must start
+    // again with MISSION_REQUEST_LIST, not ask on until it gives up.
+    let file: Vec<MissionItem> = (0..40).map(wp).collect();
+    let mut aborted = 0;
+    for seed in 0..40 {
+        let (_, h) = round_trip(Flavour::Px4, &file, reordering(), seed, true);
+        let errors = h
+            .trace
+            .iter()
+            .filter(|(_, d, m)| {
+                *d == Dir::ToGcs
+                    && matches!(m, MavMessage::MISSION_ACK(a) if a.mavtype == MavMissionResult::MAV_MISSION_ERROR)
+            })
+            .count();
+        if errors > 0 {
+            aborted += 1;
+        }
+    }
+    assert!(aborted > 0, "no seed made the vehicle abort a download");
 }
