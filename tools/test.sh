@@ -36,6 +36,9 @@ step "cargo build --release"
 cargo build --release --quiet
 
 step "pytest sitl_tests"
-SPRAYPLAN_BIN="$PWD/target/release/sprayplan" "$VENV/bin/python" -m pytest -q -p no:cacheprovider sitl_tests
+# Three workers (pytest-xdist): most of the suite waits on mock vehicles
+# flying in real time, not on the CPU (serial: about 5 minutes; 3 workers:
+# about 2.5 on the 2-core machine). Every test binds its own ports.
+SPRAYPLAN_BIN="$PWD/target/release/sprayplan" "$VENV/bin/python" -m pytest -q -p no:cacheprovider -n "${PYTEST_WORKERS:-3}" sitl_tests
 
 step "done"
