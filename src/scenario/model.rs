@@ -110,6 +110,10 @@ pub struct Kinematics {
     /// Loiter above home before the RTL descent, s (ArduPilot `RTL_LOIT_TIME`,
     /// PX4 `RTL_LAND_DELAY`).
     pub rtl_loiter_s: f64,
+    /// Horizontal speed of the return home, m/s (ArduPilot `RTL_SPEED`, whose
+    /// 0 means `WPNAV_SPEED`, 10 m/s by default, not the mission's
+    /// `DO_CHANGE_SPEED`; PX4 `MPC_XY_CRUISE`, 5 m/s).
+    pub rtl_speed: f64,
 }
 
 impl Problem {
@@ -143,6 +147,7 @@ impl Kinematics {
                 land_alt_low: 10.0,
                 rtl_alt: 15.0,
                 rtl_loiter_s: 5.0,
+                rtl_speed: 10.0,
             },
             Autopilot::Px4 => Kinematics {
                 accel: 3.0,
@@ -153,6 +158,7 @@ impl Kinematics {
                 land_alt_low: 5.0,
                 rtl_alt: 60.0,
                 rtl_loiter_s: 0.0,
+                rtl_speed: 5.0,
             },
         }
     }

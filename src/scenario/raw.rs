@@ -206,6 +206,8 @@ pub struct RawKinematics {
     pub rtl_alt: Option<f64>,
     #[serde(default)]
     pub rtl_loiter_s: Option<f64>,
+    #[serde(default)]
+    pub rtl_speed: Option<f64>,
 }
 
 /// Integers are read wide so that range errors can say what was given.

@@ -1322,7 +1322,7 @@ fn sortie_keys_parse_with_their_defaults_and_kinematics_per_autopilot() {
     let v = with(
         v,
         "/vehicle/kinematics",
-        json!({"accel": 3.0, "rtl_loiter_s": 0}),
+        json!({"accel": 3.0, "rtl_loiter_s": 0, "rtl_speed": 6}),
     );
     let v = with(v, "/spray_points/0/dose_l", json!(0.25));
     let p = parse_json(&v).unwrap();
@@ -1330,6 +1330,7 @@ fn sortie_keys_parse_with_their_defaults_and_kinematics_per_autopilot() {
     assert_eq!(p.vehicle.turnaround_s, 0.0);
     assert_eq!(p.vehicle.kinematics.accel, 3.0);
     assert_eq!(p.vehicle.kinematics.rtl_loiter_s, 0.0);
+    assert_eq!(p.vehicle.kinematics.rtl_speed, 6.0);
     assert_eq!(
         p.vehicle.kinematics.jerk,
         Kinematics::defaults(p.vehicle.autopilot).jerk
@@ -1368,6 +1369,10 @@ fn bad_sortie_keys_are_rejected_naming_the_key() {
         (
             with(b(), "/vehicle/kinematics", json!({"accel": 0})),
             "vehicle.kinematics.accel must be > 0, got 0",
+        ),
+        (
+            with(b(), "/vehicle/kinematics", json!({"rtl_speed": 0})),
+            "vehicle.kinematics.rtl_speed must be > 0, got 0",
         ),
         (
             with(b(), "/vehicle/kinematics", json!({"jerk_limit": 1})),

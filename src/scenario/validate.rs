@@ -453,6 +453,7 @@ fn kinematics(
             true,
             MAX_ENDURANCE_S,
         )?,
+        rtl_speed: get("rtl_speed", r.rtl_speed, d.rtl_speed, false, MAX_SPEED)?,
     })
 }
 

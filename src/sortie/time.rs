@@ -61,10 +61,6 @@ pub struct Firmware {
     /// Takeoff climb speed, m/s; `None`: [`Kinematics::climb_speed`]
     /// (ArduPilot climbs at `WPNAV_SPEED_UP`; PX4 at `MPC_TKO_SPEED` 1.5).
     pub takeoff_speed: Option<f64>,
-    /// Horizontal speed of the return, m/s: ArduPilot `RTL_SPEED` 0 means
-    /// `WPNAV_SPEED` (10 m/s), not the mission's `DO_CHANGE_SPEED`; PX4
-    /// `MPC_XY_CRUISE` (5 m/s).
-    pub rtl_speed: f64,
     /// ArduPilot `RTL_CONE_SLOPE` (3): near home the return altitude is at
     /// most this times the distance home (but at least the current altitude
     /// plus [`Firmware::rtl_cone_min_climb`]); 0: no cone.
@@ -108,7 +104,6 @@ impl Firmware {
             accel_up: 1.0,
             accel_down: 1.0,
             takeoff_speed: None,
-            rtl_speed: 10.0,
             rtl_cone_slope: 3.0,
             rtl_cone_min_climb: 2.5,
             land_alt_high: None,
@@ -126,7 +121,6 @@ impl Firmware {
                 accel_up: 4.0,
                 accel_down: 3.0,
                 takeoff_speed: Some(1.5),
-                rtl_speed: 5.0,
                 rtl_cone_slope: 0.0,
                 rtl_cone_min_climb: 0.0,
                 land_alt_high: Some(10.0),
@@ -347,7 +341,7 @@ impl TimeModel {
             mv: Move::new(ret_alt - alt, &self.vertical_up(self.kin.climb_speed)),
             dir: [0.0, 0.0, 1.0],
         };
-        let back = self.leg(from, home, self.fw.rtl_speed);
+        let back = self.leg(from, home, self.kin.rtl_speed);
         let moving = climb.mv.duration() > 0.0 || back.mv.duration() > 0.0;
         let tau = if climb.mv.duration() > 0.0 && back.mv.duration() > 0.0 {
             self.corner(&climb, &back)
@@ -625,6 +619,25 @@ mod tests {
         v.autopilot = autopilot;
         v.kinematics = Kinematics::defaults(autopilot);
         TimeModel::new(&v)
+    }
+
+    #[test]
+    fn the_return_flies_at_the_rtl_speed_not_the_mission_speed() {
+        let mut v = testutil::barn_problem().vehicle;
+        v.finish = crate::scenario::model::Finish::Rtl;
+        let (from, home) = (pt(300.0, 0.0), pt(0.0, 0.0));
+        let at = |rtl: f64, mission: f64| {
+            let mut v = v.clone();
+            v.kinematics.rtl_speed = rtl;
+            v.speed = mission;
+            TimeModel::new(&v).finish_s(from, home)
+        };
+        // the mission's own speed does not change the way home
+        assert_eq!(at(10.0, 3.0), at(10.0, 8.0));
+        // half the return speed: 300 m take about 30 s more (less what
+        // the slower vehicle saves accelerating and braking)
+        let slower = at(5.0, 5.0) - at(10.0, 5.0);
+        assert!((25.0..30.0).contains(&slower), "{slower}");
     }
 
     #[test]
