@@ -223,6 +223,23 @@ pub fn plan_area(problem: &Problem) -> Result<Coverage, CoverageError> {
     best.ok_or_else(|| CoverageError::NothingToSpray("no swath bearing".into()))
 }
 
+/// Transit time from `a` to `b`: the exact leg planner's leg (straight where
+/// clear) at `vehicle.speed`, plus `stop_s` per corner; infinite when no
+/// clear leg exists.
+fn transit_s(world: &World, problem: &Problem, a: Pt, b: Pt, stop_s: f64) -> f64 {
+    let v = &problem.vehicle;
+    let speed = v.speed.max(0.1);
+    if world.segment_clear(a, b) {
+        return geom::dist(a, b) / speed;
+    }
+    match repair_leg(world, a, b, &problem.planner, v.waypoint_radius) {
+        Some(leg) => {
+            geom::path_length(&leg) / speed + figures::turns(&leg) as f64 * stop_s
+        }
+        None => f64::INFINITY,
+    }
+}
+
 /// How many of the best-estimated bearings `"auto"` plans in full.
 pub const AUTO_TRIALS: usize = 4;
 
@@ -302,7 +319,23 @@ fn plan_at(
             route::CellEnds { ends: e4 }
         })
         .collect();
-    for (c, e) in route::order(&ends, here, problem.home) {
+    // transit costs in seconds: the exact leg at transit speed plus a stop
+    // (v / accel) at each of its corners, as the job time counts them
+    let stop_s = area.spray_speed / v.kinematics.accel.max(0.1);
+    let speed = v.speed.max(0.1);
+    let mut bound = |a: Pt, b: Pt| -> (f64, bool) {
+        (geom::dist(a, b) / speed, world.segment_clear(a, b))
+    };
+    let mut exact = |a: Pt, b: Pt| -> f64 { transit_s(world, problem, a, b, stop_s) };
+    let order = route::order_refined(
+        &ends,
+        here,
+        problem.home,
+        &problem.planner,
+        &mut bound,
+        &mut exact,
+    );
+    for (c, e) in order {
         runs.extend(cell_runs(c, e));
     }
 
