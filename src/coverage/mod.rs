@@ -141,6 +141,20 @@ struct Run {
     lead_out: Pt,
 }
 
+impl Run {
+    /// The same run flown the other way.
+    fn reversed(self) -> Run {
+        let mut path = self.path;
+        path.reverse();
+        Run {
+            kind: self.kind,
+            path,
+            lead_in: self.lead_out,
+            lead_out: self.lead_in,
+        }
+    }
+}
+
 fn ring_run(ring: &[Pt], start: usize, lead: f64, pass: usize) -> Run {
     let n = ring.len();
     let mut path: Vec<Pt> = (0..=n).map(|k| ring[(start + k) % n]).collect();
@@ -213,9 +227,12 @@ pub fn plan_area(problem: &Problem) -> Result<Coverage, CoverageError> {
             &safe_rings,
             b,
         )?;
+        // a later (worse-estimated) bearing must be faster by more than
+        // TIME_TIE: differences below the time model's accuracy keep the
+        // estimate's choice (a rectangle keeps its swaths along its side)
         if best
             .as_ref()
-            .is_none_or(|x| c.figures.time_s < x.figures.time_s - 1e-9)
+            .is_none_or(|x| c.figures.time_s < x.figures.time_s * (1.0 - TIME_TIE))
         {
             best = Some(c);
         }
@@ -233,12 +250,13 @@ fn transit_s(world: &World, problem: &Problem, a: Pt, b: Pt, stop_s: f64) -> f64
         return geom::dist(a, b) / speed;
     }
     match repair_leg(world, a, b, &problem.planner, v.waypoint_radius) {
-        Some(leg) => {
-            geom::path_length(&leg) / speed + figures::turns(&leg) as f64 * stop_s
-        }
+        Some(leg) => geom::path_length(&leg) / speed + figures::turns(&leg) as f64 * stop_s,
         None => f64::INFINITY,
     }
 }
+
+/// Relative job-time difference below which two bearings count as equal.
+pub const TIME_TIE: f64 = 1e-3;
 
 /// How many of the best-estimated bearings `"auto"` plans in full.
 pub const AUTO_TRIALS: usize = 4;
@@ -323,9 +341,8 @@ fn plan_at(
     // (v / accel) at each of its corners, as the job time counts them
     let stop_s = area.spray_speed / v.kinematics.accel.max(0.1);
     let speed = v.speed.max(0.1);
-    let mut bound = |a: Pt, b: Pt| -> (f64, bool) {
-        (geom::dist(a, b) / speed, world.segment_clear(a, b))
-    };
+    let mut bound =
+        |a: Pt, b: Pt| -> (f64, bool) { (geom::dist(a, b) / speed, world.segment_clear(a, b)) };
     let mut exact = |a: Pt, b: Pt| -> f64 { transit_s(world, problem, a, b, stop_s) };
     let order = route::order_refined(
         &ends,
@@ -335,8 +352,34 @@ fn plan_at(
         &mut bound,
         &mut exact,
     );
+    let mut swath_runs: Vec<Run> = Vec::new();
     for (c, e) in order {
-        runs.extend(cell_runs(c, e));
+        swath_runs.extend(cell_runs(c, e));
+    }
+    // then run by run across cell borders (the cell zigzags as the start)
+    let ends: Vec<route::RunEnds> = swath_runs
+        .iter()
+        .map(|r| route::RunEnds {
+            a: r.lead_in,
+            b: r.lead_out,
+        })
+        .collect();
+    let seq: Vec<(usize, bool)> = (0..swath_runs.len()).map(|i| (i, true)).collect();
+    let lower = |a: Pt, b: Pt| geom::dist(a, b) / speed;
+    let polished = route::polish_runs(
+        &ends,
+        &seq,
+        here,
+        problem.home,
+        &problem.planner,
+        &lower,
+        &mut exact,
+    );
+    let mut slots: Vec<Option<Run>> = swath_runs.into_iter().map(Some).collect();
+    for (i, fwd) in polished {
+        if let Some(r) = slots.get_mut(i).and_then(Option::take) {
+            runs.push(if fwd { r } else { r.reversed() });
+        }
     }
 
     // stretches with transits by the exact leg planner

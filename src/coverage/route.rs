@@ -23,8 +23,8 @@ use crate::plan::order::pso::{decode, encode, inertia, initial_keys, move_partic
 use crate::plan::order::Matrix;
 use crate::scenario::model::{PlannerConfig, Pt};
 use rand::SeedableRng;
-use std::collections::HashSet;
 use rand_chacha::ChaCha8Rng;
+use std::collections::HashSet;
 
 /// Entry and exit of one cell for each of its four entry choices.
 #[derive(Clone, Debug)]
@@ -113,7 +113,13 @@ impl CellCosts {
 
     /// The transits flown by `order` with entry choices `choice`, as
     /// `(slot, from, to)`.
-    fn used(&self, cells: &[CellEnds], order: &[(usize, usize)], start: Pt, home: Pt) -> Vec<(Slot, Pt, Pt)> {
+    fn used(
+        &self,
+        cells: &[CellEnds],
+        order: &[(usize, usize)],
+        start: Pt,
+        home: Pt,
+    ) -> Vec<(Slot, Pt, Pt)> {
         let mut out = Vec::with_capacity(order.len() + 1);
         let Some(&(c0, e0)) = order.first() else {
             return out;
@@ -565,7 +571,15 @@ fn pso(costs: &CellCosts, cfg: &PlannerConfig) -> Vec<usize> {
         let step = ((1.0 - t as f64) * cfg.beta).exp();
         let mut iter_best = (f64::INFINITY, 0usize);
         for i in 0..particles {
-            move_particle(&mut x[i], &mut v[i], &pbest[i], &gbest, cfg, (w, step), &mut rng);
+            move_particle(
+                &mut x[i],
+                &mut v[i],
+                &pbest[i],
+                &gbest,
+                cfg,
+                (w, step),
+                &mut rng,
+            );
             decode(&x[i], &mut packed, &mut order);
             let cells: Vec<usize> = order.iter().map(|c| c - 1).collect();
             fit[i] = budget.score(costs, &cells);
@@ -608,6 +622,186 @@ fn pso(costs: &CellCosts, cfg: &PlannerConfig) -> Vec<usize> {
     best
 }
 
+/// The two ends of one sprayed run, as flown forward: entered at `a`,
+/// left at `b` (flown backward: entered at `b`, left at `a`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunEnds {
+    pub a: Pt,
+    pub b: Pt,
+}
+
+/// Iterated-local-search kicks of [`polish_runs`] per round.
+pub const RUN_KICKS: usize = 30;
+
+/// Improves a flown sequence of runs (`(run, forward)`, from `start` to
+/// `home`) run by run, across cell borders: a run may move anywhere and be
+/// flown either way (F2C's route planner's freedom, kept by the zigzag
+/// start). The runs become a TSP: node 0 the start and 1 home (joined by a
+/// forced edge), each run two nodes (its ends, joined by a forced edge of
+/// cost 0; every other edge costs `K` more, `K` above any tour, so an
+/// optimum keeps every forced edge); the paper's local search
+/// ([`crate::plan::order::local_search`]: Or-opt and flip chains on
+/// neighbour lists, then seeded kicks) works on it. Transit costs are lazy
+/// as in [`order_refined`]: the lower bound `lower` (straight lines) until a
+/// tour uses a transit, which `exact` then prices (cached), and the search
+/// repeats while new transits were priced. The
+/// result is the cheaper on exact costs of the given and the improved
+/// sequence.
+pub fn polish_runs(
+    runs: &[RunEnds],
+    seq: &[(usize, bool)],
+    start: Pt,
+    home: Pt,
+    cfg: &PlannerConfig,
+    lower: &dyn Fn(Pt, Pt) -> f64,
+    exact: &mut dyn FnMut(Pt, Pt) -> f64,
+) -> Vec<(usize, bool)> {
+    use crate::plan::order::local_search::{neighbour_lists, LocalSearch, NEIGHBOURS};
+    use std::collections::HashMap;
+    let m = runs.len();
+    if m < 2 || seq.len() != m {
+        return seq.to_vec();
+    }
+    let n = 2 * m + 2;
+    let at = |v: usize| -> Pt {
+        match v {
+            0 => start,
+            1 => home,
+            _ => {
+                let r = &runs[(v - 2) / 2];
+                if v % 2 == 0 {
+                    r.a
+                } else {
+                    r.b
+                }
+            }
+        }
+    };
+    let forced =
+        |i: usize, j: usize| (i.min(j), i.max(j)) == (0, 1) || (i >= 2 && j >= 2 && i / 2 == j / 2);
+    // known transit costs between nodes (lower index first): clear straight
+    // legs and exact legs
+    let mut known: HashMap<(usize, usize), f64> = HashMap::new();
+    // how many priced transits cost more than their bound (the matrix changes)
+    let raised = std::cell::Cell::new(0usize);
+    let mut price = |i: usize, j: usize, known: &mut HashMap<(usize, usize), f64>| -> f64 {
+        let key = (i.min(j), i.max(j));
+        if let Some(&c) = known.get(&key) {
+            return c;
+        }
+        let (a, b) = (at(key.0), at(key.1));
+        let c = finite(exact(a, b));
+        if c > lower(a, b) + 1e-9 {
+            raised.set(raised.get() + 1);
+        }
+        known.insert(key, c);
+        c
+    };
+    let cycle_of = |seq: &[(usize, bool)]| -> Vec<usize> {
+        let mut c = Vec::with_capacity(n);
+        c.push(0);
+        for &(r, fwd) in seq {
+            let (x, y) = (2 + 2 * r, 3 + 2 * r);
+            if fwd {
+                c.extend([x, y]);
+            } else {
+                c.extend([y, x]);
+            }
+        }
+        c.push(1);
+        c
+    };
+    let exact_cost =
+        |seq: &[(usize, bool)],
+         known: &mut HashMap<(usize, usize), f64>,
+         price: &mut dyn FnMut(usize, usize, &mut HashMap<(usize, usize), f64>) -> f64|
+         -> f64 {
+            let c = cycle_of(seq);
+            let mut total = 0.0;
+            for w in c.windows(2) {
+                if !forced(w[0], w[1]) {
+                    total += price(w[0], w[1], known);
+                }
+            }
+            total
+        };
+    let given = exact_cost(seq, &mut known, &mut price);
+    let mut best = (given, seq.to_vec());
+    let mut cur = seq.to_vec();
+    let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    for _ in 0..REFINE_ROUNDS {
+        // the matrix: known costs, else the straight-line bound
+        let mut max = 0.0f64;
+        let mut raw = vec![0.0; n * n];
+        for i in 0..n {
+            for j in i + 1..n {
+                let c = if forced(i, j) {
+                    0.0
+                } else {
+                    known
+                        .get(&(i, j))
+                        .copied()
+                        .unwrap_or_else(|| lower(at(i), at(j)))
+                };
+                max = max.max(c);
+                raw[i * n + j] = c;
+                raw[j * n + i] = c;
+            }
+        }
+        let k = (max + 1.0) * (n as f64 + 1.0);
+        let mat = Matrix::from_fn(n, |i, j| {
+            if i == j || forced(i, j) {
+                0.0
+            } else {
+                raw[i * n + j] + k
+            }
+        });
+        let (neigh, kk) = neighbour_lists(&mat, NEIGHBOURS);
+        let mut ls = LocalSearch::new(&mat, neigh, kk, &cycle_of(&cur));
+        ls.optimise_all();
+        ls.iterate(RUN_KICKS, &mut rng);
+        let Some(next) = read_runs(&ls.tour.cycle_from(0), m) else {
+            break;
+        };
+        // price what the new tour flies; repeat if a blocked leg was new
+        let before = raised.get();
+        let c = exact_cost(&next, &mut known, &mut price);
+        if c < best.0 - 1e-9 {
+            best = (c, next.clone());
+        }
+        cur = next;
+        if raised.get() == before {
+            break;
+        }
+    }
+    best.1
+}
+
+/// The run sequence of a cycle from node 0 (home 1 next to it), or `None`
+/// when a forced edge was broken.
+fn read_runs(cycle: &[usize], m: usize) -> Option<Vec<(usize, bool)>> {
+    let n = 2 * m + 2;
+    if cycle.len() != n || cycle.first() != Some(&0) {
+        return None;
+    }
+    let body: Vec<usize> = if cycle.last() == Some(&1) {
+        cycle[1..n - 1].to_vec()
+    } else if cycle.get(1) == Some(&1) {
+        cycle[2..].iter().rev().copied().collect()
+    } else {
+        return None;
+    };
+    let mut out = Vec::with_capacity(m);
+    for pair in body.chunks_exact(2) {
+        let (x, y) = (pair[0], pair[1]);
+        if x < 2 || y < 2 || x / 2 != y / 2 {
+            return None;
+        }
+        out.push(((x - 2) / 2, x % 2 == 0));
+    }
+    Some(out)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -636,11 +830,15 @@ mod tests {
     /// Point-like cells (all four ends at one point): the ordering problem
     /// is a TSP, so Held-Karp gives the optimum to compare with.
     fn points(n: usize, seed: u64) -> Vec<Pt> {
-        let mut s = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        let mut s = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         (0..n)
             .map(|_| {
                 let mut r = || {
-                    s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                    s = s
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
                     (s >> 33) as f64 / (1u64 << 31) as f64 * 500.0
                 };
                 pt(r(), r())
@@ -670,7 +868,10 @@ mod tests {
             let o = order(&costs, &cfg);
             let seq: Vec<usize> = o.iter().map(|c| c.0).collect();
             let got = costs.cost(&seq);
-            assert!((got - opt).abs() < 1e-6, "seed {seed}: {got} vs optimum {opt}");
+            assert!(
+                (got - opt).abs() < 1e-6,
+                "seed {seed}: {got} vs optimum {opt}"
+            );
         }
     }
 
