@@ -630,6 +630,14 @@ pub struct RunEnds {
     pub b: Pt,
 }
 
+/// Detoured transits [`polish_runs`] prices ahead for its neighbour lists
+/// at most (each is an exact leg plan); the transits a tour flies are
+/// always priced.
+pub const DETOURS_MAX: usize = 150;
+
+/// Matrix rebuilds of [`polish_runs`] at most (all rounds together).
+pub const REBUILDS_MAX: usize = 6;
+
 /// Iterated-local-search kicks of [`polish_runs`] per round.
 pub const RUN_KICKS: usize = 30;
 
@@ -729,34 +737,54 @@ pub fn polish_runs(
     let mut best = (given, seq.to_vec());
     let mut cur = seq.to_vec();
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
+    let mut rebuilds = 0usize;
     for _ in 0..REFINE_ROUNDS {
-        // the matrix: known costs, else the straight-line bound
-        let mut max = 0.0f64;
-        let mut raw = vec![0.0; n * n];
-        for i in 0..n {
-            for j in i + 1..n {
-                let c = if forced(i, j) {
+        // the matrix on known costs, else the straight-line bound; every
+        // edge the search may add (neighbour lists) is priced first, and
+        // the lists are rebuilt while pricing changed a cost
+        let (mat, neigh, kk) = loop {
+            let mut max = 0.0f64;
+            let mut raw = vec![0.0; n * n];
+            for i in 0..n {
+                for j in i + 1..n {
+                    let c = if forced(i, j) {
+                        0.0
+                    } else {
+                        known
+                            .get(&(i, j))
+                            .copied()
+                            .unwrap_or_else(|| lower(at(i), at(j)))
+                    };
+                    max = max.max(c);
+                    raw[i * n + j] = c;
+                    raw[j * n + i] = c;
+                }
+            }
+            let k = (max + 1.0) * (n as f64 + 1.0);
+            let mat = Matrix::from_fn(n, |i, j| {
+                if i == j || forced(i, j) {
                     0.0
                 } else {
-                    known
-                        .get(&(i, j))
-                        .copied()
-                        .unwrap_or_else(|| lower(at(i), at(j)))
-                };
-                max = max.max(c);
-                raw[i * n + j] = c;
-                raw[j * n + i] = c;
+                    raw[i * n + j] + k
+                }
+            });
+            let (neigh, kk) = neighbour_lists(&mat, NEIGHBOURS);
+            let before = raised.get();
+            'pricing: for i in 0..n {
+                for &j in neigh.get(i * kk..(i + 1) * kk).unwrap_or(&[]) {
+                    if raised.get() >= DETOURS_MAX {
+                        break 'pricing;
+                    }
+                    if !forced(i, j as usize) {
+                        price(i, j as usize, &mut known);
+                    }
+                }
             }
-        }
-        let k = (max + 1.0) * (n as f64 + 1.0);
-        let mat = Matrix::from_fn(n, |i, j| {
-            if i == j || forced(i, j) {
-                0.0
-            } else {
-                raw[i * n + j] + k
+            rebuilds += 1;
+            if raised.get() == before || rebuilds >= REBUILDS_MAX {
+                break (mat, neigh, kk);
             }
-        });
-        let (neigh, kk) = neighbour_lists(&mat, NEIGHBOURS);
+        };
         let mut ls = LocalSearch::new(&mat, neigh, kk, &cycle_of(&cur));
         ls.optimise_all();
         ls.iterate(RUN_KICKS, &mut rng);
@@ -927,5 +955,89 @@ mod tests {
         let nn_cost = local_search(&costs, &mut nn, &mut b);
         let seq: Vec<usize> = a.iter().map(|c| c.0).collect();
         assert!(costs.cost(&seq) <= nn_cost + 1e-9);
+    }
+
+    /// Ten parallel strips 10 m apart, 100 m long.
+    fn strips() -> Vec<RunEnds> {
+        (0..10)
+            .map(|i| RunEnds {
+                a: pt(i as f64 * 10.0, 0.0),
+                b: pt(i as f64 * 10.0, 100.0),
+            })
+            .collect()
+    }
+
+    fn flown_cost(runs: &[RunEnds], seq: &[(usize, bool)], start: Pt, home: Pt) -> f64 {
+        let mut at = start;
+        let mut total = 0.0;
+        for &(r, fwd) in seq {
+            let (i, o) = if fwd {
+                (runs[r].a, runs[r].b)
+            } else {
+                (runs[r].b, runs[r].a)
+            };
+            total += geom::dist(at, i);
+            at = o;
+        }
+        total + geom::dist(at, home)
+    }
+
+    #[test]
+    fn polishing_runs_turns_a_bad_sequence_into_the_zigzag() {
+        let runs = strips();
+        let home = pt(0.0, -10.0);
+        // every strip flown forward, in a scrambled order
+        let bad: Vec<(usize, bool)> = [3, 7, 1, 9, 0, 5, 2, 8, 4, 6]
+            .iter()
+            .map(|&r| (r, true))
+            .collect();
+        let cfg = PlannerConfig::default();
+        let got = polish_runs(&runs, &bad, home, home, &cfg, &geom::dist, &mut geom::dist);
+        let mut seen: Vec<usize> = got.iter().map(|r| r.0).collect();
+        seen.sort_unstable();
+        assert_eq!(seen, (0..10).collect::<Vec<_>>());
+        // zigzag: 10 in, 9 hops of 10 m, back from (90, 0): 190.55 (the bad
+        // sequence costs 1226); a local search may end within 0.5 % of it
+        let zig = 10.0 + 90.0 + geom::dist(pt(90.0, 0.0), home);
+        let c = flown_cost(&runs, &got, home, home);
+        assert!(c >= zig - 1e-6 && c < zig * 1.005, "{c} vs {zig}: {got:?}");
+        assert!(flown_cost(&runs, &bad, home, home) > 1000.0);
+        assert_eq!(
+            got,
+            polish_runs(&runs, &bad, home, home, &cfg, &geom::dist, &mut geom::dist)
+        );
+    }
+
+    #[test]
+    fn polishing_prices_blocked_transits_exactly_and_avoids_them() {
+        // a wall between strip 4 and 5 at the top: crossing it up there costs
+        // 500 m more; the polish must cross at the bottom only
+        let runs = strips();
+        let home = pt(-10.0, 0.0);
+        let mut exact = |a: Pt, b: Pt| {
+            let d = geom::dist(a, b);
+            let crosses = (a.x < 45.0) != (b.x < 45.0);
+            if crosses && a.y > 50.0 && b.y > 50.0 {
+                d + 500.0
+            } else {
+                d
+            }
+        };
+        let zig: Vec<(usize, bool)> = (0..10).map(|r| (r, r % 2 == 0)).collect();
+        let cfg = PlannerConfig::default();
+        let got = polish_runs(&runs, &zig, home, home, &cfg, &geom::dist, &mut exact);
+        let mut at = home;
+        let mut total = 0.0;
+        for &(r, fwd) in &got {
+            let (i, o) = if fwd {
+                (runs[r].a, runs[r].b)
+            } else {
+                (runs[r].b, runs[r].a)
+            };
+            total += exact(at, i);
+            at = o;
+        }
+        total += exact(at, home);
+        assert!(total < 500.0, "crossed the wall: {total} {got:?}");
     }
 }
