@@ -189,4 +189,105 @@ mod props {
             prop_assert!(crate::mission::area::check_area(&p, &built, Some(&c)).is_ok());
         }
     }
+
+    /// A rectangle with a notch cut from one corner (L-shaped, non-convex)
+    /// or from the middle of one side (U-shaped), turned by `turn` degrees
+    /// about the origin, with two holes of any kind (blocking, no-spray,
+    /// low) in parts that stay wide. Sizes keep every part of the field
+    /// (arms, and the gaps round the holes) at least three swaths wide.
+    #[allow(clippy::type_complexity)]
+    fn notched() -> impl Strategy<Value = (Vec<Pt>, [u8; 2], [f64; 2], f64, f64, Option<f64>)> {
+        (
+            (0u8..2, 200.0f64..300.0, 160.0f64..240.0, 0.3f64..0.5),
+            (0u8..3, 0u8..3),
+            (8.0f64..16.0, 8.0f64..16.0),
+            4.0f64..7.0,
+            0.0f64..180.0,
+            prop_oneof![Just(None), (0.0f64..180.0).prop_map(Some)],
+        )
+            .prop_map(
+                |((shape, w, h, cut), (k0, k1), (s0, s1), swath, turn, angle)| {
+                    let (cw, ch) = (w * cut, h * cut);
+                    let ring = if shape == 0 {
+                        // L: the top-right corner cut out
+                        vec![
+                            pt(0.0, 0.0),
+                            pt(w, 0.0),
+                            pt(w, h - ch),
+                            pt(w - cw, h - ch),
+                            pt(w - cw, h),
+                            pt(0.0, h),
+                        ]
+                    } else {
+                        // U: a notch from the middle of the top side
+                        let x0 = (w - cw) / 2.0;
+                        vec![
+                            pt(0.0, 0.0),
+                            pt(w, 0.0),
+                            pt(w, h),
+                            pt(x0 + cw, h),
+                            pt(x0 + cw, h - ch),
+                            pt(x0, h - ch),
+                            pt(x0, h),
+                            pt(0.0, h),
+                        ]
+                    };
+                    let r = turn.to_radians();
+                    let rot =
+                        |p: Pt| pt(p.x * r.cos() - p.y * r.sin(), p.x * r.sin() + p.y * r.cos());
+                    let field: Vec<Pt> = ring.into_iter().map(rot).collect();
+                    (field, [k0, k1], [s0, s1], swath, turn, angle)
+                },
+            )
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 12, ..ProptestConfig::default() })]
+        #[test]
+        fn non_convex_fields_with_two_holes_are_covered_with_clear_transits(
+            (field, kinds, sizes, swath, turn, angle) in notched()
+        ) {
+            // the holes sit in the unturned frame's bottom band (a quarter up,
+            // at least 30 m from the notch and the bottom side); turn them too
+            let r = turn.to_radians();
+            let rot = |p: Pt| pt(p.x * r.cos() - p.y * r.sin(), p.x * r.sin() + p.y * r.cos());
+            let unturned: Vec<Pt> = field.iter().map(|p| pt(p.x * r.cos() + p.y * r.sin(), -p.x * r.sin() + p.y * r.cos())).collect();
+            let w = unturned.iter().map(|p| p.x).fold(0.0f64, f64::max);
+            let h = unturned.iter().map(|p| p.y).fold(0.0f64, f64::max);
+            let mut a = area(swath);
+            a.angle_deg = angle;
+            let mut obstacles = vec![];
+            for (i, (&kind, &size)) in kinds.iter().zip(&sizes).enumerate() {
+                let c = pt(w * (1.0 + i as f64) / 3.0, h * 0.25);
+                let sq: Vec<Pt> = rect(c.x - size / 2.0, c.y - size / 2.0, c.x + size / 2.0, c.y + size / 2.0)
+                    .into_iter()
+                    .map(rot)
+                    .collect();
+                let id = format!("h{i}");
+                match kind {
+                    0 => obstacles.push(Obstacle { id, shape: Shape::Polygon(sq), height: 10.0 }),
+                    1 => a.no_spray.push(NoSprayZone { id, ring: sq }),
+                    _ => obstacles.push(Obstacle { id, shape: Shape::Polygon(sq), height: 1.0 }),
+                }
+            }
+            let home = rot(pt(4.0, 4.0));
+            let p = field_problem(field, home, obstacles, a);
+            let c = plan_area(&p).unwrap();
+            let f = c.figures;
+            prop_assert!(f.covered_pct >= 99.0, "{:?}", f);
+            prop_assert!(f.forbidden_m2 < 0.05, "{:?}", f);
+            let world = World::new(&p).unwrap();
+            for s in &c.stretches {
+                prop_assert!(world.flown_path_clear(&s.flown(), p.vehicle.waypoint_radius), "{:?}", s);
+            }
+            // every stretch joins the next, from home back to home
+            prop_assert!(geom::dist(c.stretches[0].flown()[0], p.home) < 1e-9);
+            for w2 in c.stretches.windows(2) {
+                let (x, y) = (*w2[0].flown().last().unwrap(), w2[1].flown()[0]);
+                prop_assert!(geom::dist(x, y) < 1e-9, "gap {:?} -> {:?}", w2[0].kind, w2[1].kind);
+            }
+            let built = crate::mission::area::build_area(&p, &c, Some(100_000)).unwrap();
+            prop_assert!(crate::mission::area::check_area(&p, &built, Some(&c)).is_ok());
+        }
+    }
 }
