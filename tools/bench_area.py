@@ -33,9 +33,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parent.parent
 # F2C's best per field, from ../shared/benchmarks/area/README.md ("Fields2Cover's best")
 F2C_RECORDED = {
-    "rect": {"path_m": 8861.7, "turns": 29, "covered_pct": 99.94, "forbidden_m2": 0.0},
-    "lshape": {"path_m": 8672.9, "turns": 54, "covered_pct": 99.63, "forbidden_m2": 0.0},
-    "obstacles": {"path_m": 8921.0, "turns": 65, "covered_pct": 98.26, "forbidden_m2": 0.0},
+    "rect": {"path_m": 8861.7, "spray_m": 8700.1, "turns": 29, "covered_pct": 99.94, "forbidden_m2": 0.0},
+    "lshape": {"path_m": 8672.9, "spray_m": 8290.0, "turns": 54, "covered_pct": 99.63, "forbidden_m2": 0.0},
+    "obstacles": {"path_m": 8921.0, "spray_m": 8306.0, "turns": 65, "covered_pct": 98.26, "forbidden_m2": 0.0},
 }
 
 
@@ -60,6 +60,16 @@ def big_field(path: Path) -> None:
     path.write_text(json.dumps(scenario))
 
 
+def px4_copy(scenario: Path, tmp: Path) -> Path:
+    """The scenario on PX4 (actuator pump): its pump waypoints carry a 0.3 m acceptance radius."""
+    s = json.loads(scenario.read_text())
+    s["vehicle"]["autopilot"] = "px4"
+    s["vehicle"]["pump"] = {"method": "actuator", "index": 1}
+    out = tmp / f"{scenario.stem}-px4.json"
+    out.write_text(json.dumps(s))
+    return out
+
+
 def ours(binary: str, scenario: Path, tmp: Path) -> dict:
     report = tmp / (scenario.stem + ".report.json")
     t0 = time.perf_counter()
@@ -75,14 +85,18 @@ def ours(binary: str, scenario: Path, tmp: Path) -> dict:
     lead = a["lead_m"]
     # swaths and the moves between them (F2C's path): first swath start .. last swath end
     swath_path = 0.0
+    swath_spray = 0.0
     if swath_idx:
         for s in st[swath_idx[0]:swath_idx[-1] + 1]:
             pts = s["path"]
-            swath_path += sum(math.dist(p, q) for p, q in zip(pts, pts[1:]))
+            length = sum(math.dist(p, q) for p, q in zip(pts, pts[1:]))
+            swath_path += length
             if s["spray"]:
                 swath_path += 2 * lead
+                swath_spray += length
     return {
         "covered_pct": a["covered_pct"], "forbidden_m2": a["forbidden_m2"], "swath_path_m": swath_path,
+        "swath_spray_m": swath_spray, "moves_m": swath_path - swath_spray - 2 * lead * len(swath_idx),
         "path_m": a["path_m"], "swaths": len(swath_idx), "turns": max(len(swath_idx) - 1, 0),
         "corners": a["turns"], "planning_ms": r["planning_ms"], "wall_s": wall,
         "sprayable_ha": a["sprayable_ha"],
@@ -157,26 +171,32 @@ def main() -> int:
         fields = [bench / f"{n}.json" for n in ("rect", "lshape", "obstacles")]
         big = tmp / "big-50ha.json"
         big_field(big)
-        print(f"{'field':10} {'ha':>6} {'covered %':>9} {'forbid m2':>9} {'swath path m':>12} {'F2C live m':>10} "
-              f"{'F2C best m':>10} {'ratio':>6} {'turns':>5} {'F2C':>4} {'full path m':>11} {'plan ms':>8}")
+        # the same fields on PX4 (acceptance radius 0.3 m at the pump waypoints)
+        px4 = [px4_copy(f, tmp) for f in fields]
+        print(f"{'field':13} {'ha':>6} {'covered %':>9} {'forbid m2':>9} {'swath path m':>12} {'F2C live m':>10} "
+              f"{'F2C best m':>10} {'ratio':>6} {'turns':>5} {'F2C':>4} {'spray m':>8} {'F2C':>7} "
+              f"{'moves m':>8} {'F2C':>6} {'full path m':>11} {'plan ms':>8}")
         f2c_note = None
-        for f in fields + [big]:
+        for f in fields + [big] + px4:
             o = ours(args.bin, f, tmp)
             name = f.stem
+            base = name.removesuffix("-px4")
             try:
                 live, why = (None, "") if name not in F2C_RECORDED else f2c_run(f)
             except Exception as e:  # an F2C API difference: say so, use the recorded figures
                 live, why = None, f"F2C failed on {name}: {type(e).__name__}: {e}"
             if live is None and name in F2C_RECORDED:
                 f2c_note = why
-            best = F2C_RECORDED.get(name)
+            best = F2C_RECORDED.get(base)
             lp = live["path_m"] if live else float("nan")
             bp = best["path_m"] if best else float("nan")
             bt = best["turns"] if best else ""
-            print(f"{name:10} {o['sprayable_ha']:6.2f} {o['covered_pct']:9.2f} {o['forbidden_m2']:9.2f} "
+            bs = best["spray_m"] if best else float("nan")
+            print(f"{name:13} {o['sprayable_ha']:6.2f} {o['covered_pct']:9.2f} {o['forbidden_m2']:9.2f} "
                   f"{o['swath_path_m']:12.1f} {lp:10.1f} {bp:10.1f} "
                   f"{o['swath_path_m'] / bp if best else float('nan'):6.3f} "
-                  f"{o['turns']:5} {bt!s:>4} {o['path_m']:11.1f} {o['planning_ms']:8.0f}")
+                  f"{o['turns']:5} {bt!s:>4} {o['swath_spray_m']:8.1f} {bs:7.1f} "
+                  f"{o['moves_m']:8.1f} {bp - bs:6.1f} {o['path_m']:11.1f} {o['planning_ms']:8.0f}")
         if f2c_note is not None:
             print(f"\nFields2Cover not run here ({f2c_note}); 'F2C live' is empty")
         else:
@@ -185,6 +205,9 @@ def main() -> int:
               "ratio = our swath path / F2C best")
         print("swath path: swaths + moves between them (+ the lead before/after each swath), no headland, "
               "no home legs, as F2C counts; turns: swath-to-swath joins")
+        print("spray m: the swaths alone; moves m: swath path - spray - leads (F2C: its transit)")
+        print("lead: r before and after each swath (ArduPilot WPNAV_RADIUS 2 m; *-px4 rows: PX4 param2 0.3 m); "
+              "sprayplan orders for the whole job (home to home), F2C's path is open at both ends")
     return 0
 
 

@@ -164,8 +164,8 @@ impl CellCosts {
         }
         let mut cost = vec![[0.0f64; 4]; k];
         let mut back = vec![[0usize; 4]; k];
-        for e in 0..4 {
-            cost[0][e] = self.from_start[4 * order[0] + e];
+        for (e, c) in cost[0].iter_mut().enumerate() {
+            *c = self.from_start[4 * order[0] + e];
         }
         for i in 1..k {
             for e in 0..4 {
@@ -622,6 +622,9 @@ fn pso(costs: &CellCosts, cfg: &PlannerConfig) -> Vec<usize> {
     best
 }
 
+/// Transit costs priced so far, by node pair (lower index first).
+type Known = std::collections::HashMap<(usize, usize), f64>;
+
 /// The two ends of one sprayed run, as flown forward: entered at `a`,
 /// left at `b` (flown backward: entered at `b`, left at `a`).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -721,8 +724,8 @@ pub fn polish_runs(
     };
     let exact_cost =
         |seq: &[(usize, bool)],
-         known: &mut HashMap<(usize, usize), f64>,
-         price: &mut dyn FnMut(usize, usize, &mut HashMap<(usize, usize), f64>) -> f64|
+         known: &mut Known,
+         price: &mut dyn FnMut(usize, usize, &mut Known) -> f64|
          -> f64 {
             let c = cycle_of(seq);
             let mut total = 0.0;
