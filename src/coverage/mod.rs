@@ -20,11 +20,14 @@
 //!    (consecutive lines with one overlapping piece each side); each cell
 //!    is flown as a zigzag.
 //! 5. [`route`]: headland rings first (nearest ring, entered at its vertex
-//!    nearest the vehicle), then the cells in the order and from the corner
-//!    found by construction + 2-opt/Or-opt with exact entry choice.
-//!    Transits are the exact leg planner's legs ([`crate::plan::legs::repair_leg`]):
-//!    inside the field, clear of the grown obstacles, rounding corners within
-//!    the waypoint radius.
+//!    nearest the vehicle), then the cells in the order found by the paper's
+//!    PSO over random keys (entry corners exact by DP, 2-opt/Or-opt local
+//!    search written back into the keys; exact enumeration up to
+//!    [`route::EXACT_MAX`] cells), then the swaths re-ordered one by one
+//!    across cell borders ([`route::polish_runs`]). Costs are job time on
+//!    lazily exact legs. Transits are the exact leg planner's legs
+//!    ([`crate::plan::legs::repair_leg`]): inside the field, clear of the
+//!    grown obstacles, rounding corners within the waypoint radius.
 //!
 //! # Acceptance radius
 //! An autopilot counts a waypoint reached within its acceptance radius `r`

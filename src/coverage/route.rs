@@ -722,20 +722,19 @@ pub fn polish_runs(
         c.push(1);
         c
     };
-    let exact_cost =
-        |seq: &[(usize, bool)],
-         known: &mut Known,
-         price: &mut dyn FnMut(usize, usize, &mut Known) -> f64|
-         -> f64 {
-            let c = cycle_of(seq);
-            let mut total = 0.0;
-            for w in c.windows(2) {
-                if !forced(w[0], w[1]) {
-                    total += price(w[0], w[1], known);
-                }
+    let exact_cost = |seq: &[(usize, bool)],
+                      known: &mut Known,
+                      price: &mut dyn FnMut(usize, usize, &mut Known) -> f64|
+     -> f64 {
+        let c = cycle_of(seq);
+        let mut total = 0.0;
+        for w in c.windows(2) {
+            if !forced(w[0], w[1]) {
+                total += price(w[0], w[1], known);
             }
-            total
-        };
+        }
+        total
+    };
     let given = exact_cost(seq, &mut known, &mut price);
     let mut best = (given, seq.to_vec());
     let mut cur = seq.to_vec();
