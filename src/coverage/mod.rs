@@ -20,11 +20,14 @@
 //!    (consecutive lines with one overlapping piece each side); each cell
 //!    is flown as a zigzag.
 //! 5. [`route`]: headland rings first (nearest ring, entered at its vertex
-//!    nearest the vehicle), then the cells in the order and from the corner
-//!    found by construction + 2-opt/Or-opt with exact entry choice.
-//!    Transits are the exact leg planner's legs ([`crate::plan::legs::repair_leg`]):
-//!    inside the field, clear of the grown obstacles, rounding corners within
-//!    the waypoint radius.
+//!    nearest the vehicle), then the cells in the order found by the paper's
+//!    PSO over random keys (entry corners exact by DP, 2-opt/Or-opt local
+//!    search written back into the keys; exact enumeration up to
+//!    [`route::EXACT_MAX`] cells), then the swaths re-ordered one by one
+//!    across cell borders ([`route::polish_runs`]). Costs are job time on
+//!    lazily exact legs. Transits are the exact leg planner's legs
+//!    ([`crate::plan::legs::repair_leg`]): inside the field, clear of the
+//!    grown obstacles, rounding corners within the waypoint radius.
 //!
 //! # Acceptance radius
 //! An autopilot counts a waypoint reached within its acceptance radius `r`
@@ -141,6 +144,20 @@ struct Run {
     lead_out: Pt,
 }
 
+impl Run {
+    /// The same run flown the other way.
+    fn reversed(self) -> Run {
+        let mut path = self.path;
+        path.reverse();
+        Run {
+            kind: self.kind,
+            path,
+            lead_in: self.lead_out,
+            lead_out: self.lead_in,
+        }
+    }
+}
+
 fn ring_run(ring: &[Pt], start: usize, lead: f64, pass: usize) -> Run {
     let n = ring.len();
     let mut path: Vec<Pt> = (0..=n).map(|k| ring[(start + k) % n]).collect();
@@ -213,15 +230,36 @@ pub fn plan_area(problem: &Problem) -> Result<Coverage, CoverageError> {
             &safe_rings,
             b,
         )?;
+        // a later (worse-estimated) bearing must be faster by more than
+        // TIME_TIE: differences below the time model's accuracy keep the
+        // estimate's choice (a rectangle keeps its swaths along its side)
         if best
             .as_ref()
-            .is_none_or(|x| c.figures.time_s < x.figures.time_s - 1e-9)
+            .is_none_or(|x| c.figures.time_s < x.figures.time_s * (1.0 - TIME_TIE))
         {
             best = Some(c);
         }
     }
     best.ok_or_else(|| CoverageError::NothingToSpray("no swath bearing".into()))
 }
+
+/// Transit time from `a` to `b`: the exact leg planner's leg (straight where
+/// clear) at `vehicle.speed`, plus `stop_s` per corner; infinite when no
+/// clear leg exists.
+fn transit_s(world: &World, problem: &Problem, a: Pt, b: Pt, stop_s: f64) -> f64 {
+    let v = &problem.vehicle;
+    let speed = v.speed.max(0.1);
+    if world.segment_clear(a, b) {
+        return geom::dist(a, b) / speed;
+    }
+    match repair_leg(world, a, b, &problem.planner, v.waypoint_radius) {
+        Some(leg) => geom::path_length(&leg) / speed + figures::turns(&leg) as f64 * stop_s,
+        None => f64::INFINITY,
+    }
+}
+
+/// Relative job-time difference below which two bearings count as equal.
+pub const TIME_TIE: f64 = 1e-3;
 
 /// How many of the best-estimated bearings `"auto"` plans in full.
 pub const AUTO_TRIALS: usize = 4;
@@ -302,8 +340,49 @@ fn plan_at(
             route::CellEnds { ends: e4 }
         })
         .collect();
-    for (c, e) in route::order(&ends, here, problem.home) {
-        runs.extend(cell_runs(c, e));
+    // transit costs in seconds: the exact leg at transit speed plus a stop
+    // (v / accel) at each of its corners, as the job time counts them
+    let stop_s = area.spray_speed / v.kinematics.accel.max(0.1);
+    let speed = v.speed.max(0.1);
+    let mut bound =
+        |a: Pt, b: Pt| -> (f64, bool) { (geom::dist(a, b) / speed, world.segment_clear(a, b)) };
+    let mut exact = |a: Pt, b: Pt| -> f64 { transit_s(world, problem, a, b, stop_s) };
+    let order = route::order_refined(
+        &ends,
+        here,
+        problem.home,
+        &problem.planner,
+        &mut bound,
+        &mut exact,
+    );
+    let mut swath_runs: Vec<Run> = Vec::new();
+    for (c, e) in order {
+        swath_runs.extend(cell_runs(c, e));
+    }
+    // then run by run across cell borders (the cell zigzags as the start)
+    let ends: Vec<route::RunEnds> = swath_runs
+        .iter()
+        .map(|r| route::RunEnds {
+            a: r.lead_in,
+            b: r.lead_out,
+        })
+        .collect();
+    let seq: Vec<(usize, bool)> = (0..swath_runs.len()).map(|i| (i, true)).collect();
+    let lower = |a: Pt, b: Pt| geom::dist(a, b) / speed;
+    let polished = route::polish_runs(
+        &ends,
+        &seq,
+        here,
+        problem.home,
+        &problem.planner,
+        &lower,
+        &mut exact,
+    );
+    let mut slots: Vec<Option<Run>> = swath_runs.into_iter().map(Some).collect();
+    for (i, fwd) in polished {
+        if let Some(r) = slots.get_mut(i).and_then(Option::take) {
+            runs.push(if fwd { r } else { r.reversed() });
+        }
     }
 
     // stretches with transits by the exact leg planner
