@@ -125,6 +125,17 @@ pub fn sprayer_settings(spray_speed: f64) -> (f64, f64) {
     (100.0 / spray_speed, 50.0)
 }
 
+/// The mission items of an area sortie (a whole coverage, or a sortie's
+/// part of it: see [`crate::sortie::area`]) and their positions, before
+/// fence, rally, capacity and checks: what [`build_area`] writes.
+pub fn area_items(
+    problem: &Problem,
+    cov: &Coverage,
+) -> Result<(Vec<MissionItem>, Vec<Option<Pt>>), MissionError> {
+    let b = items_of(problem, cov)?;
+    Ok((b.items, b.enu))
+}
+
 /// Builds the mission of an area job (one sortie), fence and rally, and
 /// checks it ([`check_area`] with the coverage).
 pub fn build_area(
@@ -132,6 +143,39 @@ pub fn build_area(
     cov: &Coverage,
     max_items: Option<usize>,
 ) -> Result<BuiltMission, MissionError> {
+    let v = &problem.vehicle;
+    let b = items_of(problem, cov)?;
+    let home = problem.home;
+    let (hx, hy) = latlon_e7(&b.frame, home).ok_or_else(|| MissionError::BadValue {
+        seq: 0,
+        reason: "home does not convert to a valid latitude/longitude".into(),
+    })?;
+    let world = World::new(problem).map_err(|e| fail(0, e.to_string()))?;
+    let mut notes = Vec::new();
+    if v.pump == Pump::Sprayer {
+        let (rate, min) = sprayer_settings(cov.spray_speed);
+        notes.push(format!(
+            "ardupilot sprayer: set SPRAY_PUMP_RATE = {rate:.1} (% of full pump output per m/s) and SPRAY_SPEED_MIN = {min:.0} (cm/s): at {:.2} m/s the pump then runs at full output, taken as vehicle.flow_lpm",
+            cov.spray_speed
+        ));
+    }
+    let built = assemble(
+        problem,
+        Parts {
+            frame: &b.frame,
+            home_e7: (hx, hy),
+            items: b.items,
+            enu: b.enu,
+            grown: world.grown(),
+            notes,
+        },
+        max_items,
+    )?;
+    check_area(problem, &built, Some(cov))?;
+    Ok(built)
+}
+
+fn items_of<'a>(problem: &'a Problem, cov: &Coverage) -> Result<B<'a>, MissionError> {
     let v = &problem.vehicle;
     pump::validate(&v.pump, v.autopilot)?;
     let mut b = B {
@@ -232,29 +276,7 @@ pub fn build_area(
             );
         }
     }
-    let world = World::new(problem).map_err(|e| fail(0, e.to_string()))?;
-    let mut notes = Vec::new();
-    if v.pump == Pump::Sprayer {
-        let (rate, min) = sprayer_settings(cov.spray_speed);
-        notes.push(format!(
-            "ardupilot sprayer: set SPRAY_PUMP_RATE = {rate:.1} (% of full pump output per m/s) and SPRAY_SPEED_MIN = {min:.0} (cm/s): at {:.2} m/s the pump then runs at full output, taken as vehicle.flow_lpm",
-            cov.spray_speed
-        ));
-    }
-    let built = assemble(
-        problem,
-        Parts {
-            frame: &b.frame,
-            home_e7: (hx, hy),
-            items: b.items,
-            enu: b.enu,
-            grown: world.grown(),
-            notes,
-        },
-        max_items,
-    )?;
-    check_area(problem, &built, Some(cov))?;
-    Ok(built)
+    Ok(b)
 }
 
 /// Segments flown with the pump on, each with the lead before it where the
@@ -388,10 +410,17 @@ pub fn check_area(
     }
     if let Some(cov) = cov {
         for &(seq, a, b) in &sprayed {
+            // on one stretch's flown line: the segment's ends and points
+            // every half metre between (a run across collinear windows, as a
+            // sortie's cut near a swath's end flies, counts; a chord across
+            // a corner does not)
+            let steps = (geom::dist(a, b) / 0.5).ceil().max(1.0) as usize;
             let on_plan = cov.stretches.iter().filter(|s| s.spray).any(|s| {
-                s.flown().windows(2).any(|w| {
-                    geom::dist_point_segment(a, w[0], w[1]) < 1e-3
-                        && geom::dist_point_segment(b, w[0], w[1]) < 1e-3
+                let f = s.flown();
+                (0..=steps).all(|i| {
+                    let q = geom::lerp(a, b, i as f64 / steps as f64);
+                    f.windows(2)
+                        .any(|w| geom::dist_point_segment(q, w[0], w[1]) < 1e-3)
                 })
             });
             if !on_plan {

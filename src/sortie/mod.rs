@@ -8,8 +8,10 @@
 //! - [`stage`]: the problem to its sorties: the leg table costed by the time
 //!   model, the solver, one closed route and sub-problem per sortie.
 
+pub mod area;
 pub mod stage;
 pub mod time;
 pub mod vrp;
 
 pub use stage::{plan_sorties, Sortie, SortieError, SortiePlan};
+pub use area::{plan_area_sorties, AreaSortie, AreaSortieError, AreaSorties, PathPos};
