@@ -291,6 +291,8 @@ pub(crate) struct Planned {
     pub(crate) kind: SourceKind,
     /// The coverage of an area job.
     pub(crate) coverage: Option<Coverage>,
+    /// An area job's sorties: each one's part of the coverage path.
+    pub(crate) area: Option<sortie::AreaSorties>,
 }
 
 /// Reads, validates, plans, builds and checks; writes nothing.
@@ -372,6 +374,7 @@ pub(crate) fn plan_problem(
         plan: sorties.whole.clone(),
         sorties,
         coverage: None,
+        area: None,
         built,
         planning_ms,
         text,
@@ -379,13 +382,28 @@ pub(crate) fn plan_problem(
     })
 }
 
-/// An area job: coverage, then its mission (one sortie).
+/// An area job: coverage, then its sorties (one when tank, battery and
+/// items allow the whole path).
 fn plan_area_job(
     path: &Path,
     problem: Problem,
     max_items: Option<usize>,
     text: &str,
     kind: SourceKind,
+) -> Result<Planned, Failure> {
+    plan_area_from(path, problem, max_items, text, kind, 0.0, 1)
+}
+
+/// An area job's sorties from metre `from_m` of its coverage path (0 for
+/// `plan`; `resume` passes the last metre sprayed), numbered from `first_index`.
+pub(crate) fn plan_area_from(
+    path: &Path,
+    problem: Problem,
+    max_items: Option<usize>,
+    text: &str,
+    kind: SourceKind,
+    from_m: f64,
+    first_index: usize,
 ) -> Result<Planned, Failure> {
     if !problem.spray_points.is_empty() {
         return Err(bad_input(anyhow!(
@@ -402,20 +420,21 @@ fn plan_area_job(
             failure(err)
         }
     })?;
+    let area = sortie::plan_area_sorties(&problem, &cov, max_items, from_m, first_index)
+        .map_err(|e| {
+            let err = anyhow!("{}: {e}", path.display());
+            if e.is_input_error() {
+                bad_input(err)
+            } else {
+                failure(err)
+            }
+        })?;
     let planning_ms = started.elapsed().as_secs_f64() * 1000.0;
-    let built = mission::area::build_area(&problem, &cov, max_items).map_err(|e| {
-        let err = anyhow!("{}: {e}", path.display());
-        if e.is_input_error() {
-            bad_input(err)
-        } else {
-            failure(err)
-        }
-    })?;
     let world = plan::world::World::new(&problem).map_err(|e| plan_failure(path, e.into()))?;
     let plan = Plan {
         order: Vec::new(),
         legs: Vec::new(),
-        length_m: cov.figures.path_m,
+        length_m: area.sorties.iter().map(|s| s.distance_m).sum(),
         fitness: plan::Fitness {
             f_l: 0.0,
             f_c: 0.0,
@@ -426,54 +445,34 @@ fn plan_area_job(
         grown: world.grown().to_vec(),
         overflown: world.overflown().to_vec(),
     };
-    let predicted_s = sortie::time::predict(
-        &sortie::time::TimeModel::new(&problem.vehicle),
-        &built.set.mission,
-        &built.enu,
-    )
-    .total_s;
-    // Area jobs are not cut into sorties yet: refuse one that a tank or a
-    // battery cannot fly whole rather than write a mission that runs dry.
-    if let Some(tank) = problem.vehicle.tank_l {
-        if cov.figures.litres > tank {
-            return Err(bad_input(anyhow!(
-                "{}: the area needs {:.1} L, more than the {tank} L tank, and area jobs are not split into sorties yet",
-                path.display(),
-                cov.figures.litres
-            )));
-        }
-    }
-    if let Some(e) = problem.vehicle.endurance_s {
-        if predicted_s > e {
-            return Err(bad_input(anyhow!(
-                "{}: the area is predicted at {predicted_s:.0} s, more than endurance_s {e} s, and area jobs are not split into sorties yet",
-                path.display()
-            )));
-        }
-    }
-    let sortie = sortie::Sortie {
-        index: 1,
-        points: Vec::new(),
-        problem: problem.clone(),
-        plan: plan.clone(),
-        litres: cov.figures.litres,
-        distance_m: cov.figures.path_m,
-        predicted_s,
-        items: built.set.mission.len(),
-    };
-    let (item_limit, _) = mission::item_limit(problem.vehicle.autopilot, max_items);
+    let sorties: Vec<sortie::Sortie> = area
+        .sorties
+        .iter()
+        .map(|a| sortie::Sortie {
+            index: a.index,
+            points: Vec::new(),
+            problem: problem.clone(),
+            plan: plan.clone(),
+            litres: a.litres,
+            distance_m: a.distance_m,
+            predicted_s: a.predicted_s,
+            items: a.items,
+        })
+        .collect();
+    let built: Vec<_> = area.sorties.iter().map(|a| a.built.clone()).collect();
     let sorties = SortiePlan {
-        sorties: vec![sortie],
-        job_time_s: predicted_s,
+        sorties,
+        job_time_s: area.job_time_s,
         whole: plan.clone(),
-        item_limit,
+        item_limit: area.item_limit,
     };
     Ok(Planned {
         problem,
         plan,
         sorties,
         coverage: Some(cov),
-        built: vec![built],
+        area: Some(area),
+        built,
         planning_ms,
         text: text.to_string(),
         kind,
@@ -619,7 +618,7 @@ fn report_json(p: &Planned, files: &SortieFiles) -> String {
         .iter()
         .enumerate()
         .map(|(k, s)| {
-            json!({
+            let mut v = json!({
                 "index": s.index,
                 "points": point_ids(problem, &s.points),
                 "litres": r3(s.litres),
@@ -631,7 +630,19 @@ fn report_json(p: &Planned, files: &SortieFiles) -> String {
                     .get(k)
                     .map(|f| f.iter().map(|p| p.display().to_string()).collect::<Vec<_>>())
                     .unwrap_or_default(),
-            })
+            });
+            if let (Some(a), Some(obj)) = (
+                p.area.as_ref().and_then(|a| a.sorties.get(k)),
+                v.as_object_mut(),
+            ) {
+                let end = |q: &sortie::PathPos| json!({"swath": q.swath, "along_m": r3(q.along_m)});
+                obj.insert("from_m".into(), json!(r3(a.from.path_m)));
+                obj.insert("to_m".into(), json!(r3(a.to.path_m)));
+                obj.insert("from".into(), end(&a.from));
+                obj.insert("to".into(), end(&a.to));
+                obj.insert("sprayed_m".into(), json!(r3(a.to_s - a.from_s)));
+            }
+            v
         })
         .collect();
     let report = json!({
@@ -741,8 +752,29 @@ fn job_json(
         last_uploaded: None,
         sorties,
         points,
+        area: job_area(p),
     };
     j.to_json()
+}
+
+fn job_pos(p: &sortie::PathPos) -> job::AreaPos {
+    job::AreaPos {
+        path_m: r3(p.path_m),
+        swath: p.swath,
+        along_m: r3(p.along_m),
+        strip_m: r3(p.strip_m),
+    }
+}
+
+/// An area job's coverage path, for the job file.
+pub(crate) fn job_area(p: &Planned) -> Option<job::JobArea> {
+    let c = p.coverage.as_ref()?;
+    Some(job::JobArea {
+        strip_m: r3(c.figures.spray_m),
+        path_m: r3(c.figures.path_m),
+        swath_m: c.swath_m,
+        sprayable_ha: r3(c.figures.sprayable_ha),
+    })
 }
 
 /// The job file's record of each sortie of a planning run.
@@ -784,6 +816,13 @@ pub(crate) fn job_sorties(
                 })
                 .unwrap_or_default(),
             flown_s: None,
+            area: p.area.as_ref().and_then(|a| a.sorties.get(k)).map(|a| {
+                job::AreaInterval {
+                    from: job_pos(&a.from),
+                    to: job_pos(&a.to),
+                    sprayed_to: None,
+                }
+            }),
         })
         .collect()
 }
@@ -859,7 +898,12 @@ pub(crate) fn render_outputs(
     }
     if let Some(path) = o.svg {
         let text = if let Some(c) = &planned.coverage {
-            formats::svg::area_svg(&planned.problem, &planned.plan, c)
+            let parts: Vec<(usize, &Coverage)> = planned
+                .area
+                .iter()
+                .flat_map(|a| a.sorties.iter().map(|s| (s.index, &s.coverage)))
+                .collect();
+            formats::svg::area_sorties_svg(&planned.problem, &planned.plan, c, &parts)
         } else if count > 1 {
             let routes: Vec<Vec<_>> = planned
                 .sorties
@@ -944,6 +988,9 @@ fn fmt_duration(s: f64) -> String {
 
 /// The sorties as a table (the printed summary and `job`).
 pub(crate) fn sortie_table(p: &Planned) -> Vec<String> {
+    if let Some(a) = &p.area {
+        return area_sortie_table(p, a);
+    }
     let problem = &p.problem;
     let mut lines = vec![format!(
         "{:>6}  {:>6}  {:>8}  {:>10}  {:>9}  {:>14}  {:>5}",
@@ -969,6 +1016,53 @@ pub(crate) fn sortie_table(p: &Planned) -> Vec<String> {
     lines.push(format!(
         "job time {} ({} sortie{}{})",
         fmt_duration(p.sorties.job_time_s),
+        n,
+        if n == 1 { "" } else { "s" },
+        if n > 1 {
+            format!(
+                ", {} turnarounds of {} s",
+                n - 1,
+                problem.vehicle.turnaround_s
+            )
+        } else {
+            String::new()
+        }
+    ));
+    lines
+}
+
+/// An area job's sorties as a table: each one's stretch of the coverage path.
+fn area_sortie_table(p: &Planned, a: &sortie::AreaSorties) -> Vec<String> {
+    let problem = &p.problem;
+    let mut lines = vec![format!(
+        "{:>6}  {:>8}  {:>10}  {:>9}  {:>14}  {:>5}  sprays (coverage path m; stretch:m along)",
+        "sortie", "litres", "distance", "predicted", "battery margin", "items"
+    )];
+    for s in &a.sorties {
+        let margin = match problem.vehicle.endurance_s {
+            Some(e) => format!("{:.0} s", e - s.predicted_s),
+            None => "-".to_string(),
+        };
+        lines.push(format!(
+            "{:>6}  {:>8.2}  {:>8.0} m  {:>9}  {:>14}  {:>5}  {:.1}..{:.1} ({}:{:.1} .. {}:{:.1})",
+            s.index,
+            s.litres,
+            s.distance_m,
+            fmt_duration(s.predicted_s),
+            margin,
+            s.items,
+            s.from.path_m,
+            s.to.path_m,
+            s.from.swath + 1,
+            s.from.along_m,
+            s.to.swath + 1,
+            s.to.along_m
+        ));
+    }
+    let n = a.sorties.len();
+    lines.push(format!(
+        "job time {} ({} sortie{}{})",
+        fmt_duration(a.job_time_s),
         n,
         if n == 1 { "" } else { "s" },
         if n > 1 {
@@ -1012,6 +1106,9 @@ fn print_area_summary(p: &Planned, c: &Coverage, outputs: &[(PathBuf, String)]) 
         f.litres,
         f.time_s
     );
+    for line in sortie_table(p) {
+        say!("{line}");
+    }
     if !p.plan.overflown.is_empty() {
         say!(
             "overflown (low) obstacles, not sprayed: {}",

@@ -649,6 +649,18 @@ pub fn convergence_svg(convergence: &[f64], title: &str) -> String {
 /// no-spray zones hatched, the headland passes and swaths drawn as strips
 /// the swath wide, and the transits as thin dashed lines.
 pub fn area_svg(problem: &Problem, plan: &Plan, cov: &crate::coverage::Coverage) -> String {
+    area_sorties_svg(problem, plan, cov, &[])
+}
+
+/// [`area_svg`] with an area job's sorties (index, its part of the
+/// coverage) drawn in their colours, and a breakpoint where each sortie
+/// after the first starts; one sortie or none draws as [`area_svg`].
+pub fn area_sorties_svg(
+    problem: &Problem,
+    plan: &Plan,
+    cov: &crate::coverage::Coverage,
+    sorties: &[(usize, &crate::coverage::Coverage)],
+) -> String {
     let base = route_svg(problem, plan);
     // the same view as route_svg (an area plan has no route of its own)
     let mut all: Vec<Pt> = problem.field.clone();
@@ -707,6 +719,39 @@ pub fn area_svg(problem: &Problem, plan: &Plan, cov: &crate::coverage::Coverage)
         }
     }
     g.push_str("</g>\n");
+    if sorties.len() > 1 {
+        g.push_str("<g class=\"sorties\">\n");
+        for (k, (index, c)) in sorties.iter().enumerate() {
+            let colour = SORTIE_COLOURS[k % SORTIE_COLOURS.len()];
+            for st in &c.stretches {
+                let pts = view.points(&st.flown());
+                let (w, dash) = if st.spray { ("2.5", "") } else { ("1.5", r#" stroke-dasharray="6,3""#) };
+                let _ = writeln!(
+                    g,
+                    r##"<polyline class="sortie" points="{pts}" fill="none" stroke="{colour}" stroke-width="{w}"{dash}><title>sortie {index}</title></polyline>"##
+                );
+            }
+            if k > 0 {
+                if let Some(st) = c.stretches.iter().find(|t| t.spray) {
+                    let (x, y) = (view.x(st.path[0].x), view.y(st.path[0].y));
+                    let _ = writeln!(
+                        g,
+                        r##"<circle class="breakpoint" cx="{}" cy="{}" r="5" fill="#ffffff" stroke="{colour}" stroke-width="2.5"><title>breakpoint: sortie {index} starts {:.1} m along the coverage path</title></circle>"##,
+                        f2(x),
+                        f2(y),
+                        st.start_m
+                    );
+                }
+            }
+            let _ = writeln!(
+                g,
+                r##"<text class="sortie-legend" x="{}" y="{}" font-size="12" fill="{colour}">sortie {index}</text>"##,
+                f2(PAD + 4.0),
+                f2(TITLE_H + PAD + 14.0 * (k as f64 + 1.0))
+            );
+        }
+        g.push_str("</g>\n");
+    }
     match base.find("<rect class=\"home\"") {
         Some(i) => format!("{}{}{}", &base[..i], g, &base[i..]),
         None => base,

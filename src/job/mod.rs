@@ -15,8 +15,12 @@ use sha2::{Digest, Sha256};
 
 /// The value of the `format` key.
 pub const FORMAT: &str = "sprayplan-job";
-/// The version this code writes and reads.
+/// The version this code writes and reads (area jobs add optional keys;
+/// version 1 files read as before).
 pub const VERSION: u32 = 1;
+/// An area sortie whose last metre sprayed is this close to its end (metres
+/// of strip) sprayed its whole interval.
+pub const AREA_END_TOL_M: f64 = 0.01;
 
 #[derive(Debug, thiserror::Error)]
 pub enum JobError {
@@ -149,6 +153,60 @@ pub struct JobSortie {
     /// Flight time recorded by `watch` (arming to disarmed), seconds.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub flown_s: Option<f64>,
+    /// An area sortie: the stretch of coverage path it sprays, and how far
+    /// it sprayed (recorded by `watch`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub area: Option<AreaInterval>,
+}
+
+/// A place on an area job's coverage path.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AreaPos {
+    /// Metres along the whole coverage path.
+    pub path_m: f64,
+    /// The sprayed stretch (headland rings and swaths in flying order, from 0).
+    pub swath: usize,
+    /// Metres along that stretch.
+    pub along_m: f64,
+    /// Metres of strip sprayed before it (all sprayed stretches end to end).
+    pub strip_m: f64,
+}
+
+/// The part of the coverage path an area sortie sprays.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AreaInterval {
+    pub from: AreaPos,
+    pub to: AreaPos,
+    /// The last metre sprayed, as `watch` saw it (absent: not recorded).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sprayed_to: Option<AreaPos>,
+}
+
+/// An area job's whole coverage path.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JobArea {
+    /// Metres of strip in all (every sprayed stretch).
+    pub strip_m: f64,
+    /// Length of the whole coverage path, metres.
+    pub path_m: f64,
+    pub swath_m: f64,
+    pub sprayable_ha: f64,
+}
+
+/// How much of an area job is sprayed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AreaProgress {
+    /// Metres of strip sprayed (flown sorties whole, interrupted ones up to
+    /// their last metre sprayed).
+    pub sprayed_m: f64,
+    pub total_m: f64,
+    /// `sprayed_m` × swath, hectares.
+    pub sprayed_ha: f64,
+    /// The furthest metre of the coverage path sprayed, when any.
+    pub last: Option<AreaPos>,
 }
 
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -182,6 +240,9 @@ pub struct Job {
     pub last_uploaded: Option<usize>,
     pub sorties: Vec<JobSortie>,
     pub points: Vec<JobPoint>,
+    /// An area job's coverage path (absent for spot jobs).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub area: Option<JobArea>,
 }
 
 impl Job {
@@ -256,7 +317,8 @@ impl Job {
     }
 
     /// Records the end of sortie `index`'s flight: `flown` when every one of
-    /// its points is done, else `interrupted`.
+    /// its points is done (and an area sortie sprayed to its end), else
+    /// `interrupted`.
     pub fn end_sortie(&mut self, index: usize, flown_s: Option<f64>) {
         let done: std::collections::BTreeSet<&str> = self
             .points
@@ -265,7 +327,11 @@ impl Job {
             .map(|p| p.id.as_str())
             .collect();
         if let Some(s) = self.sorties.iter_mut().find(|s| s.index == index) {
-            s.state = if s.points.iter().all(|id| done.contains(id.as_str())) {
+            let area_done = s.area.is_none_or(|a| {
+                a.sprayed_to
+                    .is_some_and(|t| t.strip_m >= a.to.strip_m - AREA_END_TOL_M)
+            });
+            s.state = if area_done && s.points.iter().all(|id| done.contains(id.as_str())) {
                 SortieState::Flown
             } else {
                 SortieState::Interrupted
@@ -280,7 +346,9 @@ impl Job {
     /// after the last sortie): the sortie that was interrupted stays so,
     /// sorties not flown whose points moved are `superseded`, and each point
     /// left is in its new sortie.
+    /// Area sorties not flown are superseded when `new` re-plans the area.
     pub fn append_replanned(&mut self, interrupted: Option<usize>, new: Vec<JobSortie>) {
+        let new_area = new.iter().any(|s| s.area.is_some());
         let moved: std::collections::BTreeMap<String, usize> = new
             .iter()
             .flat_map(|s| s.points.iter().map(move |id| (id.clone(), s.index)))
@@ -289,7 +357,8 @@ impl Job {
             if Some(s.index) == interrupted {
                 s.state = SortieState::Interrupted;
             } else if s.state == SortieState::Planned
-                && s.points.iter().any(|id| moved.contains_key(id))
+                && (s.points.iter().any(|id| moved.contains_key(id))
+                    || (s.area.is_some() && new_area))
             {
                 s.state = SortieState::Superseded;
             }
@@ -300,6 +369,83 @@ impl Job {
             }
         }
         self.sorties.extend(new);
+    }
+
+    /// The part of the coverage path sortie `index` sprayed, as far as
+    /// known: a flown sortie its whole interval, an interrupted one up to
+    /// its recorded last metre (nothing when none was recorded), others
+    /// nothing. `(from, to)` in strip metres.
+    pub fn area_sprayed(&self, index: usize) -> Option<(AreaPos, AreaPos)> {
+        let s = self.sortie(index)?;
+        let a = s.area?;
+        match s.state {
+            SortieState::Flown => Some((a.from, a.to)),
+            SortieState::Interrupted => a
+                .sprayed_to
+                .filter(|t| t.strip_m > a.from.strip_m)
+                .map(|t| (a.from, t)),
+            _ => None,
+        }
+    }
+
+    /// How much of an area job is sprayed (`None` for a spot job).
+    pub fn area_progress(&self) -> Option<AreaProgress> {
+        let area = self.area?;
+        let mut parts: Vec<(f64, f64, AreaPos)> = self
+            .sorties
+            .iter()
+            .filter_map(|s| self.area_sprayed(s.index))
+            .map(|(a, b)| (a.strip_m, b.strip_m, b))
+            .collect();
+        parts.sort_by(|x, y| x.0.total_cmp(&y.0));
+        // the union of the sprayed intervals (a resumed sortie may repeat a bit)
+        let mut sprayed = 0.0;
+        let mut reach = f64::NEG_INFINITY;
+        let mut last: Option<AreaPos> = None;
+        for (a, b, end) in parts {
+            let a = a.max(reach);
+            if b > a {
+                sprayed += b - a;
+            }
+            if b > reach {
+                reach = b;
+                last = Some(end);
+            }
+        }
+        Some(AreaProgress {
+            sprayed_m: sprayed,
+            total_m: area.strip_m,
+            sprayed_ha: sprayed * area.swath_m / 10_000.0,
+            last,
+        })
+    }
+
+    /// Where `resume` continues an area job: after the last metre sprayed
+    /// of the sorties flown or interrupted, in coverage path metres (0 when
+    /// nothing was sprayed).
+    pub fn area_resume_m(&self) -> f64 {
+        self.area_progress()
+            .and_then(|p| p.last)
+            .map_or(0.0, |l| l.path_m)
+    }
+
+    /// Records how far area sortie `index` sprayed (the furthest kept).
+    pub fn record_area_sprayed(&mut self, index: usize, to: AreaPos) -> bool {
+        match self
+            .sorties
+            .iter_mut()
+            .find(|s| s.index == index)
+            .and_then(|s| s.area.as_mut())
+        {
+            Some(a) => {
+                let to = if to.strip_m > a.to.strip_m { a.to } else { to };
+                if a.sprayed_to.is_none_or(|t| to.strip_m > t.strip_m) {
+                    a.sprayed_to = Some(to);
+                }
+                true
+            }
+            None => false,
+        }
     }
 
     /// The next sortie index (after the last).

@@ -43,6 +43,7 @@ fn job() -> Job {
                 predicted_s: 40.0,
                 items: 8,
                 flown_s: None,
+                area: None,
                 files: vec![JobFile {
                     path: "m-s1.waypoints".to_string(),
                     sha256: sha256_hex(b"x"),
@@ -57,6 +58,7 @@ fn job() -> Job {
                 predicted_s: 40.0,
                 items: 8,
                 flown_s: None,
+                area: None,
                 files: vec![],
             },
         ],
@@ -74,6 +76,7 @@ fn job() -> Job {
                 done_at: None,
             },
         ],
+        area: None,
     }
 }
 
@@ -134,4 +137,91 @@ fn an_edited_scenario_or_a_broken_file_is_refused_with_a_reason() {
 
     let e = Job::from_json("{").unwrap_err();
     assert!(e.to_string().starts_with("not a job file"), "{e}");
+}
+
+fn pos(strip_m: f64) -> AreaPos {
+    AreaPos {
+        path_m: strip_m * 1.5,
+        swath: (strip_m / 100.0) as usize,
+        along_m: strip_m % 100.0,
+        strip_m,
+    }
+}
+
+/// An area job of three sorties over 300 m of strip.
+fn area_job() -> Job {
+    let mut j = job();
+    j.points.clear();
+    j.area = Some(JobArea {
+        strip_m: 300.0,
+        path_m: 450.0,
+        swath_m: 5.0,
+        sprayable_ha: 0.15,
+    });
+    let s = j.sorties[0].clone();
+    j.sorties = (0..3)
+        .map(|k| JobSortie {
+            index: k + 1,
+            points: vec![],
+            area: Some(AreaInterval {
+                from: pos(100.0 * k as f64),
+                to: pos(100.0 * (k + 1) as f64),
+                sprayed_to: None,
+            }),
+            ..s.clone()
+        })
+        .collect();
+    j
+}
+
+#[test]
+fn an_area_job_counts_what_its_sorties_sprayed_and_resumes_after_the_last_metre() {
+    let mut j = area_job();
+    assert_eq!(j.area_progress().unwrap().sprayed_m, 0.0);
+    assert_eq!(j.area_resume_m(), 0.0);
+    // sortie 1 flown to its end
+    assert!(j.record_area_sprayed(1, pos(100.0)));
+    j.end_sortie(1, Some(90.0));
+    assert_eq!(j.sortie(1).unwrap().state, SortieState::Flown);
+    // sortie 2 stopped 40 m in; the furthest record is kept, capped at its end
+    assert!(j.record_area_sprayed(2, pos(140.0)));
+    assert!(j.record_area_sprayed(2, pos(120.0)));
+    j.end_sortie(2, None);
+    assert_eq!(j.sortie(2).unwrap().state, SortieState::Interrupted);
+    let p = j.area_progress().unwrap();
+    assert!((p.sprayed_m - 140.0).abs() < 1e-9);
+    assert!((p.sprayed_ha - 140.0 * 5.0 / 10_000.0).abs() < 1e-12);
+    assert!((j.area_resume_m() - pos(140.0).path_m).abs() < 1e-9);
+    // resume re-plans the rest: sortie 3 (planned) is superseded, 2 stays interrupted
+    let mut new = j.sorties[2].clone();
+    new.index = 4;
+    new.area = Some(AreaInterval {
+        from: pos(140.0),
+        to: pos(300.0),
+        sprayed_to: None,
+    });
+    j.append_replanned(Some(2), vec![new]);
+    assert_eq!(j.sortie(3).unwrap().state, SortieState::Superseded);
+    assert_eq!(j.sortie(2).unwrap().state, SortieState::Interrupted);
+    assert_eq!(j.next_planned().unwrap().index, 4);
+    // the job file keeps all of it, and reads back
+    let back = Job::from_json(&j.to_json()).unwrap();
+    assert_eq!(back, j);
+    // a repeat over sprayed strip is counted once
+    assert!(j.record_area_sprayed(4, pos(200.0)));
+    j.end_sortie(4, None);
+    assert!((j.area_progress().unwrap().sprayed_m - 200.0).abs() < 1e-9);
+    // a sortie with nothing recorded is interrupted, and counts nothing
+    let mut k = area_job();
+    k.end_sortie(1, None);
+    assert_eq!(k.sortie(1).unwrap().state, SortieState::Interrupted);
+    assert_eq!(k.area_progress().unwrap().sprayed_m, 0.0);
+}
+
+#[test]
+fn a_version_1_spot_job_without_the_area_keys_still_reads() {
+    let j = job();
+    let text = j.to_json();
+    assert!(!text.contains("\"area\""));
+    assert_eq!(Job::from_json(&text).unwrap(), j);
 }

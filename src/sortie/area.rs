@@ -60,6 +60,9 @@ pub struct PathPos {
     pub swath: usize,
     /// Metres along that stretch's strip.
     pub along_m: f64,
+    /// Metres of strip (all sprayed stretches end to end) before it: the
+    /// sprayed coordinate.
+    pub strip_m: f64,
 }
 
 /// One sortie of an area job.
@@ -211,6 +214,7 @@ impl<'a> Line<'a> {
             path_m: st.start_m + a,
             swath: st.swath.unwrap_or(k),
             along_m: a,
+            strip_m: self.cum[k] + a,
         }
     }
 
@@ -283,7 +287,7 @@ impl<'a> Line<'a> {
         let st = self.stretch(k);
         let len = self.cum[k + 1] - self.cum[k];
         let lead = self.lead;
-        let (p0, i0, t0) = self.point_at(k, a0);
+        let (p0, i0, _) = self.point_at(k, a0);
         let (p1, i1, t1) = self.point_at(k, a1);
         let mut path = vec![p0];
         path.extend(st.path[i0 + 1..=i1].iter().copied());
@@ -540,7 +544,7 @@ pub fn plan_area_sorties(
             to: line.pos(b, false),
             from_s: a,
             to_s: b,
-            litres: (b - a) * litres_per_m,
+            litres: c.figures.litres,
             distance_m: c.figures.path_m,
             predicted_s,
             items: built.set.mission.len(),
