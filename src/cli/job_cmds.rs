@@ -139,7 +139,47 @@ pub fn show(args: JobArgs) -> CliResult {
             }
         );
     }
-    let sprayed: f64 = done.iter().map(|id| dose(id)).sum();
+    if let Some(p) = job.area_progress() {
+        say!(
+            "area: {:.1} % of the coverage path's strip sprayed ({:.0} of {:.0} m, {:.3} ha){}",
+            if p.total_m > 0.0 {
+                100.0 * p.sprayed_m / p.total_m
+            } else {
+                0.0
+            },
+            p.sprayed_m,
+            p.total_m,
+            p.sprayed_ha,
+            match p.last {
+                Some(l) => format!(
+                    "; last metre sprayed: {:.1} m along the path (stretch {}, {:.1} m along it)",
+                    l.path_m,
+                    l.swath + 1,
+                    l.along_m
+                ),
+                None => String::new(),
+            }
+        );
+        for s in &job.sorties {
+            if let Some(a) = s.area {
+                say!(
+                    "  sortie {}: {:.1}..{:.1} m of the path{}",
+                    s.index,
+                    a.from.path_m,
+                    a.to.path_m,
+                    a.sprayed_to
+                        .map(|t| format!(", sprayed to {:.1} m", t.path_m))
+                        .unwrap_or_default()
+                );
+            }
+        }
+    }
+    let sprayed: f64 = done.iter().map(|id| dose(id)).sum::<f64>()
+        + job.area_progress().map_or(0.0, |p| {
+            p.sprayed_m * problem.area.as_ref().map_or(0.0, |a| {
+                problem.vehicle.flow_lpm.unwrap_or(0.0) / 60.0 / a.spray_speed
+            })
+        });
     let flown: f64 = job.sorties.iter().filter_map(|s| s.flown_s).sum();
     let planned: Vec<_> = job
         .sorties
@@ -261,6 +301,15 @@ pub fn resume(args: ResumeArgs) -> CliResult {
         let (_, k, file) = super::link_cmds::job_sortie_for(&args.job, Some(k))?;
         let ids = job.sortie(k).map(|s| s.points.clone()).unwrap_or_default();
         let opts = options(la)?;
+        if job.area.is_some() {
+            let (l, current) = rt.block_on(async {
+                let mut l = Link::connect(opts).await.map_err(link_failure)?;
+                let current = vehicle_current(&mut l, &args.job, k, &file).await?;
+                Ok::<_, Failure>((l, current))
+            })?;
+            area_from_vehicle(&args.job, &mut job, k, &file, current)?;
+            return resume_area(&args, job, Some(k), Some(l), &rt);
+        }
         let (l, done, cut) = rt.block_on(async {
             let mut l = Link::connect(opts).await.map_err(link_failure)?;
             let (done, cut) = vehicle_states(&mut l, &args.job, k, &file, &ids).await?;
@@ -285,6 +334,9 @@ pub fn resume(args: ResumeArgs) -> CliResult {
                 }
             }
         }
+    }
+    if job.area.is_some() {
+        return resume_area(&args, job, index, link, &rt);
     }
     let left = job.points_left();
     if left.is_empty() {
@@ -369,7 +421,22 @@ pub fn resume(args: ResumeArgs) -> CliResult {
         }
     }
     if args.upload {
-        if let Some(mut l) = link.take() {
+        if let Some(l) = link.take() {
+            upload_first_new(&args, l, &rt, first_new)?;
+        }
+    }
+    Ok(())
+}
+
+/// Uploads sortie `first_new` of the job just written and verifies it.
+fn upload_first_new(
+    args: &ResumeArgs,
+    mut l: Link,
+    rt: &tokio::runtime::Runtime,
+    first_new: usize,
+) -> Result<(), Failure> {
+    {
+        {
             let (j, k, file) = super::link_cmds::job_sortie_for(&args.job, Some(first_new))?;
             let set = super::files_cmd::read_mission_file(&file)?;
             let flavour = l.vehicle.flavour;
@@ -395,6 +462,187 @@ pub fn resume(args: ResumeArgs) -> CliResult {
             if !args.quiet {
                 say!("sortie {k} uploaded and verified");
             }
+        }
+    }
+    Ok(())
+}
+
+/// The vehicle's current item, after checking it holds sortie `index`'s mission.
+async fn vehicle_current(
+    link: &mut Link,
+    job_path: &Path,
+    index: usize,
+    file: &Path,
+) -> Result<(Vec<sprayplan::mission::MissionItem>, u16), Failure> {
+    let set = super::files_cmd::read_mission_file(file)?;
+    let flavour = link.vehicle.flavour;
+    let sent = items::to_wire(flavour, MissionType::Mission, &set.mission);
+    let held = link
+        .run(Operation::Download(MissionType::Mission), &mut |_, _| {})
+        .await
+        .map_err(link_failure)?
+        .items;
+    if let Err(e) = verify::compare(flavour, MissionType::Mission, &sent, &held) {
+        return Err(failure(anyhow!(
+            "{}: the vehicle holds another mission than sortie {index} ({e}); nothing changed",
+            job_path.display()
+        )));
+    }
+    let current = link
+        .mission_current()
+        .await
+        .map_err(link_failure)?
+        .ok_or_else(|| {
+            failure(anyhow!(
+                "{}: the vehicle did not say its current mission item (MISSION_CURRENT); nothing changed",
+                job_path.display()
+            ))
+        })?;
+    Ok((held, current))
+}
+
+/// What the vehicle's current item says an area sortie sprayed: every
+/// stretch whose pump OFF is behind it, and on the stretch it is on, the
+/// strip up to the waypoint it last reached (the position is not asked:
+/// that part is `watch`'s). Kept when it is further than what `watch` recorded.
+fn area_from_vehicle(
+    job_path: &Path,
+    job: &mut Job,
+    index: usize,
+    file: &Path,
+    (held, current): (Vec<sprayplan::mission::MissionItem>, u16),
+) -> Result<(), Failure> {
+    let _ = file;
+    let m = FollowMission::from_items(&held, None)
+        .map_err(|e| failure(anyhow!("{}: sortie {index}: {e}", job_path.display())))?;
+    let rel = m
+        .spans
+        .iter()
+        .filter_map(|s| {
+            if s.off_seq < current {
+                Some(s.start_m + s.len_m)
+            } else {
+                s.sprayed_m(current, None)
+            }
+        })
+        .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))));
+    let (Some(rel), Some(a)) = (rel, job.sortie(index).and_then(|s| s.area)) else {
+        return Ok(());
+    };
+    let problem = job
+        .problem()
+        .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
+    let cov = sprayplan::coverage::plan_area(&problem)
+        .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
+    let to = super::watch_cmd::area_pos(&a, &cov, m.strip_m(), rel);
+    job.record_area_sprayed(index, to);
+    Ok(())
+}
+
+/// `resume` of an area job: the coverage path from the last metre sprayed,
+/// cut into new sorties after the job's last; sorties not flown superseded.
+fn resume_area(
+    args: &ResumeArgs,
+    mut job: Job,
+    index: Option<usize>,
+    link: Option<Link>,
+    rt: &tokio::runtime::Runtime,
+) -> CliResult {
+    if let Some(k) = index {
+        if job.sortie(k).is_some_and(|s| s.state == SortieState::Planned) {
+            job.end_sortie(k, None);
+        }
+    }
+    let progress = job.area_progress();
+    let from_m = job.area_resume_m();
+    let problem = job
+        .problem()
+        .map_err(|e| bad_input(anyhow!("{}: {e}", args.job.display())))?;
+    if !problem.spray_points.is_empty() {
+        return Err(bad_input(anyhow!(
+            "{}: resume of a job with an area and spray points is not supported yet",
+            args.job.display()
+        )));
+    }
+    let first_new = job.next_index();
+    let planned = match plan_cmd::plan_area_from(
+        &args.job,
+        problem,
+        job.settings.max_items,
+        &job.scenario.text.clone(),
+        job.scenario.kind.into(),
+        from_m,
+        first_new,
+    ) {
+        Ok(p) => p,
+        Err(e) if e.error.to_string().contains("nothing left to spray") => {
+            write_atomic(&args.job, job.to_json().as_bytes()).map_err(failure)?;
+            if !args.quiet {
+                say!(
+                    "{}: the whole coverage path is sprayed; nothing to plan",
+                    args.job.display()
+                );
+            }
+            return Ok(());
+        }
+        Err(e) => return Err(e),
+    };
+    let base = args
+        .output
+        .clone()
+        .unwrap_or_else(|| default_base(&args.job, &job));
+    let format = MissionFormat::from_path(&base).ok_or_else(|| {
+        bad_input(anyhow!(
+            "{}: unknown mission format (use .waypoints, .plan or .geojson)",
+            base.display()
+        ))
+    })?;
+    let (mut outputs, files) = plan_cmd::render_outputs(
+        &planned,
+        &OutputArgs {
+            output: Some(base),
+            format: Some(format),
+            plan_file: args.plan_file.as_deref(),
+            geojson: args.geojson.as_deref(),
+            report: args.report.as_deref(),
+            svg: None,
+            convergence: None,
+            always_suffix: true,
+        },
+    )?;
+    let new = plan_cmd::job_sorties(&planned, &args.job, &outputs, &files);
+    let interrupted = index.filter(|k| {
+        job.sortie(*k)
+            .map(|s| s.state != SortieState::Flown)
+            .unwrap_or(false)
+    });
+    job.append_replanned(interrupted, new);
+    job.job_time_s = planned.sorties.job_time_s;
+    outputs.push((args.job.clone(), job.to_json()));
+    for (path, text) in &outputs {
+        write_atomic(path, text.as_bytes()).map_err(failure)?;
+    }
+    if !args.quiet {
+        let n = planned.sorties.sorties.len();
+        say!(
+            "{}: area sprayed to {:.1} m of the coverage path ({:.0} of {:.0} m of strip); the rest planned into sorties {}..={}",
+            args.job.display(),
+            from_m,
+            progress.map_or(0.0, |p| p.sprayed_m),
+            progress.map_or(0.0, |p| p.total_m),
+            first_new,
+            first_new + n - 1
+        );
+        for line in plan_cmd::sortie_table(&planned) {
+            say!("{line}");
+        }
+        for (path, _) in &outputs {
+            say!("wrote {}", path.display());
+        }
+    }
+    if args.upload {
+        if let Some(l) = link {
+            upload_first_new(args, l, rt, first_new)?;
         }
     }
     Ok(())

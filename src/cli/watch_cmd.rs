@@ -85,12 +85,33 @@ fn run_job(args: &WatchArgs, job_path: &std::path::Path) -> CliResult {
         .sortie(index)
         .map(|s| s.points.clone())
         .unwrap_or_default();
+    // an area sortie: metres of its strip to places on the coverage path
+    let area = match job.sortie(index).and_then(|s| s.area) {
+        Some(a) => {
+            let problem = job
+                .problem()
+                .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
+            let cov = sprayplan::coverage::plan_area(&problem)
+                .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
+            let strip = FollowMission::from_items(&set.mission, None)
+                .map(|m| m.strip_m())
+                .map_err(|e| bad_input(anyhow!("{}: sortie {index}: {e}", job_path.display())))?;
+            Some((a, cov, strip))
+        }
+        None => None,
+    };
     let sortie = Sortie {
         rows: Some(set.mission),
         ids: Some(ids),
         what: format!("{} sortie {index}", job_path.display()),
     };
     let mut record = |e: &Event| -> Result<(), Failure> {
+        if let (Event::AreaSprayed { strip_m, .. }, Some((a, cov, strip))) = (e, &area) {
+            let to = area_pos(a, cov, *strip, *strip_m);
+            if job.record_area_sprayed(index, to) {
+                write_atomic(job_path, job.to_json().as_bytes()).map_err(failure)?;
+            }
+        }
         if let Event::PointDone { id, t, .. } = e {
             let at = format!(
                 "{} (vehicle link t = {:.1} s)",
@@ -119,6 +140,38 @@ fn run_job(args: &WatchArgs, job_path: &std::path::Path) -> CliResult {
         }
     }
     result.map(|_| ())
+}
+
+/// Metre `rel` of an area sortie's strip (of `strip` m in its mission) as
+/// a place on the job's coverage path: the sortie's interval scaled onto
+/// the mission's own strip (the waypoints' centimetre rounding), its end
+/// exactly at the interval's end.
+pub(crate) fn area_pos(
+    a: &sprayplan::job::AreaInterval,
+    cov: &sprayplan::coverage::Coverage,
+    strip: f64,
+    rel: f64,
+) -> sprayplan::job::AreaPos {
+    if strip <= 0.0 || rel >= strip - 1e-6 {
+        return a.to;
+    }
+    let span = a.to.strip_m - a.from.strip_m;
+    let s = a.from.strip_m + (rel / strip).clamp(0.0, 1.0) * span;
+    if s <= a.from.strip_m {
+        return a.from;
+    }
+    let p = sprayplan::sortie::area::Line::new(cov).pos(s, false);
+    let r3 = |v: f64| (v * 1000.0).round() / 1000.0;
+    sprayplan::job::AreaPos {
+        path_m: r3(p.path_m),
+        swath: p.swath,
+        along_m: r3(p.along_m),
+        strip_m: r3(p.strip_m),
+    }
+}
+
+fn secs_m(m: f64) -> f64 {
+    (m * 1000.0).round() / 1000.0
 }
 
 fn secs(t: Time) -> f64 {
@@ -185,6 +238,9 @@ fn event_json(e: &Event) -> serde_json::Value {
             json!({"event": "link_back", "t": secs(*t), "after_s": secs(*after)})
         }
         Event::Finished { t } => json!({"event": "finished", "t": secs(*t)}),
+        Event::AreaSprayed { t, strip_m } => {
+            json!({"event": "area_sprayed", "t": secs(*t), "strip_m": secs_m(*strip_m)})
+        }
     }
 }
 
@@ -249,6 +305,9 @@ fn event_text(e: &Event) -> Option<String> {
             after.as_secs_f64()
         ),
         Event::Finished { t } => format!("{:8.3} s  landed and disarmed", secs(*t)),
+        Event::AreaSprayed { t, strip_m } => {
+            format!("{:8.3} s  sprayed {strip_m:.1} m of the sortie's strip", secs(*t))
+        }
         Event::Current { .. } | Event::Reached { .. } => return None,
     })
 }
@@ -374,9 +433,17 @@ pub fn watch(
             .map_err(|e| bad_input(anyhow!("{what}: {e}")))?;
         resolve_probe(&mut link, &mut m).await?;
         if !quiet && !json {
+            let what_sprays = if m.spans.is_empty() {
+                format!("{} spray points", m.points.len())
+            } else {
+                format!(
+                    "{} sprayed stretches ({:.0} m of strip)",
+                    m.spans.len(),
+                    m.strip_m()
+                )
+            };
             eprintln!(
-                "watching {} spray points of {what} on {} (system {}); pump output: {}",
-                m.points.len(),
+                "watching {what_sprays} of {what} on {} (system {}); pump output: {}",
                 match flavour {
                     Flavour::ArduPilot => "ardupilot",
                     Flavour::Px4 => "px4",

@@ -109,19 +109,69 @@ pub enum PumpProbe {
     Actuator { output: u8, on: f32, off: f32 },
 }
 
+/// A stretch sprayed while moving (an area mission): the waypoint before
+/// the pump ON starts the strip, the waypoints after it follow it, the last
+/// one before the pump OFF is the lead-out past its end.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SpraySpan {
+    pub on_seq: u16,
+    pub off_seq: u16,
+    /// The strip's waypoints: seq and position in the mission's local frame
+    /// (metres east and north of [`FollowMission::origin`]).
+    pub strip: Vec<(u16, crate::geom::Pt)>,
+    /// The lead-out waypoint, when the OFF follows one past the strip.
+    pub lead_out_seq: Option<u16>,
+    /// Metres of strip of the spans before this one, and this one's length.
+    pub start_m: f64,
+    pub len_m: f64,
+}
+
+impl SpraySpan {
+    /// Metres of the sortie's strip sprayed when the vehicle, flying to
+    /// item `current` with the pump on, is at `at` (`None`: not known):
+    /// on a strip side its projection there (or the side's start), past
+    /// the strip's last waypoint the span's end; `None` before the strip.
+    pub fn sprayed_m(&self, current: u16, at: Option<crate::geom::Pt>) -> Option<f64> {
+        if current <= self.on_seq || current > self.off_seq {
+            return None;
+        }
+        let mut cum = 0.0;
+        for w in self.strip.windows(2) {
+            let l = crate::geom::dist(w[0].1, w[1].1);
+            if w[1].0 == current {
+                let t = match at {
+                    Some(p) if l > 1e-9 => {
+                        let d = crate::geom::sub(w[1].1, w[0].1);
+                        (crate::geom::dot(crate::geom::sub(p, w[0].1), d) / l).clamp(0.0, l)
+                    }
+                    _ => 0.0,
+                };
+                return Some(self.start_m + cum + t);
+            }
+            cum += l;
+        }
+        // the lead-out (or the OFF): the whole strip is behind
+        Some(self.start_m + self.len_m)
+    }
+}
+
 /// What the follower needs to know about the sortie.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FollowMission {
     /// Items the vehicle holds (its numbering: PX4 holds no home row).
     pub count: u16,
     pub points: Vec<PointSpan>,
+    /// Stretches sprayed while moving (area missions), in mission order.
+    pub spans: Vec<SpraySpan>,
+    /// Latitude, longitude (degrees) of the spans' local frame.
+    pub origin: Option<(f64, f64)>,
     pub off: OffCommand,
     pub probe: PumpProbe,
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum FollowError {
-    #[error("the mission has no spray point (no pump ON, dwell, pump OFF items)")]
+    #[error("the mission has no spray point (no pump ON, dwell, pump OFF items) and no sprayed stretch")]
     NoPoints,
     #[error("mission item {seq}: pump ON without a dwell and a pump OFF after it")]
     Unpaired { seq: u16 },
@@ -131,7 +181,27 @@ pub enum FollowError {
     IdCount { given: usize, found: usize },
 }
 
+/// Where the pump's output is read, from a mission's ON and OFF items.
+fn probe_of(on: &MissionItem, off: &MissionItem) -> PumpProbe {
+    match on.command {
+        cmd::DO_SET_SERVO if (1.0..=32.0).contains(&on.param1) => PumpProbe::Servo {
+            channel: on.param1 as u8,
+            on: on.param2,
+            off: off.param2,
+        },
+        cmd::DO_SET_RELAY if (0.0..=15.0).contains(&on.param1) => PumpProbe::Relay {
+            instance: on.param1 as u8,
+        },
+        _ => PumpProbe::None,
+    }
+}
+
 impl FollowMission {
+    /// Metres of strip of every sprayed stretch (0 for a spot mission).
+    pub fn strip_m(&self) -> f64 {
+        self.spans.iter().map(|s| s.len_m).sum()
+    }
+
     /// Finds the spray points (pump ON, the dwell, pump OFF) in `items` as
     /// the vehicle numbers them; the OFF command is the first OFF item's.
     /// `ids` names the points in mission order (default `#1`, `#2`, ...).
@@ -141,6 +211,8 @@ impl FollowMission {
     ) -> Result<FollowMission, FollowError> {
         let model = PumpModel::infer(items);
         let mut points = Vec::new();
+        type RawSpan = (u16, u16, Vec<(u16, (f64, f64))>, Option<u16>);
+        let mut raw_spans: Vec<RawSpan> = Vec::new();
         let mut off: Option<OffCommand> = None;
         let mut probe = PumpProbe::None;
         let mut i = 0usize;
@@ -155,31 +227,52 @@ impl FollowMission {
                         .position(|d| crate::mission::check::is_nav(d.command))
                         .map(|k| i + 1 + k)
                         .ok_or(FollowError::Unpaired { seq: it.seq })?;
-                    let off_at = items
+                    let near = items
                         .iter()
                         .skip(dwell + 1)
                         .take_while(|d| !crate::mission::check::is_nav(d.command))
                         .position(|d| model.effect(d) == PumpEffect::Off)
-                        .map(|k| dwell + 1 + k)
-                        .ok_or(FollowError::Unpaired { seq: it.seq })?;
+                        .map(|k| dwell + 1 + k);
+                    let off_at = match near {
+                        Some(k) => k,
+                        None => {
+                            // sprayed while moving: the OFF comes after more waypoints
+                            let off_at = items
+                                .iter()
+                                .skip(i + 1)
+                                .position(|d| model.effect(d) == PumpEffect::Off)
+                                .map(|k| i + 1 + k)
+                                .ok_or(FollowError::Unpaired { seq: it.seq })?;
+                            let ll = |d: &MissionItem| (f64::from(d.x) / 1e7, f64::from(d.y) / 1e7);
+                            let start = items[..i]
+                                .iter()
+                                .rev()
+                                .find(|d| crate::mission::check::is_nav(d.command))
+                                .ok_or(FollowError::Unpaired { seq: it.seq })?;
+                            let navs: Vec<&MissionItem> = items[i + 1..off_at]
+                                .iter()
+                                .filter(|d| crate::mission::check::is_nav(d.command))
+                                .collect();
+                            let (strip_items, lead_out) = if navs.len() >= 2 {
+                                (&navs[..navs.len() - 1], navs.last().map(|d| d.seq))
+                            } else {
+                                (&navs[..], None)
+                            };
+                            if off.is_none() {
+                                off = Some(OffCommand::from_item(&items[off_at]));
+                                probe = probe_of(it, &items[off_at]);
+                            }
+                            let mut strip = vec![(start.seq, ll(start))];
+                            strip.extend(strip_items.iter().map(|d| (d.seq, ll(d))));
+                            raw_spans.push((it.seq, items[off_at].seq, strip, lead_out));
+                            i = off_at + 1;
+                            continue;
+                        }
+                    };
                     let off_item = &items[off_at];
                     if off.is_none() {
                         off = Some(OffCommand::from_item(off_item));
-                        probe = match it.command {
-                            cmd::DO_SET_SERVO if (1.0..=32.0).contains(&it.param1) => {
-                                PumpProbe::Servo {
-                                    channel: it.param1 as u8,
-                                    on: it.param2,
-                                    off: off_item.param2,
-                                }
-                            }
-                            cmd::DO_SET_RELAY if (0.0..=15.0).contains(&it.param1) => {
-                                PumpProbe::Relay {
-                                    instance: it.param1 as u8,
-                                }
-                            }
-                            _ => PumpProbe::None,
-                        };
+                        probe = probe_of(it, off_item);
                     }
                     points.push(PointSpan {
                         id: String::new(),
@@ -213,9 +306,36 @@ impl FollowMission {
                 }
             }
         }
+        let origin = raw_spans.first().and_then(|r| r.2.first()).map(|x| x.1);
+        let frame = origin.map(|(lat, lon)| {
+            crate::geodesy::LocalFrame::new(crate::scenario::model::Geodetic { lat, lon, alt: 0.0 })
+        });
+        let mut spans = Vec::with_capacity(raw_spans.len());
+        let mut acc = 0.0;
+        for (on_seq, off_seq, strip, lead_out_seq) in raw_spans {
+            let strip: Vec<(u16, crate::geom::Pt)> = strip
+                .into_iter()
+                .map(|(seq, (lat, lon))| {
+                    let p = frame.map_or(crate::geom::pt(0.0, 0.0), |f| f.latlon_to_pt(lat, lon));
+                    (seq, p)
+                })
+                .collect();
+            let len_m: f64 = strip.windows(2).map(|w| crate::geom::dist(w[0].1, w[1].1)).sum();
+            spans.push(SpraySpan {
+                on_seq,
+                off_seq,
+                strip,
+                lead_out_seq,
+                start_m: acc,
+                len_m,
+            });
+            acc += len_m;
+        }
         Ok(FollowMission {
             count: u16::try_from(items.len()).unwrap_or(u16::MAX),
             points,
+            spans,
+            origin,
             off,
             probe,
         })
@@ -339,11 +459,19 @@ pub enum Event {
         t: Time,
         after: Duration,
     },
+    /// An area mission: the last metre of the sortie's strip sprayed so far
+    /// (metres of strip from its start; reported every [`AREA_EVENT_M`] and
+    /// when spraying stops: the pump off, the mode out of AUTO, a stretch's
+    /// end passed).
+    AreaSprayed { t: Time, strip_m: f64 },
     /// The vehicle landed and disarmed after having flown; nothing is pending.
     Finished {
         t: Time,
     },
 }
+
+/// An area sortie's progress is reported each time it grows by this much (metres).
+pub const AREA_EVENT_M: f64 = 5.0;
 
 /// Timing of the follower.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -469,6 +597,11 @@ pub struct Follower {
     streams: VecDeque<StreamReq>,
     finished: bool,
     now: Time,
+    /// The spans' local frame.
+    frame: Option<crate::geodesy::LocalFrame>,
+    /// The last metre of strip sprayed (area missions), and the last reported.
+    area_m: Option<f64>,
+    area_reported: Option<f64>,
 }
 
 /// ArduPilot mode names (Copter; Plane and Rover where they differ).
@@ -667,7 +800,13 @@ impl Follower {
                 .collect(),
             finished: false,
             now,
+            frame: None,
+            area_m: None,
+            area_reported: None,
         };
+        f.frame = f.mission.origin.map(|(lat, lon)| {
+            crate::geodesy::LocalFrame::new(crate::scenario::model::Geodetic { lat, lon, alt: 0.0 })
+        });
         f.send_stream_request(now);
         f
     }
@@ -769,7 +908,70 @@ impl Follower {
     fn pump_on(&self) -> bool {
         match self.output_on {
             Some(on) => on,
-            None => self.dwell_point().is_some(),
+            None => {
+                self.dwell_point().is_some()
+                    || self.current.is_some_and(|c| {
+                        self.mission
+                            .spans
+                            .iter()
+                            .any(|s| s.on_seq < c && c <= s.off_seq)
+                    })
+            }
+        }
+    }
+
+    /// The last metre of the sortie's strip sprayed so far (area missions).
+    pub fn area_sprayed_m(&self) -> Option<f64> {
+        self.area_m
+    }
+
+    /// Moves the last metre sprayed on: in AUTO, armed, the pump on, from
+    /// the current item and the position projected on the strip side flown.
+    fn track_area(&mut self) {
+        if self.mission.spans.is_empty() {
+            return;
+        }
+        let Some(c) = self.current else {
+            return;
+        };
+        let mut best = self.area_m;
+        if self.auto {
+            // stretches whose OFF is behind were sprayed whole
+            for s in self.mission.spans.iter().filter(|s| s.off_seq < c) {
+                let end = s.start_m + s.len_m;
+                if best.is_none_or(|b| end > b) {
+                    best = Some(end);
+                }
+            }
+        }
+        if self.auto && self.armed && self.pump_on() {
+            let at = match (self.frame, self.position) {
+                (Some(f), Some((lat, lon, _))) => Some(f.latlon_to_pt(lat, lon)),
+                _ => None,
+            };
+            if let Some(m) = self.mission.spans.iter().find_map(|s| s.sprayed_m(c, at)) {
+                if best.is_none_or(|b| m > b) {
+                    best = Some(m);
+                }
+            }
+        }
+        self.area_m = best;
+    }
+
+    /// Reports the last metre sprayed when it grew by [`AREA_EVENT_M`], or
+    /// at all once spraying stopped.
+    fn report_area(&mut self, now: Time) {
+        let Some(m) = self.area_m else {
+            return;
+        };
+        let grown = self.area_reported.is_none_or(|r| m > r + 1e-9);
+        if !grown {
+            return;
+        }
+        let spraying = self.auto && self.armed && self.pump_on();
+        if !spraying || self.area_reported.is_none_or(|r| m >= r + AREA_EVENT_M) {
+            self.area_reported = Some(m);
+            self.events.push_back(Event::AreaSprayed { t: now, strip_m: m });
         }
     }
 
@@ -940,6 +1142,12 @@ impl Follower {
 
     /// A message from the link.
     pub fn handle_message(&mut self, now: Time, from: Peer, msg: &MavMessage) {
+        self.handle_message_inner(now, from, msg);
+        self.track_area();
+        self.report_area(self.now);
+    }
+
+    fn handle_message_inner(&mut self, now: Time, from: Peer, msg: &MavMessage) {
         self.now = self.now.max(now);
         let now = self.now;
         if from.system != self.cfg.target.system {

@@ -432,10 +432,11 @@ pub fn plan_area_sorties(
     let tm = TimeModel::new(v);
     let line = Line::new(cov);
     let total = line.total();
+    // a resumed job starts where a cut may fall, at or before that metre
     let s_start = if from_m <= 0.0 {
         0.0
     } else {
-        line.s_of_path_m(from_m)
+        line.snap_down(line.s_of_path_m(from_m))
     };
     if total - s_start < NOTHING_LEFT_M {
         return Err(AreaSortieError::NothingLeft { from_m });

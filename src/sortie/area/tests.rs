@@ -211,8 +211,13 @@ fn resuming_from_a_metre_sprays_the_rest_from_there() {
     let stop = line.pos(s2.from_s + 40.0, false);
     let rest = plan_area_sorties(&p, &cov, None, stop.path_m, 7).unwrap();
     assert_eq!(rest.sorties[0].index, 7);
-    assert!((rest.sorties[0].from_s - (s2.from_s + 40.0)).abs() < 1e-6);
-    assert!((rest.sorties[0].from.path_m - stop.path_m).abs() < 1e-6);
+    // from that metre, or the nearest place a cut may fall before it (a ring's side)
+    let want = line.snap_down(s2.from_s + 40.0);
+    assert!(want <= s2.from_s + 40.0 + 1e-9);
+    assert!((rest.sorties[0].from_s - want).abs() < 1e-6);
+    if want == s2.from_s + 40.0 {
+        assert!((rest.sorties[0].from.path_m - stop.path_m).abs() < 1e-6);
+    }
     let last = rest.sorties.last().unwrap();
     assert!((last.to_s - line.total()).abs() < 1e-9);
     // nothing left after the end
