@@ -1,0 +1,135 @@
+"""End to end, an area job cut into sorties by the tank: sortie 1 is flown by
+the flying mock and interrupted (RTL) in the middle of its first swath while
+`watch --job` follows it; the job records the last metre sprayed; `resume`
+plans the rest of the coverage path from there and uploads the first new
+sortie, verified; that sortie is flown and watched. The mock's output log
+(vehicle time, positions) judges where the pump went off and on again."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+
+from missionlib import read_waypoints
+from test_e2e import FAST_LINK, ok, sp
+from test_watch import pilot_starts_the_mission, read_log
+
+HOME = (47.397742, 8.545594)
+# 4 swaths of about 50 m at 3.33 m/s (6 L/min, 50 L/ha, 6 m): about 6 L; a 2.5 L tank: 3 sorties
+SCENARIO = {
+    "name": "area-job-flight",
+    "origin": {"lat": HOME[0], "lon": HOME[1], "alt": 488.0},
+    "frame": "enu",
+    "field": {"boundary": [[-5, -5], [55, -5], [55, 25], [-5, 25]]},
+    "home": [0, 0],
+    "vehicle": {"autopilot": "ardupilot", "altitude": 5.0, "speed": 5.0, "tank_l": 2.5, "flow_lpm": 6,
+                "turnaround_s": 0,
+                "pump": {"method": "servo", "channel": 9, "on_pwm": 1900, "off_pwm": 1100}},
+    "area": {"swath_m": 6.0, "rate_l_ha": 50.0, "headland_passes": 0, "angle_deg": 90.0, "no_spray": []},
+    "planner": {"seed": 1},
+}
+SERVO_ON = 1900
+
+
+def metres(a, b):
+    dn = (a[0] - b[0]) * 111_320.0
+    de = (a[1] - b[1]) * 111_320.0 * math.cos(math.radians(a[0]))
+    return math.hypot(dn, de)
+
+
+def fly(sprayplan_bin, mock, tmp_path, job, k, name, interrupt=None, speedup=10):
+    """Uploads sortie k, flies it with `watch --job` on the mock's second link."""
+    log = tmp_path / f"{name}.jsonl"
+    extra = []
+    if interrupt is not None:
+        extra = ["--interrupt-at", str(interrupt[0]), "--interrupt-after", str(interrupt[1])]
+    m = mock("--personality", "ardupilot", "--fly", "--speedup", str(speedup), "--link2-udp", "127.0.0.1:0",
+             "--output-log", str(log), "--exit-after", "120", "--home", str(HOME[0]), str(HOME[1]), "488",
+             *extra, name=name)
+    ok(sp(sprayplan_bin, "upload", "--job", job, "--sortie", k, "--connect", m.url, "--quiet", *FAST_LINK))
+    watch = subprocess.Popen([str(sprayplan_bin), "watch", "--job", str(job), "--connect", m.url, "--json"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        pilot_starts_the_mission(m.ready["links"][1]["url"], "ardupilot")
+        out, err = watch.communicate(timeout=90)
+    finally:
+        if watch.poll() is None:
+            watch.kill()
+            watch.communicate()
+    assert watch.returncode == 0, err
+    events = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    return m, events, read_log(log)
+
+
+def sortie(j, k):
+    return next(s for s in j["sorties"] if s["index"] == k)
+
+
+def rows_of(tmp_path, j, k):
+    return read_waypoints(str(tmp_path / sortie(j, k)["files"][0]["path"]))
+
+
+def pump_ons(rows):
+    """Indices of the pump ON items (DO_SET_SERVO to the on value)."""
+    return [i for i, r in enumerate(rows) if r["command"] == 183 and r["param2"] == SERVO_ON]
+
+
+def test_an_area_sortie_interrupted_mid_swath_is_resumed_from_its_last_metre(sprayplan_bin, mock, tmp_path):
+    scenario = tmp_path / "field.json"
+    scenario.write_text(json.dumps(SCENARIO))
+    job = tmp_path / "job.json"
+    ok(sp(sprayplan_bin, "plan", scenario, "-o", tmp_path / "m.waypoints", "--job", job, "--quiet"))
+    j = json.loads(job.read_text())
+    assert len(j["sorties"]) == 3, [s["litres"] for s in j["sorties"]]
+    total = j["area"]["strip_m"]
+    s1 = sortie(j, 1)["area"]
+    assert s1["from"]["strip_m"] == 0.0
+
+    # sortie 1: RTL 3 vehicle seconds after the first swath's end waypoint became current
+    rows1 = rows_of(tmp_path, j, 1)
+    on = pump_ons(rows1)[0]
+    end_seq = next(i for i in range(on + 1, len(rows1)) if rows1[i]["command"] == 16)
+    m1, events, log1 = fly(sprayplan_bin, mock, tmp_path, job, 1, "s1", interrupt=(end_seq, 3))
+    sprayed = [e["strip_m"] for e in events if e["event"] == "area_sprayed"]
+    assert sprayed and sprayed == sorted(sprayed), events
+    j = json.loads(job.read_text())
+    a = sortie(j, 1)["area"]
+    assert sortie(j, 1)["state"] == "interrupted"
+    # about 3 s x 3.33 m/s into the swath, the position streamed at 2 Hz (up to 1.7 m behind)
+    assert 6.0 <= a["sprayed_to"]["strip_m"] <= 10.6, a
+    assert a["sprayed_to"]["swath"] == a["from"]["swath"]
+    p = ok(sp(sprayplan_bin, "job", job))
+    assert "% of the coverage path's strip sprayed" in p.stdout, p.stdout
+
+    # resume asks the vehicle (it holds sortie 1), plans the rest from the last metre, uploads sortie 4
+    p = ok(sp(sprayplan_bin, "resume", job, "--connect", m1.url, "--heartbeat-timeout", "10", "--upload",
+              timeout=90))
+    assert "sortie 4 uploaded and verified" in p.stdout, p.stdout + p.stderr
+    j = json.loads(job.read_text())
+    assert [s["state"] for s in j["sorties"][:3]] == ["interrupted", "superseded", "superseded"]
+    new = [s for s in j["sorties"] if s["index"] > 3]
+    assert new[0]["area"]["from"]["strip_m"] == a["sprayed_to"]["strip_m"]
+    assert new[-1]["area"]["to"]["strip_m"] == total
+    for x, y in zip(new, new[1:]):
+        assert x["area"]["to"]["strip_m"] == y["area"]["from"]["strip_m"]
+    assert all(s["litres"] <= 2.5 + 1e-6 for s in new)
+    stored = m1.store()["mission"]
+    rows4 = rows_of(tmp_path, j, 4)
+    assert [(r["command"], r["x"], r["y"]) for r in stored[1:]] == [(r["command"], r["x"], r["y"]) for r in rows4[1:]]
+
+    # where sortie 1's pump went off (the follower's OFF after the RTL), and where sortie 4's strip starts:
+    # the same place on the swath, sortie 4 starting at or a little before it (never a gap)
+    offs = [e for e in log1 if e["event"] == "output" and e["output"] == "servo9" and e["value"] != SERVO_ON]
+    off_at = (offs[-1]["lat"], offs[-1]["lon"])
+    start = rows4[pump_ons(rows4)[0] - 1]
+    start_at = (start["x"] / 1e7, start["y"] / 1e7)
+    assert metres(start_at, off_at) <= 2.5, (start_at, off_at)
+
+    # sortie 4 flown and watched: its pump comes on at its strip start, and it is recorded flown
+    _, events, log4 = fly(sprayplan_bin, mock, tmp_path, job, 4, "s4", speedup=15)
+    first_on = next(e for e in log4 if e["event"] == "output" and e["output"] == "servo9" and e["value"] == SERVO_ON)
+    assert metres((first_on["lat"], first_on["lon"]), start_at) <= 2.5
+    j = json.loads(job.read_text())
+    assert sortie(j, 4)["state"] == "flown", sortie(j, 4)
+    assert sortie(j, 4)["area"]["sprayed_to"] == sortie(j, 4)["area"]["to"]
