@@ -405,14 +405,17 @@ pub(crate) fn plan_area_from(
     from_m: f64,
     first_index: usize,
 ) -> Result<Planned, Failure> {
-    if !problem.spray_points.is_empty() {
+    if !problem.spray_points.is_empty() && from_m > 0.0 {
         return Err(bad_input(anyhow!(
-            "{}: spray_points with an area: spots after the area are not supported yet; plan them as a separate job",
+            "{}: resuming a job with an area and spray points is not supported yet",
             path.display()
         )));
     }
     let started = Instant::now();
-    let cov = coverage::plan_area(&problem).map_err(|e| {
+    // the area first, on the job without its spots; the spots after it
+    let mut area_problem = problem.clone();
+    area_problem.spray_points.clear();
+    let cov = coverage::plan_area(&area_problem).map_err(|e| {
         let err = anyhow!("{}: {e}", path.display());
         if e.is_input_error() {
             bad_input(err)
@@ -420,7 +423,7 @@ pub(crate) fn plan_area_from(
             failure(err)
         }
     })?;
-    let area = sortie::plan_area_sorties(&problem, &cov, max_items, from_m, first_index)
+    let area = sortie::plan_area_sorties(&area_problem, &cov, max_items, from_m, first_index)
         .map_err(|e| {
             let err = anyhow!("{}: {e}", path.display());
             if e.is_input_error() {
@@ -429,7 +432,6 @@ pub(crate) fn plan_area_from(
                 failure(err)
             }
         })?;
-    let planning_ms = started.elapsed().as_secs_f64() * 1000.0;
     let world = plan::world::World::new(&problem).map_err(|e| plan_failure(path, e.into()))?;
     let plan = Plan {
         order: Vec::new(),
@@ -459,10 +461,29 @@ pub(crate) fn plan_area_from(
             items: a.items,
         })
         .collect();
-    let built: Vec<_> = area.sorties.iter().map(|a| a.built.clone()).collect();
+    let mut built: Vec<_> = area.sorties.iter().map(|a| a.built.clone()).collect();
+    let mut sorties = sorties;
+    let mut job_time_s = area.job_time_s;
+    let mut plan = plan;
+    if !problem.spray_points.is_empty() {
+        let (spot_sorties, spot_built) = spots_after_area(path, &problem, max_items)?;
+        let n = sorties.len();
+        job_time_s += problem.vehicle.turnaround_s + spot_sorties.job_time_s;
+        plan.order.clone_from(&spot_sorties.whole.order);
+        plan.legs.clone_from(&spot_sorties.whole.legs);
+        plan.length_m += spot_sorties.whole.length_m;
+        plan.fitness = spot_sorties.whole.fitness.clone();
+        plan.convergence.clone_from(&spot_sorties.whole.convergence);
+        for mut s in spot_sorties.sorties {
+            s.index += n;
+            sorties.push(s);
+        }
+        built.extend(spot_built);
+    }
+    let planning_ms = started.elapsed().as_secs_f64() * 1000.0;
     let sorties = SortiePlan {
         sorties,
-        job_time_s: area.job_time_s,
+        job_time_s,
         whole: plan.clone(),
         item_limit: area.item_limit,
     };
@@ -477,6 +498,32 @@ pub(crate) fn plan_area_from(
         text: text.to_string(),
         kind,
     })
+}
+
+/// The spray points of a job with an area, planned as spot sorties of
+/// their own (flown after the area's): the job without its area.
+fn spots_after_area(
+    path: &Path,
+    problem: &Problem,
+    max_items: Option<usize>,
+) -> Result<(SortiePlan, Vec<BuiltMission>), Failure> {
+    let mut spots = problem.clone();
+    spots.area = None;
+    let mut plan = sortie::plan_sorties(&spots, max_items, &mut |_, _| {})
+        .map_err(|e| plan_failure(path, e))?;
+    let mut built = Vec::with_capacity(plan.sorties.len());
+    for s in &mut plan.sorties {
+        let b = mission::build(&s.problem, &s.plan, max_items).map_err(|e| {
+            let err = anyhow!("{}: spot sortie {}: {e}", path.display(), s.index);
+            if e.is_input_error() {
+                bad_input(err)
+            } else {
+                failure(err)
+            }
+        })?;
+        built.push(b);
+    }
+    Ok((plan, built))
 }
 
 /// The area figures for the report.
@@ -1038,31 +1085,37 @@ fn area_sortie_table(p: &Planned, a: &sortie::AreaSorties) -> Vec<String> {
         "{:>6}  {:>8}  {:>10}  {:>9}  {:>14}  {:>5}  sprays (coverage path m; stretch:m along)",
         "sortie", "litres", "distance", "predicted", "battery margin", "items"
     )];
-    for s in &a.sorties {
+    for s in &p.sorties.sorties {
         let margin = match problem.vehicle.endurance_s {
             Some(e) => format!("{:.0} s", e - s.predicted_s),
             None => "-".to_string(),
         };
+        let sprays = match a.sorties.iter().find(|x| x.index == s.index) {
+            Some(x) => format!(
+                "{:.1}..{:.1} ({}:{:.1} .. {}:{:.1})",
+                x.from.path_m,
+                x.to.path_m,
+                x.from.swath + 1,
+                x.from.along_m,
+                x.to.swath + 1,
+                x.to.along_m
+            ),
+            None => format!("spray points {}", point_ids(problem, &s.points).join(" ")),
+        };
         lines.push(format!(
-            "{:>6}  {:>8.2}  {:>8.0} m  {:>9}  {:>14}  {:>5}  {:.1}..{:.1} ({}:{:.1} .. {}:{:.1})",
+            "{:>6}  {:>8.2}  {:>8.0} m  {:>9}  {:>14}  {:>5}  {sprays}",
             s.index,
             s.litres,
             s.distance_m,
             fmt_duration(s.predicted_s),
             margin,
             s.items,
-            s.from.path_m,
-            s.to.path_m,
-            s.from.swath + 1,
-            s.from.along_m,
-            s.to.swath + 1,
-            s.to.along_m
         ));
     }
-    let n = a.sorties.len();
+    let n = p.sorties.sorties.len();
     lines.push(format!(
         "job time {} ({} sortie{}{})",
-        fmt_duration(a.job_time_s),
+        fmt_duration(p.sorties.job_time_s),
         n,
         if n == 1 { "" } else { "s" },
         if n > 1 {

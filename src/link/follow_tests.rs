@@ -669,3 +669,139 @@ fn an_output_reading_off_after_an_interruption_is_trusted_at_the_disarm() {
     );
     assert!(f.is_finished());
 }
+
+/// An area mission (the sortie module's test field: headland ring, pond,
+/// swaths) as ArduPilot holds it, with its coverage and local frame.
+fn area_mission() -> (FollowMission, crate::coverage::Coverage, crate::geodesy::LocalFrame) {
+    let p = crate::sortie::area::tests::problem(Autopilot::ArduPilot);
+    let cov = crate::coverage::plan_area(&p).expect("coverage");
+    let b = crate::mission::area::build_area(&p, &cov, None).expect("area mission");
+    let wire = super::super::items::to_wire(
+        Flavour::ArduPilot,
+        crate::mission::MissionType::Mission,
+        &b.set.mission,
+    );
+    let m = FollowMission::from_items(&wire, None).expect("sprayed stretches");
+    (m, cov, crate::geodesy::LocalFrame::new(p.origin))
+}
+
+fn position(frame: &crate::geodesy::LocalFrame, at: crate::geom::Pt) -> MavMessage {
+    let (lat, lon) = frame.pt_to_latlon(at);
+    MavMessage::GLOBAL_POSITION_INT(mavlink::dialects::ardupilotmega::GLOBAL_POSITION_INT_DATA {
+        lat: (lat * 1e7).round() as i32,
+        lon: (lon * 1e7).round() as i32,
+        relative_alt: 5000,
+        ..mavlink::dialects::ardupilotmega::GLOBAL_POSITION_INT_DATA::DEFAULT
+    })
+}
+
+fn area_events(f: &mut Follower) -> Vec<f64> {
+    events(f)
+        .into_iter()
+        .filter_map(|e| match e {
+            Event::AreaSprayed { strip_m, .. } => Some(strip_m),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn an_area_mission_is_read_as_its_sprayed_stretches() {
+    let (m, cov, _) = area_mission();
+    let sprayed: Vec<_> = cov.stretches.iter().filter(|s| s.spray).collect();
+    assert!(m.points.is_empty());
+    assert_eq!(m.spans.len(), sprayed.len());
+    // the strip as the vehicle holds it (centimetre waypoints) is the planned one
+    assert!((m.strip_m() - cov.figures.spray_m).abs() < 0.05 * sprayed.len() as f64);
+    for (span, st) in m.spans.iter().zip(&sprayed) {
+        assert_eq!(span.strip.len(), st.path.len());
+        assert!((span.len_m - st.length_m()).abs() < 0.05);
+        assert!(span.lead_out_seq.is_some_and(|l| span.off_seq == l + 1));
+    }
+    assert_eq!(
+        m.probe,
+        PumpProbe::Servo {
+            channel: 9,
+            on: 1900.0,
+            off: 1100.0
+        }
+    );
+}
+
+#[test]
+fn the_last_metre_sprayed_follows_the_position_while_spraying_in_auto_and_stops_when_it_leaves() {
+    let (m, cov, frame) = area_mission();
+    let sprayed: Vec<_> = cov.stretches.iter().filter(|s| s.spray).collect();
+    // the first swath (a straight line), after the headland rings
+    let k = sprayed.iter().position(|s| s.path.len() == 2).expect("a swath");
+    let (span, st) = (&m.spans[k], sprayed[k]);
+    let (a, b) = (st.path[0], st.path[1]);
+    let along = |d: f64| crate::geom::lerp(a, b, d / st.length_m());
+    let mut f = Follower::new(m.clone(), cfg(), ms(0));
+    settle_streams(&mut f, ms(0));
+    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
+    // the stretches before it done: their pump OFF is behind the current item
+    f.handle_message(ms(200), VEHICLE, &current(span.strip[0].0));
+    f.handle_message(ms(250), VEHICLE, &servo(9, 1100));
+    let before = area_events(&mut f);
+    assert!((before.last().copied().unwrap() - span.start_m).abs() < 1e-9, "{before:?}");
+    // on the swath, pump on: its projection (a metre off the line counts along it)
+    f.handle_message(ms(300), VEHICLE, &current(span.strip[1].0));
+    f.handle_message(ms(310), VEHICLE, &servo(9, 1900));
+    f.handle_message(ms(400), VEHICLE, &position(&frame, crate::geom::add(along(10.0), crate::geom::pt(0.0, 1.0))));
+    let got = f.area_sprayed_m().unwrap() - span.start_m;
+    assert!((got - 10.0).abs() < 0.05, "{got}");
+    // every 5 m an event; smaller steps wait
+    f.handle_message(ms(500), VEHICLE, &position(&frame, along(12.0)));
+    f.handle_message(ms(600), VEHICLE, &position(&frame, along(16.0)));
+    let ev = area_events(&mut f);
+    assert_eq!(ev.len(), 2, "{ev:?}");
+    assert!((ev[1] - span.start_m - 16.0).abs() < 0.05);
+    f.handle_message(ms(700), VEHICLE, &position(&frame, along(18.0)));
+    assert!(area_events(&mut f).is_empty());
+    // the pilot switches to RTL: the last metre is reported, the pump OFF goes out
+    f.handle_message(ms(800), VEHICLE, &hb(COPTER_RTL, true));
+    let ev = area_events(&mut f);
+    assert_eq!(ev.len(), 1);
+    assert!((ev[0] - span.start_m - 18.0).abs() < 0.05);
+    assert!(first_is_off(&mut f));
+    // out of AUTO the vehicle may drift on along the swath: nothing more is counted
+    f.handle_message(ms(900), VEHICLE, &position(&frame, along(25.0)));
+    assert!((f.area_sprayed_m().unwrap() - span.start_m - 18.0).abs() < 0.05);
+    // never backwards
+    f.handle_message(ms(1000), VEHICLE, &hb(COPTER_AUTO, true));
+    f.handle_message(ms(1100), VEHICLE, &position(&frame, along(3.0)));
+    assert!((f.area_sprayed_m().unwrap() - span.start_m - 18.0).abs() < 0.05);
+}
+
+#[test]
+fn with_the_pump_off_nothing_is_counted_and_past_the_last_off_the_whole_strip_is() {
+    let (m, cov, frame) = area_mission();
+    let first = &m.spans[0];
+    let mut f = Follower::new(m.clone(), cfg(), ms(0));
+    settle_streams(&mut f, ms(0));
+    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
+    f.handle_message(ms(200), VEHICLE, &current(first.strip[1].0));
+    // the output reads off (a pump that failed to start): nothing sprayed
+    f.handle_message(ms(210), VEHICLE, &servo(9, 1100));
+    let p = crate::geom::lerp(first.strip[0].1, first.strip[1].1, 0.5);
+    let _ = (&cov, &frame);
+    f.handle_message(ms(300), VEHICLE, &position(&frame, frame_pt(&m, &frame, p)));
+    assert_eq!(f.area_sprayed_m(), None);
+    // the mission's RTL item current: every stretch's OFF behind it
+    let last = m.spans.last().unwrap();
+    f.handle_message(ms(400), VEHICLE, &current(last.off_seq + 2));
+    assert!((f.area_sprayed_m().unwrap() - m.strip_m()).abs() < 1e-9);
+}
+
+/// A point of a span's local frame (metres from the mission's origin) in the test frame.
+fn frame_pt(
+    m: &FollowMission,
+    frame: &crate::geodesy::LocalFrame,
+    p: crate::geom::Pt,
+) -> crate::geom::Pt {
+    let (lat, lon) = m.origin.unwrap();
+    let own = crate::geodesy::LocalFrame::new(crate::scenario::model::Geodetic { lat, lon, alt: 0.0 });
+    let (la, lo) = own.pt_to_latlon(p);
+    frame.latlon_to_pt(la, lo)
+}

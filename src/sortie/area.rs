@@ -615,4 +615,4 @@ fn no_progress(
 }
 
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
