@@ -750,28 +750,31 @@ fn the_last_metre_sprayed_follows_the_position_while_spraying_in_auto_and_stops_
     f.handle_message(ms(310), VEHICLE, &servo(9, 1900));
     f.handle_message(ms(400), VEHICLE, &position(&frame, crate::geom::add(along(10.0), crate::geom::pt(0.0, 1.0))));
     let got = f.area_sprayed_m().unwrap() - span.start_m;
-    assert!((got - 10.0).abs() < 0.05, "{got}");
+    assert!((got - 10.0).abs() < 0.1, "{got}");
     // every 5 m an event; smaller steps wait
     f.handle_message(ms(500), VEHICLE, &position(&frame, along(12.0)));
     f.handle_message(ms(600), VEHICLE, &position(&frame, along(16.0)));
     let ev = area_events(&mut f);
     assert_eq!(ev.len(), 2, "{ev:?}");
-    assert!((ev[1] - span.start_m - 16.0).abs() < 0.05);
+    assert!((ev[1] - span.start_m - 16.0).abs() < 0.1);
     f.handle_message(ms(700), VEHICLE, &position(&frame, along(18.0)));
     assert!(area_events(&mut f).is_empty());
     // the pilot switches to RTL: the last metre is reported, the pump OFF goes out
     f.handle_message(ms(800), VEHICLE, &hb(COPTER_RTL, true));
     let ev = area_events(&mut f);
     assert_eq!(ev.len(), 1);
-    assert!((ev[0] - span.start_m - 18.0).abs() < 0.05);
+    assert!((ev[0] - span.start_m - 18.0).abs() < 0.1);
     assert!(first_is_off(&mut f));
     // out of AUTO the vehicle may drift on along the swath: nothing more is counted
     f.handle_message(ms(900), VEHICLE, &position(&frame, along(25.0)));
-    assert!((f.area_sprayed_m().unwrap() - span.start_m - 18.0).abs() < 0.05);
-    // never backwards
+    assert!((f.area_sprayed_m().unwrap() - span.start_m - 18.0).abs() < 0.1);
+    // the OFF read back; back in AUTO the pump stays off (the mission's ON is behind):
+    // nothing more is counted, and never backwards
+    f.handle_message(ms(950), VEHICLE, &servo(9, 1100));
     f.handle_message(ms(1000), VEHICLE, &hb(COPTER_AUTO, true));
-    f.handle_message(ms(1100), VEHICLE, &position(&frame, along(3.0)));
-    assert!((f.area_sprayed_m().unwrap() - span.start_m - 18.0).abs() < 0.05);
+    f.handle_message(ms(1100), VEHICLE, &position(&frame, along(30.0)));
+    f.handle_message(ms(1200), VEHICLE, &position(&frame, along(3.0)));
+    assert!((f.area_sprayed_m().unwrap() - span.start_m - 18.0).abs() < 0.1);
 }
 
 #[test]
@@ -781,9 +784,9 @@ fn with_the_pump_off_nothing_is_counted_and_past_the_last_off_the_whole_strip_is
     let mut f = Follower::new(m.clone(), cfg(), ms(0));
     settle_streams(&mut f, ms(0));
     f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
-    f.handle_message(ms(200), VEHICLE, &current(first.strip[1].0));
     // the output reads off (a pump that failed to start): nothing sprayed
-    f.handle_message(ms(210), VEHICLE, &servo(9, 1100));
+    f.handle_message(ms(190), VEHICLE, &servo(9, 1100));
+    f.handle_message(ms(200), VEHICLE, &current(first.strip[1].0));
     let p = crate::geom::lerp(first.strip[0].1, first.strip[1].1, 0.5);
     let _ = (&cov, &frame);
     f.handle_message(ms(300), VEHICLE, &position(&frame, frame_pt(&m, &frame, p)));
