@@ -125,7 +125,11 @@ fn a_tank_cuts_the_area_into_sorties_each_continuing_where_the_last_stopped() {
     let sorties = r["sorties"].as_array().unwrap();
     let need = r["area"]["litres"].as_f64().unwrap();
     assert_eq!(sorties.len(), (need / 10.0).ceil() as usize, "{need} L");
-    assert!(out.contains(&format!("({} sorties, {} turnarounds", sorties.len(), sorties.len() - 1)));
+    assert!(out.contains(&format!(
+        "({} sorties, {} turnarounds",
+        sorties.len(),
+        sorties.len() - 1
+    )));
     let mut sprayed = 0.0;
     for (k, x) in sorties.iter().enumerate() {
         let f = d(&format!("a-s{}.waypoints", k + 1));
@@ -139,7 +143,10 @@ fn a_tank_cuts_the_area_into_sorties_each_continuing_where_the_last_stopped() {
     }
     assert!((sprayed - r["area"]["spray_m"].as_f64().unwrap()).abs() < 0.01);
     assert_eq!(sorties[0]["from"]["along_m"].as_f64().unwrap(), 0.0);
-    let total_time: f64 = sorties.iter().map(|x| x["predicted_s"].as_f64().unwrap()).sum();
+    let total_time: f64 = sorties
+        .iter()
+        .map(|x| x["predicted_s"].as_f64().unwrap())
+        .sum();
     let turns = 180.0 * (sorties.len() - 1) as f64;
     assert!((r["job_time_s"].as_f64().unwrap() - total_time - turns).abs() < 0.01);
     // the job file: each sortie's stretch of the coverage path, and the whole path
@@ -153,8 +160,14 @@ fn a_tank_cuts_the_area_into_sorties_each_continuing_where_the_last_stopped() {
     }
     // the SVG: each sortie in its colour, a breakpoint where each one after the first starts
     let svg = std::fs::read_to_string(d("a.svg")).unwrap();
-    assert_eq!(svg.matches("class=\"breakpoint\"").count(), sorties.len() - 1);
-    assert_eq!(svg.matches("class=\"sortie-legend\"").count(), sorties.len());
+    assert_eq!(
+        svg.matches("class=\"breakpoint\"").count(),
+        sorties.len() - 1
+    );
+    assert_eq!(
+        svg.matches("class=\"sortie-legend\"").count(),
+        sorties.len()
+    );
     // same input, same bytes
     let o = args("b.waypoints", "b.json", "k.json", "b.svg");
     assert!(o.status.success());
@@ -164,21 +177,32 @@ fn a_tank_cuts_the_area_into_sorties_each_continuing_where_the_last_stopped() {
             std::fs::read(d(&format!("b-s{k}.waypoints"))).unwrap()
         );
     }
-    assert_eq!(std::fs::read(d("a.svg")).unwrap(), std::fs::read(d("b.svg")).unwrap());
+    assert_eq!(
+        std::fs::read(d("a.svg")).unwrap(),
+        std::fs::read(d("b.svg")).unwrap()
+    );
     // `job` shows the area's progress
     let o = run(&["job", d("j.json").to_str().unwrap()]);
     assert!(o.status.success());
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("area: 0.0 % of the coverage path's strip sprayed (0 of 2317 m, 0.000 ha)"), "{out}");
+    assert!(
+        out.contains("area: 0.0 % of the coverage path's strip sprayed (0 of 2317 m, 0.000 ha)"),
+        "{out}"
+    );
     // resume without a vehicle and nothing recorded: the whole path again, after the last sortie
     let o = run(&["resume", d("j.json").to_str().unwrap(), "--quiet"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let j = json(&d("j.json"));
     let all = j["sorties"].as_array().unwrap();
     assert_eq!(all.len(), 2 * sorties.len());
-    assert!(all[..sorties.len()].iter().all(|x| x["state"] == "superseded"));
+    assert!(all[..sorties.len()]
+        .iter()
+        .all(|x| x["state"] == "superseded"));
     assert_eq!(all[sorties.len()]["index"], sorties.len() + 1);
-    assert_eq!(all[sorties.len()]["area"]["from"], j["sorties"][0]["area"]["from"]);
+    assert_eq!(
+        all[sorties.len()]["area"]["from"],
+        j["sorties"][0]["area"]["from"]
+    );
 }
 
 #[test]
@@ -187,11 +211,30 @@ fn an_area_no_sortie_can_fly_exits_2_with_one_line_naming_the_limit() {
     let s = repo("missions/area-field.json");
     let out = dir.path().join("x.waypoints");
     for (flag, value, want) in [
-        ("--tank-l", "0.0001", "the 0.0001 L tank holds 0.00 m of spraying"),
-        ("--endurance-s", "30", "the battery cannot spray sprayed stretch 1"),
-        ("--max-items", "8", "needs 11 mission items, more than the limit of 8"),
+        (
+            "--tank-l",
+            "0.0001",
+            "the 0.0001 L tank holds 0.00 m of spraying",
+        ),
+        (
+            "--endurance-s",
+            "30",
+            "the battery cannot spray sprayed stretch 1",
+        ),
+        (
+            "--max-items",
+            "8",
+            "needs 11 mission items, more than the limit of 8",
+        ),
     ] {
-        let o = run(&["plan", s.to_str().unwrap(), flag, value, "-o", out.to_str().unwrap()]);
+        let o = run(&[
+            "plan",
+            s.to_str().unwrap(),
+            flag,
+            value,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
         let err = String::from_utf8_lossy(&o.stderr);
         assert_eq!(o.status.code(), Some(2), "{flag}: {err}");
         assert!(err.contains(want), "want {want:?} in {err:?}");
@@ -228,13 +271,22 @@ fn spots_after_the_area_are_flown_in_sorties_of_their_own_after_it() {
     let n = sorties.len();
     assert!(n >= 2);
     // every area sortie first, then the spots
-    assert!(sorties[..n - 1].iter().all(|x| x["points"].as_array().unwrap().is_empty() && x.get("from_m").is_some()));
+    assert!(sorties[..n - 1]
+        .iter()
+        .all(|x| x["points"].as_array().unwrap().is_empty() && x.get("from_m").is_some()));
     let last = &sorties[n - 1];
     assert_eq!(last["points"], serde_json::json!(["P1", "P2"]));
     assert!(last.get("from_m").is_none());
     let spots = std::fs::read_to_string(d(&format!("m-s{n}.waypoints"))).unwrap();
-    assert!(spots.lines().any(|l| l.split('\t').nth(3) == Some("19")), "a loiter per point");
+    assert!(
+        spots.lines().any(|l| l.split('\t').nth(3) == Some("19")),
+        "a loiter per point"
+    );
     let j = json(&d("j.json"));
-    assert!(j["points"].as_array().unwrap().iter().all(|p| p["sortie"] == n));
+    assert!(j["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|p| p["sortie"] == n));
     assert!(j["area"].is_object());
 }

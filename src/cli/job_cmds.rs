@@ -176,9 +176,10 @@ pub fn show(args: JobArgs) -> CliResult {
     }
     let sprayed: f64 = done.iter().map(|id| dose(id)).sum::<f64>()
         + job.area_progress().map_or(0.0, |p| {
-            p.sprayed_m * problem.area.as_ref().map_or(0.0, |a| {
-                problem.vehicle.flow_lpm.unwrap_or(0.0) / 60.0 / a.spray_speed
-            })
+            p.sprayed_m
+                * problem.area.as_ref().map_or(0.0, |a| {
+                    problem.vehicle.flow_lpm.unwrap_or(0.0) / 60.0 / a.spray_speed
+                })
         });
     let flown: f64 = job.sorties.iter().filter_map(|s| s.flown_s).sum();
     let planned: Vec<_> = job
@@ -549,7 +550,10 @@ fn resume_area(
     rt: &tokio::runtime::Runtime,
 ) -> CliResult {
     if let Some(k) = index {
-        if job.sortie(k).is_some_and(|s| s.state == SortieState::Planned) {
+        if job
+            .sortie(k)
+            .is_some_and(|s| s.state == SortieState::Planned)
+        {
             job.end_sortie(k, None);
         }
     }

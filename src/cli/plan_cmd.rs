@@ -472,7 +472,7 @@ pub(crate) fn plan_area_from(
         plan.order.clone_from(&spot_sorties.whole.order);
         plan.legs.clone_from(&spot_sorties.whole.legs);
         plan.length_m += spot_sorties.whole.length_m;
-        plan.fitness = spot_sorties.whole.fitness.clone();
+        plan.fitness = spot_sorties.whole.fitness;
         plan.convergence.clone_from(&spot_sorties.whole.convergence);
         for mut s in spot_sorties.sorties {
             s.index += n;
@@ -863,13 +863,15 @@ pub(crate) fn job_sorties(
                 })
                 .unwrap_or_default(),
             flown_s: None,
-            area: p.area.as_ref().and_then(|a| a.sorties.get(k)).map(|a| {
-                job::AreaInterval {
+            area: p
+                .area
+                .as_ref()
+                .and_then(|a| a.sorties.get(k))
+                .map(|a| job::AreaInterval {
                     from: job_pos(&a.from),
                     to: job_pos(&a.to),
                     sprayed_to: None,
-                }
-            }),
+                }),
         })
         .collect()
 }

@@ -725,7 +725,11 @@ pub fn area_sorties_svg(
             let colour = SORTIE_COLOURS[k % SORTIE_COLOURS.len()];
             for st in &c.stretches {
                 let pts = view.points(&st.flown());
-                let (w, dash) = if st.spray { ("2.5", "") } else { ("1.5", r#" stroke-dasharray="6,3""#) };
+                let (w, dash) = if st.spray {
+                    ("2.5", "")
+                } else {
+                    ("1.5", r#" stroke-dasharray="6,3""#)
+                };
                 let _ = writeln!(
                     g,
                     r##"<polyline class="sortie" points="{pts}" fill="none" stroke="{colour}" stroke-width="{w}"{dash}><title>sortie {index}</title></polyline>"##

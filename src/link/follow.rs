@@ -171,7 +171,9 @@ pub struct FollowMission {
 
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum FollowError {
-    #[error("the mission has no spray point (no pump ON, dwell, pump OFF items) and no sprayed stretch")]
+    #[error(
+        "the mission has no spray point (no pump ON, dwell, pump OFF items) and no sprayed stretch"
+    )]
     NoPoints,
     #[error("mission item {seq}: pump ON without a dwell and a pump OFF after it")]
     Unpaired { seq: u16 },
@@ -320,7 +322,10 @@ impl FollowMission {
                     (seq, p)
                 })
                 .collect();
-            let len_m: f64 = strip.windows(2).map(|w| crate::geom::dist(w[0].1, w[1].1)).sum();
+            let len_m: f64 = strip
+                .windows(2)
+                .map(|w| crate::geom::dist(w[0].1, w[1].1))
+                .sum();
             spans.push(SpraySpan {
                 on_seq,
                 off_seq,
@@ -463,7 +468,10 @@ pub enum Event {
     /// (metres of strip from its start; reported every [`AREA_EVENT_M`] and
     /// when spraying stops: the pump off, the mode out of AUTO, a stretch's
     /// end passed).
-    AreaSprayed { t: Time, strip_m: f64 },
+    AreaSprayed {
+        t: Time,
+        strip_m: f64,
+    },
     /// The vehicle landed and disarmed after having flown; nothing is pending.
     Finished {
         t: Time,
@@ -971,7 +979,8 @@ impl Follower {
         let spraying = self.auto && self.armed && self.pump_on();
         if !spraying || self.area_reported.is_none_or(|r| m >= r + AREA_EVENT_M) {
             self.area_reported = Some(m);
-            self.events.push_back(Event::AreaSprayed { t: now, strip_m: m });
+            self.events
+                .push_back(Event::AreaSprayed { t: now, strip_m: m });
         }
     }
 

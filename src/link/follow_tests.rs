@@ -672,7 +672,11 @@ fn an_output_reading_off_after_an_interruption_is_trusted_at_the_disarm() {
 
 /// An area mission (the sortie module's test field: headland ring, pond,
 /// swaths) as ArduPilot holds it, with its coverage and local frame.
-fn area_mission() -> (FollowMission, crate::coverage::Coverage, crate::geodesy::LocalFrame) {
+fn area_mission() -> (
+    FollowMission,
+    crate::coverage::Coverage,
+    crate::geodesy::LocalFrame,
+) {
     let p = crate::sortie::area::tests::problem(Autopilot::ArduPilot);
     let cov = crate::coverage::plan_area(&p).expect("coverage");
     let b = crate::mission::area::build_area(&p, &cov, None).expect("area mission");
@@ -733,7 +737,10 @@ fn the_last_metre_sprayed_follows_the_position_while_spraying_in_auto_and_stops_
     let (m, cov, frame) = area_mission();
     let sprayed: Vec<_> = cov.stretches.iter().filter(|s| s.spray).collect();
     // the first swath (a straight line), after the headland rings
-    let k = sprayed.iter().position(|s| s.path.len() == 2).expect("a swath");
+    let k = sprayed
+        .iter()
+        .position(|s| s.path.len() == 2)
+        .expect("a swath");
     let (span, st) = (&m.spans[k], sprayed[k]);
     let (a, b) = (st.path[0], st.path[1]);
     let along = |d: f64| crate::geom::lerp(a, b, d / st.length_m());
@@ -744,11 +751,21 @@ fn the_last_metre_sprayed_follows_the_position_while_spraying_in_auto_and_stops_
     f.handle_message(ms(200), VEHICLE, &current(span.strip[0].0));
     f.handle_message(ms(250), VEHICLE, &servo(9, 1100));
     let before = area_events(&mut f);
-    assert!((before.last().copied().unwrap() - span.start_m).abs() < 1e-9, "{before:?}");
+    assert!(
+        (before.last().copied().unwrap() - span.start_m).abs() < 1e-9,
+        "{before:?}"
+    );
     // on the swath, pump on: its projection (a metre off the line counts along it)
     f.handle_message(ms(300), VEHICLE, &current(span.strip[1].0));
     f.handle_message(ms(310), VEHICLE, &servo(9, 1900));
-    f.handle_message(ms(400), VEHICLE, &position(&frame, crate::geom::add(along(10.0), crate::geom::pt(0.0, 1.0))));
+    f.handle_message(
+        ms(400),
+        VEHICLE,
+        &position(
+            &frame,
+            crate::geom::add(along(10.0), crate::geom::pt(0.0, 1.0)),
+        ),
+    );
     let got = f.area_sprayed_m().unwrap() - span.start_m;
     assert!((got - 10.0).abs() < 0.1, "{got}");
     // every 5 m an event; smaller steps wait
@@ -804,7 +821,8 @@ fn frame_pt(
     p: crate::geom::Pt,
 ) -> crate::geom::Pt {
     let (lat, lon) = m.origin.unwrap();
-    let own = crate::geodesy::LocalFrame::new(crate::scenario::model::Geodetic { lat, lon, alt: 0.0 });
+    let own =
+        crate::geodesy::LocalFrame::new(crate::scenario::model::Geodetic { lat, lon, alt: 0.0 });
     let (la, lo) = own.pt_to_latlon(p);
     frame.latlon_to_pt(la, lo)
 }

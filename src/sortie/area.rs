@@ -119,7 +119,9 @@ pub enum AreaSortieError {
         limit: usize,
         why: String,
     },
-    #[error("area: {what} cannot be reached from home inside the field clear of the grown obstacles")]
+    #[error(
+        "area: {what} cannot be reached from home inside the field clear of the grown obstacles"
+    )]
     Unreachable { what: String },
     #[error("area: nothing left to spray after {from_m:.1} m of the coverage path")]
     NothingLeft { from_m: f64 },
@@ -279,7 +281,13 @@ impl<'a> Line<'a> {
             }
             at += l;
         }
-        (path.first().copied().unwrap_or(self.cov.stretches[0].lead_in), 0, 0.0)
+        (
+            path.first()
+                .copied()
+                .unwrap_or(self.cov.stretches[0].lead_in),
+            0,
+            0.0,
+        )
     }
 
     /// Stretch `k` from `a0` to `a1` metres along it, with its leads.
@@ -503,7 +511,9 @@ pub fn plan_area_sorties(
                 }
                 match best {
                     Some(b) => b,
-                    None => return Err(no_progress(&line, problem, s0, tank_m, limit, &why, &eval)?),
+                    None => {
+                        return Err(no_progress(&line, problem, s0, tank_m, limit, &why, &eval)?)
+                    }
                 }
             }
         };

@@ -13,5 +13,5 @@ pub mod stage;
 pub mod time;
 pub mod vrp;
 
-pub use stage::{plan_sorties, Sortie, SortieError, SortiePlan};
 pub use area::{plan_area_sorties, AreaSortie, AreaSortieError, AreaSorties, PathPos};
+pub use stage::{plan_sorties, Sortie, SortieError, SortiePlan};

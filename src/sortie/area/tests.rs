@@ -64,7 +64,12 @@ fn assert_sound(p: &Problem, cov: &Coverage, plan: &AreaSorties, max_items: Opti
     let mut at = 0.0;
     for (n, s) in plan.sorties.iter().enumerate() {
         assert_eq!(s.index, n + 1);
-        assert!((s.from_s - at).abs() < 1e-9, "sortie {} starts at {} not {at}", s.index, s.from_s);
+        assert!(
+            (s.from_s - at).abs() < 1e-9,
+            "sortie {} starts at {} not {at}",
+            s.index,
+            s.from_s
+        );
         assert!(s.to_s > s.from_s);
         at = s.to_s;
         let m = sprayed_m(&s.coverage);
@@ -75,11 +80,21 @@ fn assert_sound(p: &Problem, cov: &Coverage, plan: &AreaSorties, max_items: Opti
             s.to_s - s.from_s
         );
         if let Some(t) = v.tank_l {
-            assert!(s.litres <= t + 1e-9, "sortie {}: {} L > {t}", s.index, s.litres);
+            assert!(
+                s.litres <= t + 1e-9,
+                "sortie {}: {} L > {t}",
+                s.index,
+                s.litres
+            );
         }
         assert!((s.litres - m / cov.spray_speed * 6.0 / 60.0).abs() < 1e-6);
         if let Some(e) = v.endurance_s {
-            assert!(s.predicted_s <= e, "sortie {}: {} s > {e}", s.index, s.predicted_s);
+            assert!(
+                s.predicted_s <= e,
+                "sortie {}: {} s > {e}",
+                s.index,
+                s.predicted_s
+            );
         }
         assert!(s.items <= limit);
         assert_eq!(s.items, s.built.set.mission.len());
@@ -87,9 +102,24 @@ fn assert_sound(p: &Problem, cov: &Coverage, plan: &AreaSorties, max_items: Opti
         assert_eq!(pred, s.predicted_s);
         // every strip of the sortie lies on a planned stretch of the whole coverage
         if let Err(e) = check_area(p, &s.built, Some(cov)) {
-            let sp: Vec<_> = s.coverage.stretches.iter().map(|t| (t.spray, t.swath, t.lead_in, t.path.clone(), t.lead_out)).collect();
-            let orig: Vec<_> = cov.stretches.iter().filter(|t| t.spray && (t.swath == Some(s.from.swath) || t.swath == Some(s.to.swath))).map(|t| (t.swath, t.lead_in, t.path.clone(), t.lead_out)).collect();
-            panic!("{e}: sortie {} {:?} {:?}\n{sp:?}\nORIG {orig:?}", s.index, s.from, s.to);
+            let sp: Vec<_> = s
+                .coverage
+                .stretches
+                .iter()
+                .map(|t| (t.spray, t.swath, t.lead_in, t.path.clone(), t.lead_out))
+                .collect();
+            let orig: Vec<_> = cov
+                .stretches
+                .iter()
+                .filter(|t| {
+                    t.spray && (t.swath == Some(s.from.swath) || t.swath == Some(s.to.swath))
+                })
+                .map(|t| (t.swath, t.lead_in, t.path.clone(), t.lead_out))
+                .collect();
+            panic!(
+                "{e}: sortie {} {:?} {:?}\n{sp:?}\nORIG {orig:?}",
+                s.index, s.from, s.to
+            );
         }
         // one pump ON per sprayed stretch of the sortie
         let model = PumpModel::Known(v.pump.clone());
@@ -105,7 +135,10 @@ fn assert_sound(p: &Problem, cov: &Coverage, plan: &AreaSorties, max_items: Opti
         let first = &s.coverage.stretches[0];
         assert!(geom::dist(first.path[0], p.home) < 1e-9 || first.spray);
     }
-    assert!((at - total).abs() < 1e-9, "the sorties end at {at}, the line at {total}");
+    assert!(
+        (at - total).abs() < 1e-9,
+        "the sorties end at {at}, the line at {total}"
+    );
     let sum: f64 = plan.sorties.iter().map(|s| s.predicted_s).sum();
     let turns = plan.sorties.len().saturating_sub(1) as f64 * v.turnaround_s;
     assert!((plan.job_time_s - sum - turns).abs() < 1e-9);
@@ -130,7 +163,11 @@ fn the_tank_cuts_the_path_into_full_tank_sorties() {
     let need = cov.figures.litres;
     p.vehicle.tank_l = Some(10.0);
     let plan = plan_area_sorties(&p, &cov, None, 0.0, 1).unwrap();
-    assert_eq!(plan.sorties.len(), (need / 10.0).ceil() as usize, "{need} L");
+    assert_eq!(
+        plan.sorties.len(),
+        (need / 10.0).ceil() as usize,
+        "{need} L"
+    );
     assert_sound(&p, &cov, &plan, None);
     // all but the last take a full tank (a swath's straight line can be cut anywhere)
     for s in &plan.sorties[..plan.sorties.len() - 1] {
@@ -143,7 +180,9 @@ fn the_tank_cuts_the_path_into_full_tank_sorties() {
         .any(|w| w[0].to.swath == w[1].from.swath && w[0].to.along_m > 0.0);
     assert!(mid);
     for w in plan.sorties.windows(2) {
-        assert!((w[0].to.path_m - w[1].from.path_m).abs() < 1e-9 || w[0].to.swath != w[1].from.swath);
+        assert!(
+            (w[0].to.path_m - w[1].from.path_m).abs() < 1e-9 || w[0].to.swath != w[1].from.swath
+        );
     }
 }
 
@@ -162,7 +201,12 @@ fn the_battery_cuts_on_the_predicted_time_of_the_built_mission() {
         // greedy: each sortie but the last is close to the endurance
         let e = p.vehicle.endurance_s.unwrap();
         for s in &plan.sorties[..plan.sorties.len() - 1] {
-            assert!(s.predicted_s > e - 15.0, "{ap:?} sortie {}: {} s of {e}", s.index, s.predicted_s);
+            assert!(
+                s.predicted_s > e - 15.0,
+                "{ap:?} sortie {}: {} s of {e}",
+                s.index,
+                s.predicted_s
+            );
         }
     }
 }
