@@ -631,7 +631,7 @@ fn resume_area(
         say!(
             "{}: area sprayed to {:.1} m of the coverage path ({:.0} of {:.0} m of strip); the rest planned into sorties {}..={}",
             args.job.display(),
-            from_m,
+            progress.and_then(|p| p.last).map_or(0.0, |l| l.path_m),
             progress.map_or(0.0, |p| p.sprayed_m),
             progress.map_or(0.0, |p| p.total_m),
             first_new,

@@ -394,8 +394,8 @@ fn plan_area_job(
     plan_area_from(path, problem, max_items, text, kind, 0.0, 1)
 }
 
-/// An area job's sorties from metre `from_m` of its coverage path (0 for
-/// `plan`; `resume` passes the last metre sprayed), numbered from `first_index`.
+/// An area job's sorties from `from_m` metres of its strip (0 for `plan`;
+/// `resume` passes the last metre sprayed), numbered from `first_index`.
 pub(crate) fn plan_area_from(
     path: &Path,
     problem: Problem,

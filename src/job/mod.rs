@@ -421,12 +421,12 @@ impl Job {
     }
 
     /// Where `resume` continues an area job: after the last metre sprayed
-    /// of the sorties flown or interrupted, in coverage path metres (0 when
+    /// of the sorties flown or interrupted, in metres of strip (0 when
     /// nothing was sprayed).
     pub fn area_resume_m(&self) -> f64 {
         self.area_progress()
             .and_then(|p| p.last)
-            .map_or(0.0, |l| l.path_m)
+            .map_or(0.0, |l| l.strip_m)
     }
 
     /// Records how far area sortie `index` sprayed (the furthest kept).

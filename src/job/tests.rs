@@ -191,7 +191,7 @@ fn an_area_job_counts_what_its_sorties_sprayed_and_resumes_after_the_last_metre(
     let p = j.area_progress().unwrap();
     assert!((p.sprayed_m - 140.0).abs() < 1e-9);
     assert!((p.sprayed_ha - 140.0 * 5.0 / 10_000.0).abs() < 1e-12);
-    assert!((j.area_resume_m() - pos(140.0).path_m).abs() < 1e-9);
+    assert!((j.area_resume_m() - 140.0).abs() < 1e-9);
     // resume re-plans the rest: sortie 3 (planned) is superseded, 2 stays interrupted
     let mut new = j.sorties[2].clone();
     new.index = 4;

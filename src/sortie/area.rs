@@ -123,7 +123,7 @@ pub enum AreaSortieError {
         "area: {what} cannot be reached from home inside the field clear of the grown obstacles"
     )]
     Unreachable { what: String },
-    #[error("area: nothing left to spray after {from_m:.1} m of the coverage path")]
+    #[error("area: nothing left to spray after {from_m:.1} m of strip")]
     NothingLeft { from_m: f64 },
     #[error(transparent)]
     Plan(#[from] PlanError),
@@ -218,23 +218,6 @@ impl<'a> Line<'a> {
             along_m: a,
             strip_m: self.cum[k] + a,
         }
-    }
-
-    /// The sprayed coordinate of metre `path_m` of the coverage path: on a
-    /// sprayed stretch its place there, elsewhere (a transit, a lead) the
-    /// start of the next sprayed stretch.
-    pub fn s_of_path_m(&self, path_m: f64) -> f64 {
-        for k in 0..self.idx.len() {
-            let st = self.stretch(k);
-            let len = self.cum[k + 1] - self.cum[k];
-            if path_m < st.start_m {
-                return self.cum[k];
-            }
-            if path_m <= st.start_m + len {
-                return self.cum[k] + (path_m - st.start_m);
-            }
-        }
-        self.total()
     }
 
     /// The largest place at or before `s` where a cut may fall (module docs).
@@ -423,16 +406,17 @@ struct Eval {
     predicted_s: f64,
 }
 
-/// Cuts `cov` (planned on `problem`) into sorties from the coverage path's
-/// metre `from_m` (0 for a new job; `resume` passes the last metre
-/// sprayed) to its end, numbered from `first_index`. A job the tank, the
+/// Cuts `cov` (planned on `problem`) into sorties from `from_strip_m`
+/// metres of its strip (the sprayed coordinate, [`PathPos::strip_m`]: 0
+/// for a new job; `resume` passes the last metre sprayed) to its end,
+/// numbered from `first_index`. A job the tank, the
 /// battery and the item capacity let fly whole from the start is one
 /// sortie on `cov` itself (the one-sortie mission unchanged).
 pub fn plan_area_sorties(
     problem: &Problem,
     cov: &Coverage,
     max_items: Option<usize>,
-    from_m: f64,
+    from_strip_m: f64,
     first_index: usize,
 ) -> Result<AreaSorties, AreaSortieError> {
     let v = &problem.vehicle;
@@ -441,13 +425,15 @@ pub fn plan_area_sorties(
     let line = Line::new(cov);
     let total = line.total();
     // a resumed job starts where a cut may fall, at or before that metre
-    let s_start = if from_m <= 0.0 {
+    let s_start = if from_strip_m <= 0.0 {
         0.0
     } else {
-        line.snap_down(line.s_of_path_m(from_m))
+        line.snap_down(from_strip_m.min(total))
     };
     if total - s_start < NOTHING_LEFT_M {
-        return Err(AreaSortieError::NothingLeft { from_m });
+        return Err(AreaSortieError::NothingLeft {
+            from_m: from_strip_m,
+        });
     }
     let litres_per_m = v.flow_lpm.map_or(0.0, |f| f / 60.0 / cov.spray_speed);
     let tank_m = match v.tank_l {

@@ -253,7 +253,7 @@ fn resuming_from_a_metre_sprays_the_rest_from_there() {
     let s2 = &first.sorties[1];
     let line = Line::new(&cov);
     let stop = line.pos(s2.from_s + 40.0, false);
-    let rest = plan_area_sorties(&p, &cov, None, stop.path_m, 7).unwrap();
+    let rest = plan_area_sorties(&p, &cov, None, stop.strip_m, 7).unwrap();
     assert_eq!(rest.sorties[0].index, 7);
     // from that metre, or the nearest place a cut may fall before it (a ring's side)
     let want = line.snap_down(s2.from_s + 40.0);
@@ -265,7 +265,7 @@ fn resuming_from_a_metre_sprays_the_rest_from_there() {
     let last = rest.sorties.last().unwrap();
     assert!((last.to_s - line.total()).abs() < 1e-9);
     // nothing left after the end
-    let end = line.pos(line.total(), false).path_m;
+    let end = line.total();
     assert!(matches!(
         plan_area_sorties(&p, &cov, None, end, 1),
         Err(AreaSortieError::NothingLeft { .. })
