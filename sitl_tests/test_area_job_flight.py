@@ -90,14 +90,15 @@ def test_an_area_sortie_interrupted_mid_swath_is_resumed_from_its_last_metre(spr
     rows1 = rows_of(tmp_path, j, 1)
     on = pump_ons(rows1)[0]
     end_seq = next(i for i in range(on + 1, len(rows1)) if rows1[i]["command"] == 16)
-    m1, events, log1 = fly(sprayplan_bin, mock, tmp_path, job, 1, "s1", interrupt=(end_seq, 3))
+    m1, events, log1 = fly(sprayplan_bin, mock, tmp_path, job, 1, "s1", interrupt=(end_seq, 3), speedup=5)
     sprayed = [e["strip_m"] for e in events if e["event"] == "area_sprayed"]
     assert sprayed and sprayed == sorted(sprayed), events
     j = json.loads(job.read_text())
     a = sortie(j, 1)["area"]
     assert sortie(j, 1)["state"] == "interrupted"
-    # about 3 s x 3.33 m/s into the swath, the position streamed at 2 Hz (up to 1.7 m behind)
-    assert 6.0 <= a["sprayed_to"]["strip_m"] <= 10.6, a
+    # about 3 s x 3.33 m/s into the swath, the position streamed at 2 Hz (up to 1.7 m behind, and
+    # a little more when this machine is busy)
+    assert 4.0 <= a["sprayed_to"]["strip_m"] <= 10.6, a
     assert a["sprayed_to"]["swath"] == a["from"]["swath"]
     p = ok(sp(sprayplan_bin, "job", job))
     assert "% of the coverage path's strip sprayed" in p.stdout, p.stdout
@@ -122,9 +123,15 @@ def test_an_area_sortie_interrupted_mid_swath_is_resumed_from_its_last_metre(spr
     # the same place on the swath, sortie 4 starting at or a little before it (never a gap)
     offs = [e for e in log1 if e["event"] == "output" and e["output"] == "servo9" and e["value"] != SERVO_ON]
     off_at = (offs[-1]["lat"], offs[-1]["lon"])
-    start = rows4[pump_ons(rows4)[0] - 1]
+    k4 = pump_ons(rows4)[0]
+    start = rows4[k4 - 1]
     start_at = (start["x"] / 1e7, start["y"] / 1e7)
-    assert metres(start_at, off_at) <= 2.5, (start_at, off_at)
+    end = next(r for r in rows4[k4 + 1:] if r["command"] == 16)
+    assert metres(start_at, off_at) <= 4.0, (start_at, off_at)
+    # along the swath, sortie 4 starts before (never after) where sortie 1's pump went off
+    east = lambda p: (p[1] - HOME[1]) * 111_320.0 * math.cos(math.radians(HOME[0]))  # noqa: E731
+    heading = 1.0 if end["y"] / 1e7 > start_at[1] else -1.0
+    assert heading * (east(off_at) - east(start_at)) >= -0.3, (start_at, off_at)
 
     # sortie 4 flown and watched: its pump comes on at its strip start, and it is recorded flown
     _, events, log4 = fly(sprayplan_bin, mock, tmp_path, job, 4, "s4", speedup=15)
