@@ -363,7 +363,9 @@ fn show_names_the_commands_other_tools_write() {
 }
 
 /// Modelled on a rover sprayer test: DO_SPRAYER on, drive to other
-/// waypoints, off. `show` is a viewer: the table, the finding, exit 0.
+/// waypoints, off. `show` is a viewer: the table, the findings, exit 0; it
+/// knows a mission that sprays while moving (issue 10) and finds only what
+/// is wrong for one: a pump on during a takeoff, landing or return.
 #[test]
 fn show_lists_the_findings_of_a_mission_that_sprays_while_moving_and_exits_0() {
     let d = tempdir();
@@ -387,12 +389,34 @@ fn show_lists_the_findings_of_a_mission_that_sprays_while_moving_and_exits_0() {
         out.contains("DO_SPRAYER") && out.contains("pump ON"),
         "{out}"
     );
-    assert!(out.contains("checks: 1 finding(s):"), "{out}");
     assert!(
-        out.contains("  item 3: the pump is on while the vehicle flies"),
+        out.contains(
+            "checks: a mission that sprays while moving: pump on only along waypoint legs"
+        ),
         "{out}"
     );
-    assert!(!out.contains(": ok"), "{out}");
+    assert!(out.contains(": ok"), "{out}");
+    // the same with the pump left on into the return home: one finding
+    let rtl = wpl(
+        d.path(),
+        "on-into-rtl.waypoints",
+        &[
+            "0 0 0 16 0 0 0 0 47.39774180 8.54559390 488 1",
+            "1 0 3 16 0 0 0 0 47.39774180 8.54569390 5 1",
+            "2 0 0 216 1 0 0 0 0 0 0 1",
+            "3 0 3 16 0 0 0 0 47.39784180 8.54579390 5 1",
+            "4 0 3 20 0 0 0 0 0 0 0 1",
+            "5 0 0 216 0 0 0 0 0 0 0 1",
+        ],
+    );
+    let o = run(&["show", rtl.to_str().unwrap()]);
+    let out = stdout(&o);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(out.contains("checks: 1 finding(s):"), "{out}");
+    assert!(
+        out.contains("  item 4: the pump is on during a takeoff, landing or return (command 20)"),
+        "{out}"
+    );
     // more than one finding: every one is listed (pump never switched off)
     let wp2 = wpl(
         d.path(),
@@ -403,6 +427,7 @@ fn show_lists_the_findings_of_a_mission_that_sprays_while_moving_and_exits_0() {
             "2 0 0 216 1 0 0 0 0 0 0 1",
             "3 0 3 16 0 0 0 0 47.39784180 8.54579390 5 1",
             "4 0 0 216 0.5 0 0 0 0 0 0 1",
+            "5 0 3 21 0 0 0 0 0 0 0 1",
         ],
     );
     let o = run(&["show", wp2.to_str().unwrap()]);
@@ -410,9 +435,9 @@ fn show_lists_the_findings_of_a_mission_that_sprays_while_moving_and_exits_0() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(out.contains("checks: 3 finding(s):"), "{out}");
     for what in [
-        "item 3: the pump is on while the vehicle flies",
         "item 4: pump command sets a value",
-        "item 4: the pump is still on when the mission ends",
+        "item 5: the pump is on during a takeoff, landing or return (command 21)",
+        "item 5: the pump is still on when the mission ends",
     ] {
         assert!(out.contains(what), "{what}: {out}");
     }

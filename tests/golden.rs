@@ -210,8 +210,16 @@ fn area_goldens(path: &Path, stem: &str, own: &Problem) -> Vec<(String, String)>
         assert_eq!(back.mission.len(), built.set.mission.len(), "{base}");
         let back_plan = read_mission(&plan_text, MissionFormat::Plan).expect("read plan");
         assert_eq!(back_plan.mission.len(), built.set.mission.len(), "{base}");
-        // (`show`'s file-only check does not know moving-spray missions yet:
-        // another branch teaches it; build_area ran check_area above.)
+        // `show`'s file-only check knows a mission that sprays while moving
+        for (fmt, text) in [
+            (MissionFormat::Waypoints, &wpl),
+            (MissionFormat::Plan, &plan_text),
+        ] {
+            let set = read_mission(text, fmt).expect("read back");
+            assert!(sprayplan::mission::file_sprays_while_moving(&set), "{base}");
+            let found = sprayplan::mission::file_findings(&set);
+            assert!(found.is_empty(), "{base} {fmt:?}: {found:?}");
+        }
         out.push((format!("{base}.waypoints"), wpl));
         out.push((format!("{base}.plan"), plan_text));
     }

@@ -62,7 +62,11 @@ pub fn show(args: ShowArgs) -> CliResult {
         }
     }
     let findings = mission::file_findings(&set);
-    if findings.is_empty() {
+    if findings.is_empty() && mission::file_sprays_while_moving(&set) {
+        say!(
+            "checks: a mission that sprays while moving: pump on only along waypoint legs (off on takeoff, landing and return), off at the end, positions inside the fence: ok"
+        );
+    } else if findings.is_empty() {
         say!(
             "checks: pump off on every move, one dwell per spray point, positions inside the fence: ok"
         );

@@ -163,16 +163,85 @@ pub fn walk(
     home: Pt,
     pump: &PumpModel,
 ) -> Result<Walk, MissionError> {
-    walk_with(items, pos, home, pump, &mut Findings::strict())
+    walk_with(items, pos, home, pump, false, &mut Findings::strict())
+}
+
+/// Whether `items` switch the pump on and then fly a waypoint leg before
+/// switching it off, and never hold still with it on: a moving-spray (area)
+/// mission, like sprayplan's area jobs or a rover sprayer's. A mission that
+/// dwells with the pump on sprays spots, and a pump left on across its
+/// moves is a finding.
+fn sprays_while_moving(
+    items: &[MissionItem],
+    pos: &[Option<Pt>],
+    home: Pt,
+    pump: &PumpModel,
+) -> bool {
+    let mut here = home;
+    let mut on = false;
+    let mut moving = false;
+    for (seq, it) in items.iter().enumerate().skip(1) {
+        if !is_nav(it.command) {
+            match pump.effect(it) {
+                PumpEffect::On => on = true,
+                PumpEffect::Off => on = false,
+                PumpEffect::None | PumpEffect::Unknown => {}
+            }
+            continue;
+        }
+        let target = match (it.command, pos.get(seq).copied().flatten()) {
+            (cmd::NAV_RETURN_TO_LAUNCH, _) => home,
+            (_, Some(p)) => p,
+            (_, None) => here,
+        };
+        let dwells = it.command == cmd::NAV_LOITER_TIME
+            || it.command
+                == mavlink::dialects::ardupilotmega::MavCmd::MAV_CMD_NAV_LOITER_UNLIM as u16
+            || (it.command == cmd::NAV_WAYPOINT && it.param1 > 0.0);
+        if on && dwells {
+            return false;
+        }
+        if on && it.command == cmd::NAV_WAYPOINT && !close(here, target) {
+            moving = true;
+        }
+        here = target;
+    }
+    moving
+}
+
+/// Whether a mission file sprays while moving (see `show`): its pump-on
+/// waypoint legs are sprayed stretches, not findings.
+pub fn file_sprays_while_moving(set: &MissionSet) -> bool {
+    let items = &set.mission;
+    let Some(home_item) = items.first() else {
+        return false;
+    };
+    if !is_global_frame(home_item.frame) || home_item.x == INT_UNSET || home_item.y == INT_UNSET {
+        return false;
+    }
+    let frame = LocalFrame::new(Geodetic {
+        lat: f64::from(home_item.x) / 1e7,
+        lon: f64::from(home_item.y) / 1e7,
+        alt: 0.0,
+    });
+    let home = Pt { x: 0.0, y: 0.0 };
+    let mut pos: Vec<Option<Pt>> = items.iter().map(|it| file_position(&frame, it)).collect();
+    if let Some(p0) = pos.first_mut() {
+        *p0 = Some(home);
+    }
+    sprays_while_moving(items, &pos, home, &PumpModel::infer(items))
 }
 
 /// [`walk`], reporting to `findings`. A pump that stays on over several
-/// moves is reported once, at the first move.
+/// moves is reported once, at the first move. With `moving_spray` (a file
+/// that sprays along its waypoint legs) only a pump on during a takeoff,
+/// landing or return is.
 pub fn walk_with(
     items: &[MissionItem],
     pos: &[Option<Pt>],
     home: Pt,
     pump: &PumpModel,
+    moving_spray: bool,
     findings: &mut Findings,
 ) -> Result<Walk, MissionError> {
     let mut out = Walk::default();
@@ -215,15 +284,20 @@ pub fn walk_with(
             cmd::NAV_TAKEOFF | cmd::NAV_LAND | cmd::NAV_RETURN_TO_LAUNCH
         );
         let moves = !close(here, target);
-        if on && (moves || vertical) && !told {
+        if on && (moves || vertical) && !told && !(moving_spray && !vertical) {
             told = true;
-            findings.report(
-                seq,
+            let reason = if moving_spray {
+                format!(
+                    "the pump is on during a takeoff, landing or return (command {})",
+                    it.command
+                )
+            } else {
                 format!(
                     "the pump is on while the vehicle flies (command {})",
                     it.command
-                ),
-            )?;
+                )
+            };
+            findings.report(seq, reason)?;
         }
         if moves {
             path.push(target);
@@ -475,7 +549,8 @@ fn file_checks(set: &MissionSet, findings: &mut Findings) -> Result<(), MissionE
         *p0 = Some(home);
     }
     let model = PumpModel::infer(items);
-    let w = walk_with(items, &pos, home, &model, findings)?;
+    let moving_spray = sprays_while_moving(items, &pos, home, &model);
+    let w = walk_with(items, &pos, home, &model, moving_spray, findings)?;
     if set.fence.is_empty() {
         return Ok(());
     }

@@ -18,7 +18,9 @@ pub mod names;
 pub mod pump;
 
 pub use build::{build, item_limit, BuiltMission, ARDUPILOT_MAX_ITEMS, PX4_MAX_ITEMS};
-pub use check::{check_built, check_file, file_findings, Finding, Findings};
+pub use check::{
+    check_built, check_file, file_findings, file_sprays_while_moving, Finding, Findings,
+};
 pub use error::MissionError;
 pub use item::*;
 pub use pump::{required_params, required_params_for_items};
