@@ -284,7 +284,9 @@ pub fn walk_with(
             cmd::NAV_TAKEOFF | cmd::NAV_LAND | cmd::NAV_RETURN_TO_LAUNCH
         );
         let moves = !close(here, target);
-        if on && (moves || vertical) && !told && !(moving_spray && !vertical) {
+        // a sprayed stretch of a moving-spray mission is no finding
+        let flagged = vertical || (moves && !moving_spray);
+        if on && flagged && !told {
             told = true;
             let reason = if moving_spray {
                 format!(
