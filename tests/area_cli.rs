@@ -189,6 +189,10 @@ fn a_tank_cuts_the_area_into_sorties_each_continuing_where_the_last_stopped() {
         out.contains("area: 0.0 % of the coverage path's strip sprayed (0 of 2317 m, 0.000 ha)"),
         "{out}"
     );
+    assert!(
+        out.contains("sorties, an area job") && !out.contains("points done"),
+        "{out}"
+    );
     // resume without a vehicle and nothing recorded: the whole path again, after the last sortie
     let o = run(&["resume", d("j.json").to_str().unwrap(), "--quiet"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

@@ -97,14 +97,19 @@ pub fn show(args: JobArgs) -> CliResult {
         .filter(|p| p.state == PointState::Done)
         .map(|p| p.id.as_str())
         .collect();
-    say!(
-        "{}: {} sorties, {} of {} points done, {} left",
-        job.name,
-        job.sorties.len(),
-        done.len(),
-        job.points.len(),
-        job.points.len() - done.len()
-    );
+    if job.points.is_empty() && job.area.is_some() {
+        // an area job: its progress is in metres (below), not points
+        say!("{}: {} sorties, an area job", job.name, job.sorties.len());
+    } else {
+        say!(
+            "{}: {} sorties, {} of {} points done, {} left",
+            job.name,
+            job.sorties.len(),
+            done.len(),
+            job.points.len(),
+            job.points.len() - done.len()
+        );
+    }
     say!(
         "{:>6}  {:<11}  {:>6}  {:>4}  {:>8}  {:>9}  {:>7}  {:>5}",
         "sortie",
