@@ -252,7 +252,14 @@ fn main() {
             reset_peak_memory();
             let cpu0 = cpu_ms();
             let start = Instant::now();
-            let got = vrp::solve(&inst, &c, &mut |_, _| {});
+            // CPU time when the initial population is educated (the
+            // solver reports progress 0 then).
+            let mut init_cpu = 0.0;
+            let got = vrp::solve(&inst, &c, &mut |done, _| {
+                if done == 0 {
+                    init_cpu = cpu_ms() - cpu0;
+                }
+            });
             let ms = start.elapsed().as_secs_f64() * 1000.0;
             let cpu = cpu_ms() - cpu0;
             match got {
@@ -261,6 +268,8 @@ fn main() {
                     json!({
                         "instance": name, "n": inst.n, "seed": seed, "cost": sol.cost,
                         "routes": sol.routes.len(), "ms": ms, "cpu_ms": cpu,
+                        "init_cpu_ms": init_cpu,
+                        "convergence": sol.convergence.iter().step_by((c.iterations / 10).max(1)).collect::<Vec<_>>(),
                         "peak_mb": peak_memory_mb(),
                         "particles": c.particles, "iterations": c.iterations,
                         "solution": sol.routes,

@@ -331,7 +331,7 @@ impl<'a> LocalSearch<'a> {
 
     /// A lower bound of [`Self::side_value`]: arcs, service and gap, no
     /// penalties (they are never negative).
-    #[inline]
+    #[inline(always)]
     fn side_bound(&self, pieces: &[Piece]) -> f64 {
         let inst = self.inst;
         let mut cost = 0.0;
@@ -380,37 +380,58 @@ impl<'a> LocalSearch<'a> {
     }
 
     /// Applies the move when it improves: route `ra` becomes `a`, and route
-    /// `rb` (another route) becomes `b`.
-    fn attempt(&mut self, ra: usize, a: &[Piece], b: Option<(usize, &[Piece])>) -> bool {
+    /// `rb` (another route) becomes `b`. Const-sized pieces so that the
+    /// bound, the hot path of the search, is unrolled per move.
+    #[inline(always)]
+    fn attempt<const A: usize, const B: usize>(
+        &mut self,
+        ra: usize,
+        a: [Piece; A],
+        rb: usize,
+        b: [Piece; B],
+    ) -> bool {
         self.evals += 1;
-        let mut old = self.routes[ra].value;
-        let mut bound = self.side_bound(a);
-        if let Some((rb, pb)) = b {
-            old += self.routes[rb].value;
-            bound += self.side_bound(pb);
-        }
+        let old = self.routes[ra].value + self.routes[rb].value;
+        let bound = self.side_bound(&a) + self.side_bound(&b);
         if bound >= old - self.eps {
             return false;
         }
         self.full += 1;
-        let mut new = self.side_value(a);
-        if let Some((_, pb)) = b {
-            new += self.side_value(pb);
-        }
+        let new = self.side_value(&a) + self.side_value(&b);
         if new >= old - self.eps {
             return false;
         }
-        let na = self.build(a);
-        let nb = b.map(|(rb, pb)| (rb, self.build(pb)));
+        let na = self.build(&a);
+        let nb = self.build(&b);
         self.set_route(ra, na);
-        if let Some((rb, nodes)) = nb {
-            self.set_route(rb, nodes);
+        self.set_route(rb, nb);
+        self.applied();
+        true
+    }
+
+    /// [`Self::attempt`] inside one route: route `r` becomes `a`.
+    #[inline(always)]
+    fn attempt_in<const A: usize>(&mut self, r: usize, a: [Piece; A]) -> bool {
+        self.evals += 1;
+        let old = self.routes[r].value;
+        if self.side_bound(&a) >= old - self.eps {
+            return false;
         }
+        self.full += 1;
+        if self.side_value(&a) >= old - self.eps {
+            return false;
+        }
+        let na = self.build(&a);
+        self.set_route(r, na);
+        self.applied();
+        true
+    }
+
+    fn applied(&mut self) {
         self.moves += 1;
         if !self.routes.iter().any(|r| r.nodes.len() == 2) {
             self.push_route(vec![0, 0]);
         }
-        true
     }
 
     /// Index of the last position (the closing depot) of route `r`.
@@ -453,8 +474,9 @@ impl<'a> LocalSearch<'a> {
         // u alone.
         if self.attempt(
             ru,
-            &[pc(ru, 0, pu - 1), pc(ru, pu + 1, eu)],
-            Some((re, &[depot[0], pc(ru, pu, pu), pc(re, 1, 1)])),
+            [pc(ru, 0, pu - 1), pc(ru, pu + 1, eu)],
+            re,
+            [depot[0], pc(ru, pu, pu), pc(re, 1, 1)],
         ) {
             return true;
         }
@@ -462,8 +484,9 @@ impl<'a> LocalSearch<'a> {
         if pu + 1 < eu
             && self.attempt(
                 ru,
-                &[pc(ru, 0, pu - 1), pc(ru, pu + 2, eu)],
-                Some((re, &[depot[0], pc(ru, pu, pu + 1), pc(re, 1, 1)])),
+                [pc(ru, 0, pu - 1), pc(ru, pu + 2, eu)],
+                re,
+                [depot[0], pc(ru, pu, pu + 1), pc(re, 1, 1)],
             )
         {
             return true;
@@ -471,8 +494,9 @@ impl<'a> LocalSearch<'a> {
         // The route cut after u.
         self.attempt(
             ru,
-            &[pc(ru, 0, pu), pc(re, 1, 1)],
-            Some((re, &[depot[0], pc(ru, pu + 1, eu)])),
+            [pc(ru, 0, pu), pc(re, 1, 1)],
+            re,
+            [depot[0], pc(ru, pu + 1, eu)],
         )
     }
 
@@ -488,8 +512,9 @@ impl<'a> LocalSearch<'a> {
             for q in [pv, pv - 1] {
                 if self.attempt(
                     ru,
-                    &[pc(ru, 0, pu - 1), pc(ru, pu + 1, eu)],
-                    Some((rv, &[pc(rv, 0, q), pc(ru, pu, pu), pc(rv, q + 1, ev)])),
+                    [pc(ru, 0, pu - 1), pc(ru, pu + 1, eu)],
+                    rv,
+                    [pc(rv, 0, q), pc(ru, pu, pu), pc(rv, q + 1, ev)],
                 ) {
                     return true;
                 }
@@ -507,8 +532,9 @@ impl<'a> LocalSearch<'a> {
                 };
                 if self.attempt(
                     ru,
-                    &[pc(ru, 0, pu - 1), pc(ru, pu + len, eu)],
-                    Some((rv, &[pc(rv, 0, pv), s, pc(rv, pv + 1, ev)])),
+                    [pc(ru, 0, pu - 1), pc(ru, pu + len, eu)],
+                    rv,
+                    [pc(rv, 0, pv), s, pc(rv, pv + 1, ev)],
                 ) {
                     return true;
                 }
@@ -520,19 +546,17 @@ impl<'a> LocalSearch<'a> {
                 }
                 if self.attempt(
                     ru,
-                    &[
+                    [
                         pc(ru, 0, pu - 1),
                         pc(rv, pv, pv + lv - 1),
                         pc(ru, pu + lu, eu),
                     ],
-                    Some((
-                        rv,
-                        &[
-                            pc(rv, 0, pv - 1),
-                            pc(ru, pu, pu + lu - 1),
-                            pc(rv, pv + lv, ev),
-                        ],
-                    )),
+                    rv,
+                    [
+                        pc(rv, 0, pv - 1),
+                        pc(ru, pu, pu + lu - 1),
+                        pc(rv, pv + lv, ev),
+                    ],
                 ) {
                     return true;
                 }
@@ -540,16 +564,18 @@ impl<'a> LocalSearch<'a> {
             // 2-opt*: u -> succ v and v -> succ u.
             if self.attempt(
                 ru,
-                &[pc(ru, 0, pu), pc(rv, pv + 1, ev)],
-                Some((rv, &[pc(rv, 0, pv), pc(ru, pu + 1, eu)])),
+                [pc(ru, 0, pu), pc(rv, pv + 1, ev)],
+                rv,
+                [pc(rv, 0, pv), pc(ru, pu + 1, eu)],
             ) {
                 return true;
             }
             // 2-opt*: u -> v (v's head reversed), succ u's tail reversed -> succ v.
             if self.attempt(
                 ru,
-                &[pc(ru, 0, pu), pr(rv, 0, pv)],
-                Some((rv, &[pr(ru, pu + 1, eu), pc(rv, pv + 1, ev)])),
+                [pc(ru, 0, pu), pr(rv, 0, pv)],
+                rv,
+                [pr(ru, pu + 1, eu), pc(rv, pv + 1, ev)],
             ) {
                 return true;
             }
@@ -577,17 +603,9 @@ impl<'a> LocalSearch<'a> {
                 rev,
             };
             let done = if q + 1 < s0 {
-                self.attempt(
-                    r,
-                    &[pc(r, 0, q), s, pc(r, q + 1, s0 - 1), pc(r, s1 + 1, e)],
-                    None,
-                )
+                self.attempt_in(r, [pc(r, 0, q), s, pc(r, q + 1, s0 - 1), pc(r, s1 + 1, e)])
             } else if q > s1 {
-                self.attempt(
-                    r,
-                    &[pc(r, 0, s0 - 1), pc(r, s1 + 1, q), s, pc(r, q + 1, e)],
-                    None,
-                )
+                self.attempt_in(r, [pc(r, 0, s0 - 1), pc(r, s1 + 1, q), s, pc(r, q + 1, e)])
             } else {
                 false
             };
@@ -609,16 +627,15 @@ impl<'a> LocalSearch<'a> {
             if a1 >= b0 {
                 continue;
             }
-            if self.attempt(
+            if self.attempt_in(
                 r,
-                &[
+                [
                     pc(r, 0, a0 - 1),
                     pc(r, b0, b1),
                     pc(r, a1 + 1, b0 - 1),
                     pc(r, a0, a1),
                     pc(r, b1 + 1, e),
                 ],
-                None,
             ) {
                 return true;
             }
@@ -626,10 +643,10 @@ impl<'a> LocalSearch<'a> {
         // 2-opt: reverse the path between u and v so that they meet.
         let (a, b) = if pu < pv { (pu, pv) } else { (pv, pu) };
         if b > a + 1 {
-            if self.attempt(r, &[pc(r, 0, a), pr(r, a + 1, b), pc(r, b + 1, e)], None) {
+            if self.attempt_in(r, [pc(r, 0, a), pr(r, a + 1, b), pc(r, b + 1, e)]) {
                 return true;
             }
-            if self.attempt(r, &[pc(r, 0, a - 1), pr(r, a, b - 1), pc(r, b, e)], None) {
+            if self.attempt_in(r, [pc(r, 0, a - 1), pr(r, a, b - 1), pc(r, b, e)]) {
                 return true;
             }
         }

@@ -38,6 +38,19 @@ const CROSSOVER_SHARE: f64 = 0.5;
 const EDUCATION_WORK: usize = 70_000;
 const MIN_EDUCATIONS: usize = 50;
 const MAX_EDUCATIONS: usize = 800;
+/// And at most `EDUCATION_WORK_SQ / n²`: at large n one education costs
+/// about n² (longer routes, more moves per route), and the best no longer
+/// improves after a few dozen (the bundled 1000-point job: 49).
+const EDUCATION_WORK_SQ: usize = 50_000_000;
+/// Granular neighbourhood of the last local search on the best solution
+/// (one education's worth of work, and 0.2-0.3 % off the bundled
+/// 1000-point job: the 12 nearest miss moves there).
+const FINAL_GRANULAR: usize = 80;
+/// Educations of the initial population: about `INITIAL_EDUCATION_WORK /
+/// n` of the particles, the best by split cost, at least
+/// `MIN_INITIAL_EDUCATIONS` (all of them up to n = 100 with 50 particles).
+const INITIAL_EDUCATION_WORK: usize = 6_000;
+const MIN_INITIAL_EDUCATIONS: usize = 8;
 
 /// Scratch space of the order crossover.
 #[derive(Default)]
@@ -95,8 +108,15 @@ pub(super) fn neighbours(inst: &Instance, k: usize) -> Vec<Vec<usize>> {
             .filter(|&v| v != u)
             .map(|v| (inst.c(u, v) + inst.c(v, u), v))
             .collect();
-        row.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        list.extend(row.iter().take(k).map(|&(_, v)| v));
+        let by = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+        if k < row.len() {
+            // A total order: the k smallest, then sorted, are the first k
+            // of the whole row sorted.
+            row.select_nth_unstable_by(k, by);
+            row.truncate(k);
+        }
+        row.sort_by(by);
+        list.extend(row.iter().map(|&(_, v)| v));
     }
     out
 }
@@ -166,6 +186,16 @@ struct Educator<'a> {
 }
 
 impl<'a> Educator<'a> {
+    /// The split of the giant tour of `keys` (no local search) and its
+    /// objective.
+    fn split_only(&mut self, keys: &[f64]) -> (Vec<Vec<usize>>, f64) {
+        decode(keys, &mut self.packed, &mut self.giant);
+        let routes =
+            split_routes(self.inst, &self.giant).unwrap_or_else(|| vec![self.giant.clone()]);
+        let cost = self.inst.objective(&routes);
+        (routes, cost)
+    }
+
     /// The routes of `keys` after local search (feasible), their giant
     /// tour written back into `keys`, and their objective.
     fn educate(&mut self, keys: &mut [f64], rng: &mut ChaCha8Rng) -> (Vec<Vec<usize>>, f64) {
@@ -253,8 +283,25 @@ pub(super) fn run(
         routes: Vec::new(),
         cost: f64::INFINITY,
     };
-    for (i, keys) in x.iter_mut().enumerate() {
-        let (routes, cost) = edu.educate(keys, &mut rng);
+    // Every initial particle is split (cheap); only the best
+    // `initial_educations` of them by split cost are educated now, the
+    // others wait for their turn in the iterations.
+    let split_all: Vec<(Vec<Vec<usize>>, f64)> =
+        x.iter().map(|keys| edu.split_only(keys)).collect();
+    let mut rank: Vec<usize> = (0..particles).collect();
+    rank.sort_by(|&a, &b| split_all[a].1.total_cmp(&split_all[b].1).then(a.cmp(&b)));
+    let initial_educations =
+        (INITIAL_EDUCATION_WORK / inst.n).clamp(MIN_INITIAL_EDUCATIONS.min(particles), particles);
+    let mut educate_now = vec![false; particles];
+    for &i in rank.iter().take(initial_educations) {
+        educate_now[i] = true;
+    }
+    for (i, (keys, split)) in x.iter_mut().zip(split_all).enumerate() {
+        let (routes, cost) = if educate_now[i] {
+            edu.educate(keys, &mut rng)
+        } else {
+            split
+        };
         bests.consider(i, keys, routes, cost);
     }
     let mut xo = Crossover::default();
@@ -263,7 +310,9 @@ pub(super) fn run(
     progress(0, iterations);
     // The work: `budget` educations after initialisation, spread evenly
     // over the iterations, particles taken in turn.
-    let budget = (EDUCATION_WORK / inst.n).clamp(MIN_EDUCATIONS, MAX_EDUCATIONS);
+    let budget = (EDUCATION_WORK / inst.n)
+        .clamp(MIN_EDUCATIONS, MAX_EDUCATIONS)
+        .min(EDUCATION_WORK_SQ / (inst.n * inst.n));
     let mut next = 0usize;
     let mut done = 0usize;
     for t in 1..=iterations {
@@ -295,6 +344,23 @@ pub(super) fn run(
         }
         convergence.push(bests.cost);
         progress(t, iterations);
+    }
+    // A last, wider local search on the best solution.
+    if !bests.routes.is_empty() {
+        let wide = neighbours(inst, FINAL_GRANULAR);
+        let mut ls = LocalSearch::new(inst, &wide);
+        let pen = edu.penalties.pen.scaled(100.0);
+        let routes = ls.run(&bests.routes, pen, &mut rng);
+        if feasible(inst, &routes) {
+            let cost = inst.objective(&routes);
+            if cost < bests.cost {
+                bests.cost = cost;
+                bests.routes = routes;
+                if let Some(last) = convergence.last_mut() {
+                    *last = cost;
+                }
+            }
+        }
     }
     Solution {
         routes: bests.routes,
