@@ -6,6 +6,10 @@
 //! ```text
 //! cargo run --release --example export_job_instance -- SCENARIO OUT.json
 //! ```
+//!
+//! It prints the wall time of the leg table and of the time matrix on
+//! stderr; with `EXPORT_SOLVE=1` also the solver's on the instance exactly
+//! as `sprayplan plan` builds it (mission-item limits included).
 
 use sprayplan::plan::pipeline;
 use sprayplan::scenario::{self, Overrides, SourceKind};
@@ -21,10 +25,30 @@ fn main() -> Result<(), String> {
     let kind = SourceKind::from_path(std::path::Path::new(scenario_path), &text);
     let problem = scenario::parse(&text, kind, &Overrides::default())
         .map_err(|e| format!("{scenario_path}: {e}"))?;
+    let t0 = std::time::Instant::now();
     let (_, table) = pipeline::world_and_legs(&problem).map_err(|e| e.to_string())?;
+    let t1 = std::time::Instant::now();
     let tm = TimeModel::new(&problem.vehicle);
     let (limit, _) = sprayplan::mission::item_limit(problem.vehicle.autopilot, None);
     let inst = stage::instance(&problem, &tm, &table, limit);
+    let t2 = std::time::Instant::now();
+    eprintln!(
+        "leg table {:.0} ms, time matrix {:.0} ms",
+        (t1 - t0).as_secs_f64() * 1e3,
+        (t2 - t1).as_secs_f64() * 1e3
+    );
+    if std::env::var_os("EXPORT_SOLVE").is_some() {
+        // The solver on the instance exactly as `plan` builds it (with
+        // the mission-item limits the JSON does not carry).
+        let sol = sprayplan::sortie::vrp::solve(&inst, &problem.planner, &mut |_, _| {})
+            .map_err(|e| e.to_string())?;
+        eprintln!(
+            "solver {:.0} ms: {} routes, objective {:.3}",
+            t2.elapsed().as_secs_f64() * 1e3,
+            sol.routes.len(),
+            sol.cost
+        );
+    }
     let n = inst.n;
     let cost: Vec<Vec<f64>> = (0..n)
         .map(|i| inst.cost[i * n..(i + 1) * n].to_vec())

@@ -11,13 +11,14 @@
 //! - local search on the routes ([`ls`]): relocate of 1-3 nodes (reversed
 //!   or not, also inside a route: Or-opt), swap of 1-2 with 1-2 nodes,
 //!   2-opt* between routes (both ways), intra-route 2-opt, on granular
-//!   neighbour lists (the 12 nearest customers); infeasibility is penalised
+//!   neighbour lists (the 16 nearest customers, 12 above 500 nodes, 80 in a
+//!   last search on the best); infeasibility is penalised
 //!   during the search with adaptive weights, and a penalised local optimum
 //!   that is not feasible is repaired with heavier weights (else re-split);
 //! - improved solutions are written back into the particles' keys (the
 //!   routes concatenated into a giant tour, keys by rank), as the memetic
 //!   PSO does for one tour;
-//! - half of the particle moves are an order crossover of two personal
+//! - 80 % of the particle moves are an order crossover of two personal
 //!   bests instead of eq. 14 (beyond the paper: the swarm alone stagnates).
 //!
 //! Every move is evaluated exactly on the given costs (asymmetric depot

@@ -6,7 +6,7 @@
 //! objective. Personal and global bests are feasible solutions. The swarm
 //! moves by the paper's eq. 14-15 and the Cauchy mutation
 //! ([`crate::plan::order::pso::move_particle`]), initialised from K-means
-//! clusters as the order optimiser is; half of the moves are instead an
+//! clusters as the order optimiser is; 80 % of the moves are instead an
 //! order crossover of two personal bests (binary tournament), written into
 //! the particle's keys. The number of educations (split + local search)
 //! is a budget scaled by n, spread over the iterations, particles in turn.
@@ -21,21 +21,33 @@ use crate::scenario::model::PlannerConfig;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Granular neighbourhood: the nearest customers of each customer.
-const GRANULAR: usize = 12;
+/// Granular neighbourhood: the nearest customers of each customer, 16
+/// up to `GRANULAR_SMALL_N` nodes (CVRPLIB X-n101/X-n120: 0.1-0.4 % shorter
+/// than 12 in the same time), 12 above (where a wider list costs more than
+/// it finds; the last local search on the best uses `FINAL_GRANULAR`).
+fn granular(n: usize) -> usize {
+    if n <= GRANULAR_SMALL_N {
+        16
+    } else {
+        12
+    }
+}
+const GRANULAR_SMALL_N: usize = 500;
 /// Penalty adaptation: every this many local searches, towards this share
 /// of feasible local optima.
 const ADAPT_EVERY: usize = 50;
 const TARGET_FEASIBLE: f64 = 0.45;
 /// Share of particle moves made by an order crossover of two personal
 /// bests instead of eq. 14 (the swarm alone stagnates after a few dozen
-/// iterations on CVRPLIB X instances).
-const CROSSOVER_SHARE: f64 = 0.5;
+/// iterations on CVRPLIB X instances; 0.8 rather than 0.5: X-n120-k6 0.7 %
+/// shorter on the mean of 5 seeds, and a crossover child starts nearer a
+/// local optimum, so its education is cheaper).
+const CROSSOVER_SHARE: f64 = 0.8;
 /// Educations (split + local search) after initialisation: about
 /// `EDUCATION_WORK / n`, within `MIN_EDUCATIONS..=MAX_EDUCATIONS`, at most one per
 /// particle and iteration. Measured on CVRPLIB X-n101-k25 (2-core machine):
-/// about 2 ms of CPU per education at n = 100.
-const EDUCATION_WORK: usize = 70_000;
+/// about 1.5 ms of CPU per education at n = 100.
+const EDUCATION_WORK: usize = 50_000;
 const MIN_EDUCATIONS: usize = 50;
 const MAX_EDUCATIONS: usize = 800;
 /// And at most `EDUCATION_WORK_SQ / n²`: at large n one education costs
@@ -247,7 +259,7 @@ pub(super) fn run(
     }
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     let sym = Matrix::from_costs(&DenseCosts::from_fn(inst.n, |i, j| inst.c(i, j)));
-    let neigh = neighbours(inst, GRANULAR);
+    let neigh = neighbours(inst, granular(inst.n));
     let mut edu = Educator {
         inst,
         ls: LocalSearch::new(inst, &neigh),
