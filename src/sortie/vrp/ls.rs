@@ -132,6 +132,10 @@ pub(super) struct LocalSearch<'a> {
     route_of: Vec<usize>,
     pos_of: Vec<usize>,
     when_mod: Vec<u64>,
+    /// Bounds of route `ru` without 1, 2, 3 nodes from `u` on, the same for
+    /// every `v`: valid for `(u, ru, when_mod[ru])`.
+    removal_key: (usize, usize, u64),
+    removal: [f64; 3],
     last_test: Vec<u64>,
     clock: u64,
     order: Vec<usize>,
@@ -160,6 +164,8 @@ impl<'a> LocalSearch<'a> {
             route_of: vec![0; inst.n],
             pos_of: vec![0; inst.n],
             when_mod: Vec::new(),
+            removal_key: (usize::MAX, 0, 0),
+            removal: [0.0; 3],
             last_test: vec![0; inst.n],
             clock: 1,
             order: (1..inst.n).collect(),
@@ -390,9 +396,23 @@ impl<'a> LocalSearch<'a> {
         rb: usize,
         b: [Piece; B],
     ) -> bool {
+        let bound_a = self.side_bound(&a);
+        self.attempt_with(ra, a, bound_a, rb, b)
+    }
+
+    /// [`Self::attempt`] with the bound of side `a` already known.
+    #[inline(always)]
+    fn attempt_with<const A: usize, const B: usize>(
+        &mut self,
+        ra: usize,
+        a: [Piece; A],
+        bound_a: f64,
+        rb: usize,
+        b: [Piece; B],
+    ) -> bool {
         self.evals += 1;
         let old = self.routes[ra].value + self.routes[rb].value;
-        let bound = self.side_bound(&a) + self.side_bound(&b);
+        let bound = bound_a + self.side_bound(&b);
         if bound >= old - self.eps {
             return false;
         }
@@ -508,11 +528,20 @@ impl<'a> LocalSearch<'a> {
         let xu = (eu - 1 - pu).min(2);
         let xv = (ev - 1 - pv).min(2);
         if ru != rv {
+            let key = (u, ru, self.when_mod[ru]);
+            if self.removal_key != key {
+                for len in 1..=3 {
+                    self.removal[len - 1] =
+                        self.side_bound(&[pc(ru, 0, pu - 1), pc(ru, pu + len, eu)]);
+                }
+                self.removal_key = key;
+            }
             // Relocate u after v, before v.
             for q in [pv, pv - 1] {
-                if self.attempt(
+                if self.attempt_with(
                     ru,
                     [pc(ru, 0, pu - 1), pc(ru, pu + 1, eu)],
+                    self.removal[0],
                     rv,
                     [pc(rv, 0, q), pc(ru, pu, pu), pc(rv, q + 1, ev)],
                 ) {
@@ -530,9 +559,10 @@ impl<'a> LocalSearch<'a> {
                     j: pu + len - 1,
                     rev,
                 };
-                if self.attempt(
+                if self.attempt_with(
                     ru,
                     [pc(ru, 0, pu - 1), pc(ru, pu + len, eu)],
+                    self.removal[len - 1],
                     rv,
                     [pc(rv, 0, pv), s, pc(rv, pv + 1, ev)],
                 ) {
