@@ -302,6 +302,60 @@ fn the_search_improves_on_the_split_of_its_first_giant_tour() {
 }
 
 #[test]
+fn granular_lists_are_the_nearest_in_order_ties_by_index() {
+    // Points on a 5 x 8 grid, rounded distances: many ties.
+    let pts: Vec<(f64, f64)> = (0..41)
+        .map(|i| (f64::from(i % 5), f64::from(i / 5)))
+        .collect();
+    let cost: Vec<Vec<f64>> = pts
+        .iter()
+        .map(|a| {
+            pts.iter()
+                .map(|b| (a.0 - b.0).hypot(a.1 - b.1).round())
+                .collect()
+        })
+        .collect();
+    let inst = Instance::cvrp(cost, vec![1.0; 41], 10.0);
+    for k in [0, 1, 7, 12, 16, 39, 40, 80] {
+        let got = search::neighbours(&inst, k);
+        assert!(got[0].is_empty());
+        for (u, list) in got.iter().enumerate().skip(1) {
+            let mut row: Vec<(f64, usize)> = (1..inst.n)
+                .filter(|&v| v != u)
+                .map(|v| (inst.c(u, v) + inst.c(v, u), v))
+                .collect();
+            row.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+            let want: Vec<usize> = row.iter().take(k).map(|p| p.1).collect();
+            assert_eq!(list, &want, "node {u}, k = {k}");
+        }
+    }
+}
+
+#[test]
+fn a_large_job_is_valid_and_far_better_than_its_plain_split() {
+    // Above 120 nodes only the best initial particles are educated, above
+    // 500 the granular lists are shorter, above 600 the budget is capped by
+    // n²: all of that on the default settings.
+    let inst = random_instance(610, 21);
+    let cfg = PlannerConfig {
+        seed: 3,
+        ..PlannerConfig::default()
+    };
+    let mut last = 0;
+    let got = solve(&inst, &cfg, &mut |d, _| last = d).expect("solvable");
+    assert_eq!(last, cfg.iterations);
+    assert_valid(&inst, &got);
+    let identity: Vec<usize> = (1..inst.n).collect();
+    let plain = split(&inst, &identity).expect("feasible");
+    assert!(
+        got.cost < plain.cost * 0.8,
+        "{} vs {}",
+        got.cost,
+        plain.cost
+    );
+}
+
+#[test]
 fn a_node_infeasible_alone_is_named() {
     let mut inst = random_instance(6, 2);
     inst.demand[4] = 100.0;
