@@ -50,12 +50,6 @@ const CROSSOVER_SHARE: f64 = 0.8;
 const EDUCATION_WORK: usize = 50_000;
 const MIN_EDUCATIONS: usize = 50;
 const MAX_EDUCATIONS: usize = 800;
-/// And at most `EDUCATION_WORK_SQ / n²`: at large n one education costs
-/// about n² (longer routes, more moves per route), and the best hardly
-/// improves after a few dozen (the bundled 1000-point job: 29; with 49 the
-/// mean of seeds 1-3 was no better, 16449 s against 16424 s, in 1.6 times
-/// the CPU). Below about 600 nodes the linear budget is the smaller.
-const EDUCATION_WORK_SQ: usize = 30_000_000;
 /// Granular neighbourhood of the last local search on the best solution
 /// (one education's worth of work, and 0.2-0.3 % off the bundled
 /// 1000-point job: the 12 nearest miss moves there).
@@ -324,9 +318,7 @@ pub(super) fn run(
     progress(0, iterations);
     // The work: `budget` educations after initialisation, spread evenly
     // over the iterations, particles taken in turn.
-    let budget = (EDUCATION_WORK / inst.n)
-        .clamp(MIN_EDUCATIONS, MAX_EDUCATIONS)
-        .min(EDUCATION_WORK_SQ / (inst.n * inst.n));
+    let budget = (EDUCATION_WORK / inst.n).clamp(MIN_EDUCATIONS, MAX_EDUCATIONS);
     let mut next = 0usize;
     let mut done = 0usize;
     for t in 1..=iterations {

@@ -334,8 +334,8 @@ fn granular_lists_are_the_nearest_in_order_ties_by_index() {
 #[test]
 fn a_large_job_is_valid_and_far_better_than_its_plain_split() {
     // Above 120 nodes only the best initial particles are educated, above
-    // 500 the granular lists are shorter, above 600 the budget is capped by
-    // n²: all of that on the default settings.
+    // 500 the granular lists are shorter, the budget is its minimum: all of
+    // that on the default settings.
     let inst = random_instance(610, 21);
     let cfg = PlannerConfig {
         seed: 3,
