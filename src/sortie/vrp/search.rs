@@ -56,7 +56,7 @@ const MAX_EDUCATIONS: usize = 800;
 const FINAL_GRANULAR: usize = 80;
 /// Educations of the initial population: about `INITIAL_EDUCATION_WORK /
 /// n` of the particles, the best by split cost, at least
-/// `MIN_INITIAL_EDUCATIONS` (all of them up to n = 100 with 50 particles).
+/// `MIN_INITIAL_EDUCATIONS` (all of them up to n = 120 with 50 particles).
 const INITIAL_EDUCATION_WORK: usize = 6_000;
 const MIN_INITIAL_EDUCATIONS: usize = 8;
 
