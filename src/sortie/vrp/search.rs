@@ -6,7 +6,7 @@
 //! objective. Personal and global bests are feasible solutions. The swarm
 //! moves by the paper's eq. 14-15 and the Cauchy mutation
 //! ([`crate::plan::order::pso::move_particle`]), initialised from K-means
-//! clusters as the order optimiser is; half of the moves are instead an
+//! clusters as the order optimiser is; 80 % of the moves are instead an
 //! order crossover of two personal bests (binary tournament), written into
 //! the particle's keys. The number of educations (split + local search)
 //! is a budget scaled by n, spread over the iterations, particles in turn.
@@ -21,23 +21,44 @@ use crate::scenario::model::PlannerConfig;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Granular neighbourhood: the nearest customers of each customer.
-const GRANULAR: usize = 12;
+/// Granular neighbourhood: the nearest customers of each customer, 16
+/// up to `GRANULAR_SMALL_N` nodes (CVRPLIB X-n101/X-n120: 0.1-0.4 % shorter
+/// than 12 in the same time), 12 above (where a wider list costs more than
+/// it finds; the last local search on the best uses `FINAL_GRANULAR`).
+fn granular(n: usize) -> usize {
+    if n <= GRANULAR_SMALL_N {
+        16
+    } else {
+        12
+    }
+}
+const GRANULAR_SMALL_N: usize = 500;
 /// Penalty adaptation: every this many local searches, towards this share
 /// of feasible local optima.
 const ADAPT_EVERY: usize = 50;
 const TARGET_FEASIBLE: f64 = 0.45;
 /// Share of particle moves made by an order crossover of two personal
 /// bests instead of eq. 14 (the swarm alone stagnates after a few dozen
-/// iterations on CVRPLIB X instances).
-const CROSSOVER_SHARE: f64 = 0.5;
+/// iterations on CVRPLIB X instances; 0.8 rather than 0.5: X-n120-k6 0.7 %
+/// shorter on the mean of 5 seeds, and a crossover child starts nearer a
+/// local optimum, so its education is cheaper).
+const CROSSOVER_SHARE: f64 = 0.8;
 /// Educations (split + local search) after initialisation: about
 /// `EDUCATION_WORK / n`, within `MIN_EDUCATIONS..=MAX_EDUCATIONS`, at most one per
 /// particle and iteration. Measured on CVRPLIB X-n101-k25 (2-core machine):
-/// about 2 ms of CPU per education at n = 100.
-const EDUCATION_WORK: usize = 70_000;
+/// about 1.5 ms of CPU per education at n = 100.
+const EDUCATION_WORK: usize = 50_000;
 const MIN_EDUCATIONS: usize = 50;
 const MAX_EDUCATIONS: usize = 800;
+/// Granular neighbourhood of the last local search on the best solution
+/// (one education's worth of work, and 0.2-0.3 % off the bundled
+/// 1000-point job: the 12 nearest miss moves there).
+const FINAL_GRANULAR: usize = 80;
+/// Educations of the initial population: about `INITIAL_EDUCATION_WORK /
+/// n` of the particles, the best by split cost, at least
+/// `MIN_INITIAL_EDUCATIONS` (all of them up to n = 120 with 50 particles).
+const INITIAL_EDUCATION_WORK: usize = 6_000;
+const MIN_INITIAL_EDUCATIONS: usize = 8;
 
 /// Scratch space of the order crossover.
 #[derive(Default)]
@@ -95,8 +116,15 @@ pub(super) fn neighbours(inst: &Instance, k: usize) -> Vec<Vec<usize>> {
             .filter(|&v| v != u)
             .map(|v| (inst.c(u, v) + inst.c(v, u), v))
             .collect();
-        row.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        list.extend(row.iter().take(k).map(|&(_, v)| v));
+        let by = |a: &(f64, usize), b: &(f64, usize)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+        if k < row.len() {
+            // A total order: the k smallest, then sorted, are the first k
+            // of the whole row sorted.
+            row.select_nth_unstable_by(k, by);
+            row.truncate(k);
+        }
+        row.sort_by(by);
+        list.extend(row.iter().map(|&(_, v)| v));
     }
     out
 }
@@ -166,6 +194,16 @@ struct Educator<'a> {
 }
 
 impl<'a> Educator<'a> {
+    /// The split of the giant tour of `keys` (no local search) and its
+    /// objective.
+    fn split_only(&mut self, keys: &[f64]) -> (Vec<Vec<usize>>, f64) {
+        decode(keys, &mut self.packed, &mut self.giant);
+        let routes =
+            split_routes(self.inst, &self.giant).unwrap_or_else(|| vec![self.giant.clone()]);
+        let cost = self.inst.objective(&routes);
+        (routes, cost)
+    }
+
     /// The routes of `keys` after local search (feasible), their giant
     /// tour written back into `keys`, and their objective.
     fn educate(&mut self, keys: &mut [f64], rng: &mut ChaCha8Rng) -> (Vec<Vec<usize>>, f64) {
@@ -217,7 +255,7 @@ pub(super) fn run(
     }
     let mut rng = ChaCha8Rng::seed_from_u64(cfg.seed);
     let sym = Matrix::from_costs(&DenseCosts::from_fn(inst.n, |i, j| inst.c(i, j)));
-    let neigh = neighbours(inst, GRANULAR);
+    let neigh = neighbours(inst, granular(inst.n));
     let mut edu = Educator {
         inst,
         ls: LocalSearch::new(inst, &neigh),
@@ -253,8 +291,25 @@ pub(super) fn run(
         routes: Vec::new(),
         cost: f64::INFINITY,
     };
-    for (i, keys) in x.iter_mut().enumerate() {
-        let (routes, cost) = edu.educate(keys, &mut rng);
+    // Every initial particle is split (cheap); only the best
+    // `initial_educations` of them by split cost are educated now, the
+    // others wait for their turn in the iterations.
+    let split_all: Vec<(Vec<Vec<usize>>, f64)> =
+        x.iter().map(|keys| edu.split_only(keys)).collect();
+    let mut rank: Vec<usize> = (0..particles).collect();
+    rank.sort_by(|&a, &b| split_all[a].1.total_cmp(&split_all[b].1).then(a.cmp(&b)));
+    let initial_educations =
+        (INITIAL_EDUCATION_WORK / inst.n).clamp(MIN_INITIAL_EDUCATIONS.min(particles), particles);
+    let mut educate_now = vec![false; particles];
+    for &i in rank.iter().take(initial_educations) {
+        educate_now[i] = true;
+    }
+    for (i, (keys, split)) in x.iter_mut().zip(split_all).enumerate() {
+        let (routes, cost) = if educate_now[i] {
+            edu.educate(keys, &mut rng)
+        } else {
+            split
+        };
         bests.consider(i, keys, routes, cost);
     }
     let mut xo = Crossover::default();
@@ -295,6 +350,23 @@ pub(super) fn run(
         }
         convergence.push(bests.cost);
         progress(t, iterations);
+    }
+    // A last, wider local search on the best solution.
+    if !bests.routes.is_empty() {
+        let wide = neighbours(inst, FINAL_GRANULAR);
+        let mut ls = LocalSearch::new(inst, &wide);
+        let pen = edu.penalties.pen.scaled(100.0);
+        let routes = ls.run(&bests.routes, pen, &mut rng);
+        if feasible(inst, &routes) {
+            let cost = inst.objective(&routes);
+            if cost < bests.cost {
+                bests.cost = cost;
+                bests.routes = routes;
+                if let Some(last) = convergence.last_mut() {
+                    *last = cost;
+                }
+            }
+        }
     }
     Solution {
         routes: bests.routes,
