@@ -376,10 +376,38 @@ pub fn resume(args: ResumeArgs) -> CliResult {
     for s in &mut planned.sorties.sorties {
         s.index += first_new - 1;
     }
+    let outputs = write_replanned(&args, &mut job, &planned, index)?;
+    if !args.quiet {
+        say!(
+            "{}: {} points left, planned into sorties {}..={}",
+            args.job.display(),
+            left.len(),
+            first_new,
+            first_new + planned.sorties.sorties.len() - 1
+        );
+        say_replanned(&planned, &outputs);
+    }
+    if args.upload {
+        if let Some(l) = link.take() {
+            upload_first_new(&args, l, &rt, first_new)?;
+        }
+    }
+    Ok(())
+}
+
+/// Writes the sorties `resume` re-planned (`FILE-sK` files, and the report
+/// when asked) and the job with them appended, the interrupted sortie
+/// `index` ended; returns what was written.
+fn write_replanned(
+    args: &ResumeArgs,
+    job: &mut Job,
+    planned: &plan_cmd::Planned,
+    index: Option<usize>,
+) -> Result<Vec<(PathBuf, String)>, Failure> {
     let base = args
         .output
         .clone()
-        .unwrap_or_else(|| default_base(&args.job, &job));
+        .unwrap_or_else(|| default_base(&args.job, job));
     let format = MissionFormat::from_path(&base).ok_or_else(|| {
         bad_input(anyhow!(
             "{}: unknown mission format (use .waypoints, .plan or .geojson)",
@@ -387,7 +415,7 @@ pub fn resume(args: ResumeArgs) -> CliResult {
         ))
     })?;
     let (mut outputs, files) = plan_cmd::render_outputs(
-        &planned,
+        planned,
         &OutputArgs {
             output: Some(base),
             format: Some(format),
@@ -399,7 +427,7 @@ pub fn resume(args: ResumeArgs) -> CliResult {
             always_suffix: true,
         },
     )?;
-    let new = plan_cmd::job_sorties(&planned, &args.job, &outputs, &files);
+    let new = plan_cmd::job_sorties(planned, &args.job, &outputs, &files);
     let interrupted = index.filter(|k| {
         job.sortie(*k)
             .map(|s| s.state != SortieState::Flown)
@@ -411,27 +439,17 @@ pub fn resume(args: ResumeArgs) -> CliResult {
     for (path, text) in &outputs {
         write_atomic(path, text.as_bytes()).map_err(failure)?;
     }
-    if !args.quiet {
-        say!(
-            "{}: {} points left, planned into sorties {}..={}",
-            args.job.display(),
-            left.len(),
-            first_new,
-            first_new + planned.sorties.sorties.len() - 1
-        );
-        for line in plan_cmd::sortie_table(&planned) {
-            say!("{line}");
-        }
-        for (path, _) in &outputs {
-            say!("wrote {}", path.display());
-        }
+    Ok(outputs)
+}
+
+/// The re-planned sorties' table and the files written.
+fn say_replanned(planned: &plan_cmd::Planned, outputs: &[(PathBuf, String)]) {
+    for line in plan_cmd::sortie_table(planned) {
+        say!("{line}");
     }
-    if args.upload {
-        if let Some(l) = link.take() {
-            upload_first_new(&args, l, &rt, first_new)?;
-        }
+    for (path, _) in outputs {
+        say!("wrote {}", path.display());
     }
-    Ok(())
 }
 
 /// Uploads sortie `first_new` of the job just written and verifies it.
@@ -596,41 +614,7 @@ fn resume_area(
         }
         Err(e) => return Err(e),
     };
-    let base = args
-        .output
-        .clone()
-        .unwrap_or_else(|| default_base(&args.job, &job));
-    let format = MissionFormat::from_path(&base).ok_or_else(|| {
-        bad_input(anyhow!(
-            "{}: unknown mission format (use .waypoints, .plan or .geojson)",
-            base.display()
-        ))
-    })?;
-    let (mut outputs, files) = plan_cmd::render_outputs(
-        &planned,
-        &OutputArgs {
-            output: Some(base),
-            format: Some(format),
-            plan_file: args.plan_file.as_deref(),
-            geojson: args.geojson.as_deref(),
-            report: args.report.as_deref(),
-            svg: None,
-            convergence: None,
-            always_suffix: true,
-        },
-    )?;
-    let new = plan_cmd::job_sorties(&planned, &args.job, &outputs, &files);
-    let interrupted = index.filter(|k| {
-        job.sortie(*k)
-            .map(|s| s.state != SortieState::Flown)
-            .unwrap_or(false)
-    });
-    job.append_replanned(interrupted, new);
-    job.job_time_s = planned.sorties.job_time_s;
-    outputs.push((args.job.clone(), job.to_json()));
-    for (path, text) in &outputs {
-        write_atomic(path, text.as_bytes()).map_err(failure)?;
-    }
+    let outputs = write_replanned(args, &mut job, &planned, index)?;
     if !args.quiet {
         let n = planned.sorties.sorties.len();
         say!(
@@ -642,12 +626,7 @@ fn resume_area(
             first_new,
             first_new + n - 1
         );
-        for line in plan_cmd::sortie_table(&planned) {
-            say!("{line}");
-        }
-        for (path, _) in &outputs {
-            say!("wrote {}", path.display());
-        }
+        say_replanned(&planned, &outputs);
     }
     if args.upload {
         if let Some(l) = link {

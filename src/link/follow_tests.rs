@@ -677,7 +677,7 @@ fn area_mission() -> (
     crate::coverage::Coverage,
     crate::geodesy::LocalFrame,
 ) {
-    let p = crate::sortie::area::tests::problem(Autopilot::ArduPilot);
+    let p = crate::plan::testutil::area_problem(Autopilot::ArduPilot);
     let cov = crate::coverage::plan_area(&p).expect("coverage");
     let b = crate::mission::area::build_area(&p, &cov, None).expect("area mission");
     let wire = super::super::items::to_wire(

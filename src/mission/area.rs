@@ -458,46 +458,7 @@ pub fn check_area(
 mod tests {
     use super::*;
     use crate::coverage::plan_area;
-    use crate::geom::pt;
-    use crate::plan::testutil::test_problem;
-    use crate::scenario::model::{Area, NoSprayZone};
-
-    fn problem(autopilot: Autopilot) -> Problem {
-        let field = vec![pt(0.0, 0.0), pt(120.0, 0.0), pt(120.0, 60.0), pt(0.0, 60.0)];
-        let mut p = test_problem(field, pt(3.0, 3.0), &[], vec![]);
-        p.vehicle.autopilot = autopilot;
-        p.vehicle.pump = match autopilot {
-            Autopilot::ArduPilot => Pump::Servo {
-                channel: 9,
-                on_pwm: 1900,
-                off_pwm: 1100,
-            },
-            Autopilot::Px4 => Pump::Actuator {
-                index: 1,
-                on_value: 1.0,
-                off_value: -1.0,
-            },
-        };
-        p.vehicle.flow_lpm = Some(6.0);
-        p.area = Some(Area {
-            swath_m: 5.0,
-            rate_l_ha: 50.0,
-            headland_passes: 1,
-            angle_deg: None,
-            overlap: 0.0,
-            no_spray: vec![NoSprayZone {
-                id: "pond".into(),
-                ring: vec![
-                    pt(50.0, 20.0),
-                    pt(70.0, 20.0),
-                    pt(70.0, 40.0),
-                    pt(50.0, 40.0),
-                ],
-            }],
-            spray_speed: 4.0,
-        });
-        p
-    }
+    use crate::plan::testutil::area_problem as problem;
 
     #[test]
     fn area_missions_build_and_pass_their_checks_on_both_autopilots() {

@@ -2,8 +2,8 @@
 
 use crate::plan::geom::pt;
 use crate::scenario::model::{
-    Autopilot, Finish, Geodetic, Kinematics, Obstacle, PlannerConfig, Problem, Pt, Pump, Shape,
-    SprayPoint, Vehicle,
+    Area, Autopilot, Finish, Geodetic, Kinematics, NoSprayZone, Obstacle, PlannerConfig, Problem,
+    Pt, Pump, Shape, SprayPoint, Vehicle,
 };
 
 /// A problem with spray points `P1..Pn` at `points`, altitude 5 m, margin 2 m,
@@ -112,4 +112,43 @@ pub(crate) fn points_and_ids(p: &Problem) -> (Vec<Pt>, Vec<String>) {
         ids.push(sp.id.clone());
     }
     (pts, ids)
+}
+
+/// A 120 m x 60 m area field (5 m swath, 50 L/ha at 6 L/min, one headland
+/// pass) with a 20 m pond, for `autopilot` with its usual pump.
+pub(crate) fn area_problem(autopilot: Autopilot) -> Problem {
+    let field = vec![pt(0.0, 0.0), pt(120.0, 0.0), pt(120.0, 60.0), pt(0.0, 60.0)];
+    let mut p = test_problem(field, pt(3.0, 3.0), &[], vec![]);
+    p.vehicle.autopilot = autopilot;
+    p.vehicle.pump = match autopilot {
+        Autopilot::ArduPilot => Pump::Servo {
+            channel: 9,
+            on_pwm: 1900,
+            off_pwm: 1100,
+        },
+        Autopilot::Px4 => Pump::Actuator {
+            index: 1,
+            on_value: 1.0,
+            off_value: -1.0,
+        },
+    };
+    p.vehicle.flow_lpm = Some(6.0);
+    p.area = Some(Area {
+        swath_m: 5.0,
+        rate_l_ha: 50.0,
+        headland_passes: 1,
+        angle_deg: None,
+        overlap: 0.0,
+        no_spray: vec![NoSprayZone {
+            id: "pond".into(),
+            ring: vec![
+                pt(50.0, 20.0),
+                pt(70.0, 20.0),
+                pt(70.0, 40.0),
+                pt(50.0, 40.0),
+            ],
+        }],
+        spray_speed: 4.0,
+    });
+    p
 }

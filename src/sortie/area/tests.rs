@@ -1,48 +1,10 @@
 use super::*;
 use crate::coverage::plan_area;
-use crate::geom::pt;
 use crate::mission::area::check_area;
 use crate::mission::pump::{PumpEffect, PumpModel};
-use crate::plan::testutil::test_problem;
-use crate::scenario::model::{Area, Autopilot, NoSprayZone, Pump};
+use crate::plan::testutil::area_problem as problem;
+use crate::scenario::model::Autopilot;
 use proptest::prelude::*;
-
-pub(crate) fn problem(autopilot: Autopilot) -> Problem {
-    let field = vec![pt(0.0, 0.0), pt(120.0, 0.0), pt(120.0, 60.0), pt(0.0, 60.0)];
-    let mut p = test_problem(field, pt(3.0, 3.0), &[], vec![]);
-    p.vehicle.autopilot = autopilot;
-    p.vehicle.pump = match autopilot {
-        Autopilot::ArduPilot => Pump::Servo {
-            channel: 9,
-            on_pwm: 1900,
-            off_pwm: 1100,
-        },
-        Autopilot::Px4 => Pump::Actuator {
-            index: 1,
-            on_value: 1.0,
-            off_value: -1.0,
-        },
-    };
-    p.vehicle.flow_lpm = Some(6.0);
-    p.area = Some(Area {
-        swath_m: 5.0,
-        rate_l_ha: 50.0,
-        headland_passes: 1,
-        angle_deg: None,
-        overlap: 0.0,
-        no_spray: vec![NoSprayZone {
-            id: "pond".into(),
-            ring: vec![
-                pt(50.0, 20.0),
-                pt(70.0, 20.0),
-                pt(70.0, 40.0),
-                pt(50.0, 40.0),
-            ],
-        }],
-        spray_speed: 4.0,
-    });
-    p
-}
 
 fn sprayed_m(c: &Coverage) -> f64 {
     c.stretches
