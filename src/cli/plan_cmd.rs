@@ -1035,6 +1035,34 @@ fn fmt_duration(s: f64) -> String {
     }
 }
 
+/// A sortie's battery margin for the tables: endurance minus predicted time.
+fn battery_margin(problem: &Problem, predicted_s: f64) -> String {
+    match problem.vehicle.endurance_s {
+        Some(e) => format!("{:.0} s", e - predicted_s),
+        None => "-".to_string(),
+    }
+}
+
+/// The tables' last line: the job time with its turnarounds.
+fn job_time_line(p: &Planned) -> String {
+    let n = p.sorties.sorties.len();
+    format!(
+        "job time {} ({} sortie{}{})",
+        fmt_duration(p.sorties.job_time_s),
+        n,
+        if n == 1 { "" } else { "s" },
+        if n > 1 {
+            format!(
+                ", {} turnarounds of {} s",
+                n - 1,
+                p.problem.vehicle.turnaround_s
+            )
+        } else {
+            String::new()
+        }
+    )
+}
+
 /// The sorties as a table (the printed summary and `job`).
 pub(crate) fn sortie_table(p: &Planned) -> Vec<String> {
     if let Some(a) = &p.area {
@@ -1046,10 +1074,7 @@ pub(crate) fn sortie_table(p: &Planned) -> Vec<String> {
         "sortie", "points", "litres", "distance", "predicted", "battery margin", "items"
     )];
     for s in &p.sorties.sorties {
-        let margin = match problem.vehicle.endurance_s {
-            Some(e) => format!("{:.0} s", e - s.predicted_s),
-            None => "-".to_string(),
-        };
+        let margin = battery_margin(problem, s.predicted_s);
         lines.push(format!(
             "{:>6}  {:>6}  {:>8.2}  {:>8.0} m  {:>9}  {:>14}  {:>5}",
             s.index,
@@ -1061,22 +1086,7 @@ pub(crate) fn sortie_table(p: &Planned) -> Vec<String> {
             s.items
         ));
     }
-    let n = p.sorties.sorties.len();
-    lines.push(format!(
-        "job time {} ({} sortie{}{})",
-        fmt_duration(p.sorties.job_time_s),
-        n,
-        if n == 1 { "" } else { "s" },
-        if n > 1 {
-            format!(
-                ", {} turnarounds of {} s",
-                n - 1,
-                problem.vehicle.turnaround_s
-            )
-        } else {
-            String::new()
-        }
-    ));
+    lines.push(job_time_line(p));
     lines
 }
 
@@ -1088,10 +1098,7 @@ fn area_sortie_table(p: &Planned, a: &sortie::AreaSorties) -> Vec<String> {
         "sortie", "litres", "distance", "predicted", "battery margin", "items"
     )];
     for s in &p.sorties.sorties {
-        let margin = match problem.vehicle.endurance_s {
-            Some(e) => format!("{:.0} s", e - s.predicted_s),
-            None => "-".to_string(),
-        };
+        let margin = battery_margin(problem, s.predicted_s);
         let sprays = match a.sorties.iter().find(|x| x.index == s.index) {
             Some(x) => format!(
                 "{:.1}..{:.1} ({}:{:.1} .. {}:{:.1})",
@@ -1114,22 +1121,7 @@ fn area_sortie_table(p: &Planned, a: &sortie::AreaSorties) -> Vec<String> {
             s.items,
         ));
     }
-    let n = p.sorties.sorties.len();
-    lines.push(format!(
-        "job time {} ({} sortie{}{})",
-        fmt_duration(p.sorties.job_time_s),
-        n,
-        if n == 1 { "" } else { "s" },
-        if n > 1 {
-            format!(
-                ", {} turnarounds of {} s",
-                n - 1,
-                problem.vehicle.turnaround_s
-            )
-        } else {
-            String::new()
-        }
-    ));
+    lines.push(job_time_line(p));
     lines
 }
 

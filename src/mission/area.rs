@@ -29,17 +29,16 @@
 //! cover nothing outside the field, over a no-spray zone, a low or a grown
 //! obstacle (at most [`FORBIDDEN_TOL_M2`], the polygon arithmetic's noise).
 
-use super::build::{assemble, latlon_e7, BuiltMission, Parts};
+use super::build::{assemble, speed_item, Builder, BuiltMission, Parts};
 use super::error::MissionError;
-use super::item::{cmd, frame, MissionItem};
+use super::item::{cmd, MissionItem};
 use super::pump::{self, PumpEffect, PumpModel};
 use crate::coverage::figures::strip;
 use crate::coverage::region::Region;
 use crate::coverage::Coverage;
-use crate::geodesy::LocalFrame;
 use crate::geom;
 use crate::plan::world::World;
-use crate::scenario::model::{Autopilot, Finish, Problem, Pt, Pump};
+use crate::scenario::model::{Autopilot, Problem, Pt, Pump};
 use geo::{Area as _, BooleanOps, MultiPolygon};
 
 /// Transits longer than this (metres) are flown at `vehicle.speed`; shorter
@@ -55,64 +54,31 @@ fn fail(seq: usize, reason: impl Into<String>) -> MissionError {
     }
 }
 
+/// The area builder: the shared [`Builder`] and the speed last set.
 struct B<'a> {
-    frame: LocalFrame,
-    problem: &'a Problem,
-    items: Vec<MissionItem>,
-    enu: Vec<Option<Pt>>,
+    b: Builder<'a>,
     speed: f64,
 }
 
 impl B<'_> {
-    fn push(&mut self, mut it: MissionItem, at: Option<Pt>) {
-        it.seq = self.items.len() as u16;
-        self.items.push(it);
-        self.enu.push(at);
-    }
-    fn yaw(&self) -> f32 {
-        match self.problem.vehicle.autopilot {
-            Autopilot::Px4 => f32::NAN,
-            Autopilot::ArduPilot => 0.0,
-        }
-    }
+    /// A waypoint at the spraying altitude; `accept`: PX4 takes the point's
+    /// own acceptance radius (ArduPilot Copter ignores param2).
     fn wp(&mut self, at: Pt, accept: bool) -> Result<(), MissionError> {
-        let (x, y) = latlon_e7(&self.frame, at).ok_or_else(|| MissionError::BadValue {
-            seq: self.items.len(),
-            reason: format!(
-                "position ({:.3}, {:.3}) m does not convert to a valid latitude/longitude",
-                at.x, at.y
-            ),
-        })?;
-        let v = &self.problem.vehicle;
+        let v = &self.b.problem.vehicle;
         let param2 = match (v.autopilot, accept) {
             (Autopilot::Px4, true) => v.point_accept_radius as f32,
             _ => 0.0,
         };
-        let it = MissionItem {
-            param2,
-            param4: self.yaw(),
-            x,
-            y,
-            z: v.altitude as f32,
-            ..MissionItem::new(frame::GLOBAL_RELATIVE_ALT, cmd::NAV_WAYPOINT)
-        };
-        self.push(it, Some(at));
-        Ok(())
+        let (z, yaw) = (v.altitude as f32, self.b.yaw());
+        self.b
+            .nav(cmd::NAV_WAYPOINT, at, z, [0.0, param2, 0.0, yaw])
     }
     fn speed(&mut self, s: f64) {
         if (s - self.speed).abs() < 1e-9 {
             return;
         }
         self.speed = s;
-        self.push(
-            MissionItem {
-                param1: 1.0,
-                param2: s as f32,
-                param3: -1.0,
-                ..MissionItem::new(frame::MISSION, cmd::DO_CHANGE_SPEED)
-            },
-            None,
-        );
+        self.b.push(speed_item(s), None);
     }
 }
 
@@ -132,7 +98,7 @@ pub fn area_items(
     problem: &Problem,
     cov: &Coverage,
 ) -> Result<(Vec<MissionItem>, Vec<Option<Pt>>), MissionError> {
-    let b = items_of(problem, cov)?;
+    let (b, _) = items_of(problem, cov)?;
     Ok((b.items, b.enu))
 }
 
@@ -144,12 +110,7 @@ pub fn build_area(
     max_items: Option<usize>,
 ) -> Result<BuiltMission, MissionError> {
     let v = &problem.vehicle;
-    let b = items_of(problem, cov)?;
-    let home = problem.home;
-    let (hx, hy) = latlon_e7(&b.frame, home).ok_or_else(|| MissionError::BadValue {
-        seq: 0,
-        reason: "home does not convert to a valid latitude/longitude".into(),
-    })?;
+    let (b, (hx, hy)) = items_of(problem, cov)?;
     let world = World::new(problem).map_err(|e| fail(0, e.to_string()))?;
     let mut notes = Vec::new();
     if v.pump == Pump::Sprayer {
@@ -175,51 +136,19 @@ pub fn build_area(
     Ok(built)
 }
 
-fn items_of<'a>(problem: &'a Problem, cov: &Coverage) -> Result<B<'a>, MissionError> {
+/// The area mission's items and home's degrees × 1e7.
+fn items_of<'a>(
+    problem: &'a Problem,
+    cov: &Coverage,
+) -> Result<(Builder<'a>, (i32, i32)), MissionError> {
     let v = &problem.vehicle;
     pump::validate(&v.pump, v.autopilot)?;
     let mut b = B {
-        frame: LocalFrame::new(problem.origin),
-        problem,
-        items: Vec::new(),
-        enu: Vec::new(),
+        b: Builder::new(problem),
         speed: v.speed,
     };
+    let home_e7 = b.b.start()?;
     let home = problem.home;
-    let (hx, hy) = latlon_e7(&b.frame, home).ok_or_else(|| MissionError::BadValue {
-        seq: 0,
-        reason: "home does not convert to a valid latitude/longitude".into(),
-    })?;
-    b.push(
-        MissionItem {
-            current: 1,
-            x: hx,
-            y: hy,
-            z: problem.origin.alt as f32,
-            ..MissionItem::new(frame::GLOBAL, cmd::NAV_WAYPOINT)
-        },
-        Some(home),
-    );
-    let yaw = b.yaw();
-    b.push(
-        MissionItem {
-            param4: yaw,
-            x: hx,
-            y: hy,
-            z: v.altitude as f32,
-            ..MissionItem::new(frame::GLOBAL_RELATIVE_ALT, cmd::NAV_TAKEOFF)
-        },
-        Some(home),
-    );
-    b.push(
-        MissionItem {
-            param1: 1.0,
-            param2: v.speed as f32,
-            param3: -1.0,
-            ..MissionItem::new(frame::MISSION, cmd::DO_CHANGE_SPEED)
-        },
-        None,
-    );
     let mut here = home;
     let n = cov.stretches.len();
     for (k, s) in cov.stretches.iter().enumerate() {
@@ -244,12 +173,12 @@ fn items_of<'a>(problem: &'a Problem, cov: &Coverage) -> Result<B<'a>, MissionEr
         b.speed(cov.spray_speed);
         let first = s.path.first().copied().unwrap_or(s.lead_in);
         b.wp(first, true)?;
-        b.push(pump::switch_item(&v.pump, true), None);
+        b.b.push(pump::switch_item(&v.pump, true), None);
         for p in s.path.iter().skip(1) {
             b.wp(*p, false)?;
         }
         b.wp(s.lead_out, true)?;
-        b.push(pump::switch_item(&v.pump, false), None);
+        b.b.push(pump::switch_item(&v.pump, false), None);
         here = s.lead_out;
         let next_long = cov
             .stretches
@@ -259,24 +188,8 @@ fn items_of<'a>(problem: &'a Problem, cov: &Coverage) -> Result<B<'a>, MissionEr
             b.speed(v.speed);
         }
     }
-    match v.finish {
-        Finish::Rtl => b.push(
-            MissionItem::new(frame::MISSION, cmd::NAV_RETURN_TO_LAUNCH),
-            None,
-        ),
-        Finish::Land => {
-            b.push(
-                MissionItem {
-                    param4: yaw,
-                    x: hx,
-                    y: hy,
-                    ..MissionItem::new(frame::GLOBAL_RELATIVE_ALT, cmd::NAV_LAND)
-                },
-                Some(home),
-            );
-        }
-    }
-    Ok(b)
+    b.b.finish()?;
+    Ok((b.b, home_e7))
 }
 
 /// Segments flown with the pump on, each with the lead before it where the

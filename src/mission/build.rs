@@ -61,22 +61,34 @@ pub fn item_limit(autopilot: Autopilot, max_items: Option<usize>) -> (usize, Str
     }
 }
 
-struct Builder<'a> {
-    frame: LocalFrame,
-    problem: &'a Problem,
-    items: Vec<MissionItem>,
-    enu: Vec<Option<Pt>>,
+/// Mission items in the making, with each one's ENU position (spot and
+/// area missions alike).
+pub(crate) struct Builder<'a> {
+    pub(crate) frame: LocalFrame,
+    pub(crate) problem: &'a Problem,
+    pub(crate) items: Vec<MissionItem>,
+    pub(crate) enu: Vec<Option<Pt>>,
 }
 
-impl Builder<'_> {
-    fn yaw(&self) -> f32 {
+impl<'a> Builder<'a> {
+    pub(crate) fn new(problem: &'a Problem) -> Builder<'a> {
+        Builder {
+            frame: LocalFrame::new(problem.origin),
+            problem,
+            items: Vec::new(),
+            enu: Vec::new(),
+        }
+    }
+
+    /// Yaw of the navigation items: PX4 NaN (keep its heading), ArduPilot 0.
+    pub(crate) fn yaw(&self) -> f32 {
         match self.problem.vehicle.autopilot {
             Autopilot::Px4 => f32::NAN,
             Autopilot::ArduPilot => 0.0,
         }
     }
 
-    fn latlon(&self, p: Pt) -> Result<(i32, i32), MissionError> {
+    pub(crate) fn latlon(&self, p: Pt) -> Result<(i32, i32), MissionError> {
         latlon_e7(&self.frame, p).ok_or_else(|| MissionError::BadValue {
             seq: self.items.len(),
             reason: format!(
@@ -86,13 +98,19 @@ impl Builder<'_> {
         })
     }
 
-    fn push(&mut self, mut it: MissionItem, at: Option<Pt>) {
+    pub(crate) fn push(&mut self, mut it: MissionItem, at: Option<Pt>) {
         it.seq = self.items.len() as u16;
         self.items.push(it);
         self.enu.push(at);
     }
 
-    fn nav(&mut self, command: u16, at: Pt, z: f32, params: [f32; 4]) -> Result<(), MissionError> {
+    pub(crate) fn nav(
+        &mut self,
+        command: u16,
+        at: Pt,
+        z: f32,
+        params: [f32; 4],
+    ) -> Result<(), MissionError> {
         let (x, y) = self.latlon(at)?;
         let it = MissionItem {
             param1: params[0],
@@ -106,6 +124,63 @@ impl Builder<'_> {
         };
         self.push(it, Some(at));
         Ok(())
+    }
+
+    /// Items 0-2 of every mission: home (AMSL), the takeoff at home, the
+    /// mission speed. Returns home's degrees × 1e7.
+    pub(crate) fn start(&mut self) -> Result<(i32, i32), MissionError> {
+        let v = &self.problem.vehicle;
+        let home = self.problem.home;
+        let (hx, hy) = self.latlon(home)?;
+        self.push(
+            MissionItem {
+                current: 1,
+                x: hx,
+                y: hy,
+                z: self.problem.origin.alt as f32,
+                ..MissionItem::new(frame::GLOBAL, cmd::NAV_WAYPOINT)
+            },
+            Some(home),
+        );
+        let yaw = self.yaw();
+        // param1 minimum pitch (fixed wing only)
+        self.nav(
+            cmd::NAV_TAKEOFF,
+            home,
+            v.altitude as f32,
+            [0.0, 0.0, 0.0, yaw],
+        )?;
+        self.push(speed_item(v.speed), None);
+        Ok((hx, hy))
+    }
+
+    /// The last item: RTL, or the landing at home.
+    pub(crate) fn finish(&mut self) -> Result<(), MissionError> {
+        match self.problem.vehicle.finish {
+            Finish::Rtl => {
+                self.push(
+                    MissionItem::new(frame::MISSION, cmd::NAV_RETURN_TO_LAUNCH),
+                    None,
+                );
+                Ok(())
+            }
+            // param1 abort altitude 0 (default), param2 0: no precision landing
+            Finish::Land => {
+                let yaw = self.yaw();
+                self.nav(cmd::NAV_LAND, self.problem.home, 0.0, [0.0, 0.0, 0.0, yaw])
+            }
+        }
+    }
+}
+
+/// `DO_CHANGE_SPEED`: param1 1 = ground speed, param2 m/s, param3 -1 =
+/// throttle unchanged.
+pub(crate) fn speed_item(speed: f64) -> MissionItem {
+    MissionItem {
+        param1: 1.0,
+        param2: speed as f32,
+        param3: -1.0,
+        ..MissionItem::new(frame::MISSION, cmd::DO_CHANGE_SPEED)
     }
 }
 
@@ -190,40 +265,12 @@ pub fn build(
         });
     }
     let mut notes = Vec::new();
-    let mut b = Builder {
-        frame: LocalFrame::new(problem.origin),
-        problem,
-        items: Vec::new(),
-        enu: Vec::new(),
-    };
+    let mut b = Builder::new(problem);
     let alt = v.altitude as f32;
     let yaw = b.yaw();
-    let home = problem.home;
 
-    // 0: home (AMSL)
-    let (hx, hy) = b.latlon(home)?;
-    b.push(
-        MissionItem {
-            current: 1,
-            x: hx,
-            y: hy,
-            z: problem.origin.alt as f32,
-            ..MissionItem::new(frame::GLOBAL, cmd::NAV_WAYPOINT)
-        },
-        Some(home),
-    );
-    // 1: takeoff at home; param1 minimum pitch (fixed wing only)
-    b.nav(cmd::NAV_TAKEOFF, home, alt, [0.0, 0.0, 0.0, yaw])?;
-    // 2: speed: param1 1 = ground speed, param2 m/s, param3 -1 = throttle unchanged
-    b.push(
-        MissionItem {
-            param1: 1.0,
-            param2: v.speed as f32,
-            param3: -1.0,
-            ..MissionItem::new(frame::MISSION, cmd::DO_CHANGE_SPEED)
-        },
-        None,
-    );
+    // 0: home (AMSL), 1: takeoff, 2: speed
+    let (hx, hy) = b.start()?;
     let wp = [0.0, 0.0, 0.0, yaw];
     // PX4 accepts a waypoint within NAV_ACC_RAD (2 m): a spray point gets its
     // own acceptance radius so the pump starts over the point, standing.
@@ -252,14 +299,7 @@ pub fn build(
                 b.nav(cmd::NAV_LOITER_TIME, at, alt, [hover, 0.0, 0.0, yaw])?;
                 b.push(pump::switch_item(&v.pump, false), None);
             }
-            Stop::Home => match v.finish {
-                Finish::Rtl => b.push(
-                    MissionItem::new(frame::MISSION, cmd::NAV_RETURN_TO_LAUNCH),
-                    None,
-                ),
-                // param1 abort altitude 0 (default), param2 0: no precision landing
-                Finish::Land => b.nav(cmd::NAV_LAND, home, 0.0, [0.0, 0.0, 0.0, yaw])?,
-            },
+            Stop::Home => b.finish()?,
         }
     }
 
