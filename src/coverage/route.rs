@@ -434,32 +434,8 @@ fn local_search(costs: &CellCosts, seq: &mut Vec<usize>, budget: &mut Budget) ->
 /// Every order of up to [`EXACT_MAX`] cells (Heap's algorithm); the first
 /// cheapest in enumeration order.
 fn exact(costs: &CellCosts) -> Vec<usize> {
-    let k = costs.n;
-    let mut cur: Vec<usize> = (0..k).collect();
-    let mut best = cur.clone();
-    let mut best_cost = costs.cost(&cur);
-    let mut c = vec![0usize; k];
-    let mut i = 0;
-    while i < k {
-        if c[i] < i {
-            if i % 2 == 0 {
-                cur.swap(0, i);
-            } else {
-                cur.swap(c[i], i);
-            }
-            let v = costs.cost(&cur);
-            if v < best_cost - 1e-12 {
-                best_cost = v;
-                best.clone_from(&cur);
-            }
-            c[i] += 1;
-            i = 0;
-        } else {
-            c[i] = 0;
-            i += 1;
-        }
-    }
-    best
+    let start: Vec<usize> = (0..costs.n).collect();
+    crate::plan::order::exact::best_permutation_by(&start, 1e-12, |o| costs.cost(o)).0
 }
 
 /// The order of the cells (and the entry choice of each) on `costs`:

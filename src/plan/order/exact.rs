@@ -74,6 +74,42 @@ pub fn held_karp(costs: &dyn Costs) -> (Vec<usize>, f64) {
     (order, total)
 }
 
+/// Every order of `start`'s items (Heap's algorithm, iterative) scored by
+/// `cost`: the first in enumeration order that is cheaper than every
+/// earlier one by more than `eps`, and its cost. For a handful of items.
+pub(crate) fn best_permutation_by(
+    start: &[usize],
+    eps: f64,
+    mut cost: impl FnMut(&[usize]) -> f64,
+) -> (Vec<usize>, f64) {
+    let mut cur = start.to_vec();
+    let mut best = cur.clone();
+    let mut best_cost = cost(&cur);
+    let k = cur.len();
+    let mut c = vec![0usize; k];
+    let mut i = 0;
+    while i < k {
+        if c[i] < i {
+            if i % 2 == 0 {
+                cur.swap(0, i);
+            } else {
+                cur.swap(c[i], i);
+            }
+            let v = cost(&cur);
+            if v < best_cost - eps {
+                best_cost = v;
+                best.clone_from(&cur);
+            }
+            c[i] += 1;
+            i = 0;
+        } else {
+            c[i] = 0;
+            i += 1;
+        }
+    }
+    (best, best_cost)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -398,33 +398,7 @@ fn rest_after_home(cycle: &[usize]) -> Vec<usize> {
 
 /// The best order of up to three nodes by enumeration.
 fn best_permutation(mat: &Matrix, order: &[usize]) -> (Vec<usize>, f64) {
-    let mut best = order.to_vec();
-    let mut best_len = mat.route_length(order);
-    let mut cur = order.to_vec();
-    let k = cur.len();
-    // Heap's algorithm, iterative.
-    let mut c = vec![0usize; k];
-    let mut i = 0;
-    while i < k {
-        if c[i] < i {
-            if i % 2 == 0 {
-                cur.swap(0, i);
-            } else {
-                cur.swap(c[i], i);
-            }
-            let len = mat.route_length(&cur);
-            if len < best_len {
-                best_len = len;
-                best.clone_from(&cur);
-            }
-            c[i] += 1;
-            i = 0;
-        } else {
-            c[i] = 0;
-            i += 1;
-        }
-    }
-    (best, best_len)
+    super::exact::best_permutation_by(order, 0.0, |o| mat.route_length(o))
 }
 
 #[cfg(test)]
