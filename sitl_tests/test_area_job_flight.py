@@ -9,11 +9,10 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
 
 from missionlib import read_waypoints
 from test_e2e import FAST_LINK, ok, sp
-from test_watch import pilot_starts_the_mission, read_log
+from test_job_flight import fly_job_sortie
 
 HOME = (47.397742, 8.545594)
 # 4 swaths of about 50 m at 3.33 m/s (6 L/min, 50 L/ha, 6 m): about 6 L; a 2.5 L tank: 3 sorties
@@ -39,27 +38,13 @@ def metres(a, b):
 
 
 def fly(sprayplan_bin, mock, tmp_path, job, k, name, interrupt=None, speedup=10):
-    """Uploads sortie k, flies it with `watch --job` on the mock's second link."""
-    log = tmp_path / f"{name}.jsonl"
+    """Uploads sortie k, flies it with `watch --job` on the mock's second link; `interrupt`:
+    (item, vehicle seconds after it) for the RTL."""
     extra = []
     if interrupt is not None:
         extra = ["--interrupt-at", str(interrupt[0]), "--interrupt-after", str(interrupt[1])]
-    m = mock("--personality", "ardupilot", "--fly", "--speedup", str(speedup), "--link2-udp", "127.0.0.1:0",
-             "--output-log", str(log), "--exit-after", "120", "--home", str(HOME[0]), str(HOME[1]), "488",
-             *extra, name=name)
-    ok(sp(sprayplan_bin, "upload", "--job", job, "--sortie", k, "--connect", m.url, "--quiet", *FAST_LINK))
-    watch = subprocess.Popen([str(sprayplan_bin), "watch", "--job", str(job), "--connect", m.url, "--json"],
-                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    try:
-        pilot_starts_the_mission(m.ready["links"][1]["url"], "ardupilot")
-        out, err = watch.communicate(timeout=90)
-    finally:
-        if watch.poll() is None:
-            watch.kill()
-            watch.communicate()
-    assert watch.returncode == 0, err
-    events = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
-    return m, events, read_log(log)
+    return fly_job_sortie(sprayplan_bin, mock, tmp_path, job, k, name, extra, speedup, exit_after=120,
+                          watch_timeout=90)
 
 
 def sortie(j, k):

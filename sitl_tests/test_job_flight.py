@@ -32,32 +32,41 @@ SCENARIO = {
 }
 
 
-def fly(sprayplan_bin, mock, tmp_path, job, k, name, faults=(), interrupt_seq=None, speedup=10):
-    """Uploads sortie k from the job, flies it with `watch --job` on the second link; returns
-    (watch events, output log, the sortie's rows)."""
+def fly_job_sortie(sprayplan_bin, mock, tmp_path, job, k, name, extra=(), speedup=10, exit_after=150,
+                   watch_timeout=120):
+    """Uploads sortie k from the job to a flying ArduPilot mock (with `extra` arguments), has the
+    pilot start it and `watch --job` follow it on the second link; returns (mock, watch events,
+    output log)."""
     log = tmp_path / f"{name}.jsonl"
-    extra = list(faults)
-    if interrupt_seq is not None:
-        extra += ["--interrupt-at", str(interrupt_seq), "--interrupt-after", "1"]
     m = mock("--personality", "ardupilot", "--fly", "--speedup", str(speedup), "--link2-udp", "127.0.0.1:0",
-             "--output-log", str(log), "--exit-after", "150", "--home", "47.397742", "8.545594", "488",
+             "--output-log", str(log), "--exit-after", str(exit_after), "--home", "47.397742", "8.545594", "488",
              *extra, name=name)
     ok(sp(sprayplan_bin, "upload", "--job", job, "--sortie", k, "--connect", m.url, "--quiet", *FAST_LINK))
     watch = subprocess.Popen([str(sprayplan_bin), "watch", "--job", str(job), "--connect", m.url, "--json"],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         pilot_starts_the_mission(m.ready["links"][1]["url"], "ardupilot")
-        out, err = watch.communicate(timeout=120)
+        out, err = watch.communicate(timeout=watch_timeout)
     finally:
         if watch.poll() is None:
             watch.kill()
             watch.communicate()
     assert watch.returncode == 0, err
     events = [json.loads(line) for line in out.splitlines() if line.startswith("{")]
+    return m, events, read_log(log)
+
+
+def fly(sprayplan_bin, mock, tmp_path, job, k, name, faults=(), interrupt_seq=None, speedup=10):
+    """Flies sortie k (see `fly_job_sortie`), interrupted one second after item `interrupt_seq`
+    when given; returns (mock, watch events, output log, the sortie's rows)."""
+    extra = list(faults)
+    if interrupt_seq is not None:
+        extra += ["--interrupt-at", str(interrupt_seq), "--interrupt-after", "1"]
+    m, events, log = fly_job_sortie(sprayplan_bin, mock, tmp_path, job, k, name, extra, speedup)
     j = json.loads(job.read_text())
     files = next(s["files"] for s in j["sorties"] if s["index"] == k)
     rows = read_waypoints(str(tmp_path / files[0]["path"]))
-    return m, events, read_log(log), rows
+    return m, events, log, rows
 
 
 @pytest.mark.parametrize("faults", [(), ("--loss-up", "0.2", "--loss-down", "0.2", "--seed", "5")],
