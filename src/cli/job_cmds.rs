@@ -241,30 +241,7 @@ async fn vehicle_states(
     file: &Path,
     ids: &[String],
 ) -> Result<(Vec<String>, Vec<String>), Failure> {
-    let set = super::files_cmd::read_mission_file(file)?;
-    let flavour = link.vehicle.flavour;
-    let sent = items::to_wire(flavour, MissionType::Mission, &set.mission);
-    let held = link
-        .run(Operation::Download(MissionType::Mission), &mut |_, _| {})
-        .await
-        .map_err(link_failure)?
-        .items;
-    if let Err(e) = verify::compare(flavour, MissionType::Mission, &sent, &held) {
-        return Err(failure(anyhow!(
-            "{}: the vehicle holds another mission than sortie {index} ({e}); nothing changed",
-            job_path.display()
-        )));
-    }
-    let current = link
-        .mission_current()
-        .await
-        .map_err(link_failure)?
-        .ok_or_else(|| {
-            failure(anyhow!(
-                "{}: the vehicle did not say its current mission item (MISSION_CURRENT); nothing changed",
-                job_path.display()
-            ))
-        })?;
+    let (held, current) = vehicle_current(link, job_path, index, file).await?;
     let m = FollowMission::from_items(&held, Some(ids))
         .map_err(|e| failure(anyhow!("{}: sortie {index}: {e}", job_path.display())))?;
     let states = follow::point_states(&m, current);
