@@ -16,6 +16,10 @@
 //! wall ms, CPU ms, peak MB. `tools/bench_cvrp.py` runs it beside PyVRP and
 //! OR-Tools on the same instances.
 
+#[path = "bench_util.rs"]
+mod bench_util;
+use bench_util::{cpu_ms, peak_memory_mb, reset_peak_memory};
+
 use serde_json::{json, Value};
 use sprayplan::scenario::PlannerConfig;
 use sprayplan::sortie::vrp::{self, Instance};
@@ -151,33 +155,6 @@ fn read_json(path: &Path) -> Result<Instance, String> {
         max_items: None,
         route_gap: scalar("route_gap")?.unwrap_or(0.0),
     })
-}
-
-fn reset_peak_memory() {
-    let _ = std::fs::write("/proc/self/clear_refs", "5");
-}
-
-fn peak_memory_mb() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1).map(str::to_string))
-        })
-        .and_then(|kb| kb.parse::<f64>().ok())
-        .map_or(0.0, |kb| kb / 1024.0)
-}
-
-fn cpu_ms() -> f64 {
-    std::fs::read_to_string("/proc/self/schedstat")
-        .ok()
-        .and_then(|s| {
-            s.split_whitespace()
-                .next()
-                .and_then(|x| x.parse::<f64>().ok())
-        })
-        .map_or(f64::NAN, |ns| ns / 1e6)
 }
 
 fn main() {

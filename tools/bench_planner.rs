@@ -17,6 +17,10 @@
 //! `missions/paper-30-obstacles.json` (30 seeded points when absent), plus
 //! the leg planners compared on the obstacle scenario.
 
+#[path = "bench_util.rs"]
+mod bench_util;
+use bench_util::{cpu_ms, peak_memory_mb, reset_peak_memory};
+
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde_json::{json, Value};
@@ -83,35 +87,6 @@ fn tsplib_costs(points: &[[f64; 2]]) -> DenseCosts {
         let (a, b) = (points[i], points[j]);
         ((a[0] - b[0]).hypot(a[1] - b[1]) + 0.5).floor()
     })
-}
-
-fn reset_peak_memory() {
-    let _ = std::fs::write("/proc/self/clear_refs", "5");
-}
-
-/// VmHWM in MB (0 when unavailable).
-fn peak_memory_mb() -> f64 {
-    std::fs::read_to_string("/proc/self/status")
-        .ok()
-        .and_then(|s| {
-            s.lines()
-                .find(|l| l.starts_with("VmHWM:"))
-                .and_then(|l| l.split_whitespace().nth(1).map(str::to_string))
-        })
-        .and_then(|kb| kb.parse::<f64>().ok())
-        .map_or(0.0, |kb| kb / 1024.0)
-}
-
-/// CPU time this process has run, in ms (from /proc/self/schedstat, ns).
-fn cpu_ms() -> f64 {
-    std::fs::read_to_string("/proc/self/schedstat")
-        .ok()
-        .and_then(|s| {
-            s.split_whitespace()
-                .next()
-                .and_then(|x| x.parse::<f64>().ok())
-        })
-        .map_or(f64::NAN, |ns| ns / 1e6)
 }
 
 /// Runs `f`: its result, wall time (ms), peak memory (MB) and CPU time (ms).
