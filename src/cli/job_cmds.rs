@@ -100,6 +100,17 @@ pub fn show(args: JobArgs) -> CliResult {
     if job.points.is_empty() && job.area.is_some() {
         // an area job: its progress is in metres (below), not points
         say!("{}: {} sorties, an area job", job.name, job.sorties.len());
+    } else if job.area.is_some() {
+        // the area's progress in metres below, the spots' in points here
+        say!(
+            "{}: {} sorties, an area and {} spray points: {} of {} points done, {} left",
+            job.name,
+            job.sorties.len(),
+            job.points.len(),
+            done.len(),
+            job.points.len(),
+            job.points.len() - done.len()
+        );
     } else {
         say!(
             "{}: {} sorties, {} of {} points done, {} left",
@@ -284,7 +295,8 @@ pub fn resume(args: ResumeArgs) -> CliResult {
         let (_, k, file) = super::link_cmds::job_sortie_for(&args.job, Some(k))?;
         let ids = job.sortie(k).map(|s| s.points.clone()).unwrap_or_default();
         let opts = options(la)?;
-        if job.area.is_some() {
+        if job.sortie(k).is_some_and(|s| s.area.is_some()) {
+            // an area sortie: how far it sprayed, by the vehicle's current item
             let (l, current) = rt.block_on(async {
                 let mut l = Link::connect(opts).await.map_err(link_failure)?;
                 let current = vehicle_current(&mut l, &args.job, k, &file).await?;
@@ -540,8 +552,19 @@ fn area_from_vehicle(
     Ok(())
 }
 
-/// `resume` of an area job: the coverage path from the last metre sprayed,
-/// cut into new sorties after the job's last; sorties not flown superseded.
+/// "sortie K" or "sorties A..=B".
+fn sortie_range(a: usize, b: usize) -> String {
+    if a == b {
+        format!("sortie {a}")
+    } else {
+        format!("sorties {a}..={b}")
+    }
+}
+
+/// `resume` of a job with an area: the coverage path from the last metre
+/// sprayed, cut into new sorties after the job's last, then every spray
+/// point not done in spot sorties of their own (only those once the whole
+/// path is sprayed); sorties not flown superseded.
 fn resume_area(
     args: &ResumeArgs,
     mut job: Job,
@@ -559,15 +582,12 @@ fn resume_area(
     }
     let progress = job.area_progress();
     let from_m = job.area_resume_m();
-    let problem = job
+    // the points not done (recorded by `watch --job`, or by the vehicle above)
+    let left = job.points_left();
+    let mut problem = job
         .problem()
         .map_err(|e| bad_input(anyhow!("{}: {e}", args.job.display())))?;
-    if !problem.spray_points.is_empty() {
-        return Err(bad_input(anyhow!(
-            "{}: resume of a job with an area and spray points is not supported yet",
-            args.job.display()
-        )));
-    }
+    problem.spray_points.retain(|p| left.contains(&p.id));
     let first_new = job.next_index();
     let planned = match plan_cmd::plan_area_from(
         &args.job,
@@ -577,32 +597,48 @@ fn resume_area(
         job.scenario.kind.into(),
         from_m,
         first_new,
-    ) {
-        Ok(p) => p,
-        Err(e) if e.error.to_string().contains("nothing left to spray") => {
+    )? {
+        plan_cmd::AreaRest::Planned(p) => *p,
+        plan_cmd::AreaRest::NothingLeft => {
             write_atomic(&args.job, job.to_json().as_bytes()).map_err(failure)?;
             if !args.quiet {
                 say!(
-                    "{}: the whole coverage path is sprayed; nothing to plan",
-                    args.job.display()
+                    "{}: the whole coverage path is sprayed{}; nothing to plan",
+                    args.job.display(),
+                    if job.points.is_empty() {
+                        ""
+                    } else {
+                        " and every point is done"
+                    }
                 );
             }
             return Ok(());
         }
-        Err(e) => return Err(e),
     };
     let outputs = write_replanned(args, &mut job, &planned, index)?;
     if !args.quiet {
+        let area_n = planned.area.as_ref().map_or(0, |a| a.sorties.len());
         let n = planned.sorties.sorties.len();
-        say!(
-            "{}: area sprayed to {:.1} m of the coverage path ({:.0} of {:.0} m of strip); the rest planned into sorties {}..={}",
-            args.job.display(),
-            progress.and_then(|p| p.last).map_or(0.0, |l| l.path_m),
-            progress.map_or(0.0, |p| p.sprayed_m),
-            progress.map_or(0.0, |p| p.total_m),
-            first_new,
-            first_new + n - 1
-        );
+        if area_n > 0 {
+            say!(
+                "{}: area sprayed to {:.1} m of the coverage path ({:.0} of {:.0} m of strip); the rest planned into {}",
+                args.job.display(),
+                progress.and_then(|p| p.last).map_or(0.0, |l| l.path_m),
+                progress.map_or(0.0, |p| p.sprayed_m),
+                progress.map_or(0.0, |p| p.total_m),
+                sortie_range(first_new, first_new + area_n - 1)
+            );
+        } else {
+            say!("{}: the whole coverage path is sprayed", args.job.display());
+        }
+        if n > area_n {
+            say!(
+                "{}: {} points left, planned into {}",
+                args.job.display(),
+                left.len(),
+                sortie_range(first_new + area_n, first_new + n - 1)
+            );
+        }
         say_replanned(&planned, &outputs);
     }
     if args.upload {

@@ -391,11 +391,30 @@ fn plan_area_job(
     text: &str,
     kind: SourceKind,
 ) -> Result<Planned, Failure> {
-    plan_area_from(path, problem, max_items, text, kind, 0.0, 1)
+    match plan_area_from(path, problem, max_items, text, kind, 0.0, 1)? {
+        AreaRest::Planned(p) => Ok(*p),
+        AreaRest::NothingLeft => Err(bad_input(anyhow!(
+            "{}: area: nothing to spray (the coverage path has no strip)",
+            path.display()
+        ))),
+    }
+}
+
+/// What is left to plan of a job with an area.
+pub(crate) enum AreaRest {
+    /// The area's sorties from the metre asked (none when the whole strip
+    /// is sprayed), then the spray points given, in sorties of their own.
+    Planned(Box<Planned>),
+    /// The whole coverage path is sprayed and no spray point is given.
+    NothingLeft,
 }
 
 /// An area job's sorties from `from_m` metres of its strip (0 for `plan`;
-/// `resume` passes the last metre sprayed), numbered from `first_index`.
+/// `resume` passes the last metre sprayed), numbered from `first_index`,
+/// then the problem's spray points (for `resume`: the points not done) as
+/// spot sorties of their own after them. When the whole strip is sprayed
+/// the spots alone are planned (a spot job's sorties, numbered from
+/// `first_index`).
 pub(crate) fn plan_area_from(
     path: &Path,
     problem: Problem,
@@ -404,13 +423,7 @@ pub(crate) fn plan_area_from(
     kind: SourceKind,
     from_m: f64,
     first_index: usize,
-) -> Result<Planned, Failure> {
-    if !problem.spray_points.is_empty() && from_m > 0.0 {
-        return Err(bad_input(anyhow!(
-            "{}: resuming a job with an area and spray points is not supported yet",
-            path.display()
-        )));
-    }
+) -> Result<AreaRest, Failure> {
     let started = Instant::now();
     // the area first, on the job without its spots; the spots after it
     let mut area_problem = problem.clone();
@@ -423,15 +436,31 @@ pub(crate) fn plan_area_from(
             failure(err)
         }
     })?;
-    let area = sortie::plan_area_sorties(&area_problem, &cov, max_items, from_m, first_index)
-        .map_err(|e| {
+    let area = match sortie::plan_area_sorties(&area_problem, &cov, max_items, from_m, first_index)
+    {
+        Ok(a) => a,
+        Err(sortie::AreaSortieError::NothingLeft { .. }) => {
+            if problem.spray_points.is_empty() {
+                return Ok(AreaRest::NothingLeft);
+            }
+            // the area is sprayed: the spots left, as a spot job's sorties
+            let mut spots = problem;
+            spots.area = None;
+            let mut planned = plan_problem(path, spots, max_items, false, text.to_string(), kind)?;
+            for s in &mut planned.sorties.sorties {
+                s.index += first_index - 1;
+            }
+            return Ok(AreaRest::Planned(Box::new(planned)));
+        }
+        Err(e) => {
             let err = anyhow!("{}: {e}", path.display());
-            if e.is_input_error() {
+            return Err(if e.is_input_error() {
                 bad_input(err)
             } else {
                 failure(err)
-            }
-        })?;
+            });
+        }
+    };
     let world = plan::world::World::new(&problem).map_err(|e| plan_failure(path, e.into()))?;
     let plan = Plan {
         order: Vec::new(),
@@ -467,7 +496,8 @@ pub(crate) fn plan_area_from(
     let mut plan = plan;
     if !problem.spray_points.is_empty() {
         let (spot_sorties, spot_built) = spots_after_area(path, &problem, max_items)?;
-        let n = sorties.len();
+        // numbered after the area's sorties
+        let offset = first_index - 1 + sorties.len();
         job_time_s += problem.vehicle.turnaround_s + spot_sorties.job_time_s;
         plan.order.clone_from(&spot_sorties.whole.order);
         plan.legs.clone_from(&spot_sorties.whole.legs);
@@ -475,7 +505,7 @@ pub(crate) fn plan_area_from(
         plan.fitness = spot_sorties.whole.fitness;
         plan.convergence.clone_from(&spot_sorties.whole.convergence);
         for mut s in spot_sorties.sorties {
-            s.index += n;
+            s.index += offset;
             sorties.push(s);
         }
         built.extend(spot_built);
@@ -487,7 +517,7 @@ pub(crate) fn plan_area_from(
         whole: plan.clone(),
         item_limit: area.item_limit,
     };
-    Ok(Planned {
+    Ok(AreaRest::Planned(Box::new(Planned {
         problem,
         plan,
         sorties,
@@ -497,7 +527,7 @@ pub(crate) fn plan_area_from(
         planning_ms,
         text: text.to_string(),
         kind,
-    })
+    })))
 }
 
 /// The spray points of a job with an area, planned as spot sorties of

@@ -346,9 +346,9 @@ impl Job {
     /// after the last sortie): the sortie that was interrupted stays so,
     /// sorties not flown whose points moved are `superseded`, and each point
     /// left is in its new sortie.
-    /// Area sorties not flown are superseded when `new` re-plans the area.
+    /// Area sorties not flown are superseded: `resume` re-plans the whole
+    /// rest of the area (none is left when `new` holds only spots).
     pub fn append_replanned(&mut self, interrupted: Option<usize>, new: Vec<JobSortie>) {
-        let new_area = new.iter().any(|s| s.area.is_some());
         let moved: std::collections::BTreeMap<String, usize> = new
             .iter()
             .flat_map(|s| s.points.iter().map(move |id| (id.clone(), s.index)))
@@ -357,8 +357,7 @@ impl Job {
             if Some(s.index) == interrupted {
                 s.state = SortieState::Interrupted;
             } else if s.state == SortieState::Planned
-                && (s.points.iter().any(|id| moved.contains_key(id))
-                    || (s.area.is_some() && new_area))
+                && (s.points.iter().any(|id| moved.contains_key(id)) || s.area.is_some())
             {
                 s.state = SortieState::Superseded;
             }
