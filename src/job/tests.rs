@@ -225,3 +225,79 @@ fn a_version_1_spot_job_without_the_area_keys_still_reads() {
     assert!(!text.contains("\"area\""));
     assert_eq!(Job::from_json(&text).unwrap(), j);
 }
+
+/// An area job of three sorties, then spot sortie 4 with points A and B.
+fn mixed_job() -> Job {
+    let mut j = area_job();
+    let spots = job();
+    let mut s4 = spots.sorties[0].clone();
+    s4.index = 4;
+    s4.points = vec!["A".to_string(), "B".to_string()];
+    j.sorties.push(s4);
+    j.points = spots.points;
+    for p in &mut j.points {
+        p.sortie = 4;
+    }
+    j
+}
+
+#[test]
+fn a_mixed_job_resumed_supersedes_the_area_and_spot_sorties_it_re_plans() {
+    // the area stopped 40 m into sortie 2: the rest of the area and both spots re-planned
+    let mut j = mixed_job();
+    assert!(Job::from_json(&j.to_json()).is_ok());
+    j.record_area_sprayed(1, pos(100.0));
+    j.end_sortie(1, None);
+    j.record_area_sprayed(2, pos(140.0));
+    j.end_sortie(2, None);
+    let mut area5 = j.sorties[2].clone();
+    area5.index = 5;
+    area5.area = Some(AreaInterval {
+        from: pos(140.0),
+        to: pos(300.0),
+        sprayed_to: None,
+    });
+    let mut spot6 = j.sorties[3].clone();
+    spot6.index = 6;
+    j.append_replanned(Some(2), vec![area5, spot6]);
+    let states: Vec<_> = j.sorties.iter().map(|s| s.state).collect();
+    use SortieState::*;
+    assert_eq!(
+        states,
+        [Flown, Interrupted, Superseded, Superseded, Planned, Planned]
+    );
+    assert!(j.points.iter().all(|p| p.sortie == 6));
+    assert_eq!(j.next_planned().unwrap().index, 5);
+    let back = Job::from_json(&j.to_json()).unwrap();
+    assert_eq!(back, j);
+
+    // the whole area sprayed, A done in sortie 4: only B re-planned; an area
+    // sortie still planned (nothing left for it) is superseded as well
+    let mut j = mixed_job();
+    for k in 1..=2 {
+        j.record_area_sprayed(k, pos(100.0 * k as f64));
+        j.end_sortie(k, None);
+    }
+    j.record_area_sprayed(3, pos(300.0));
+    assert_eq!(j.area_resume_m(), 200.0, "sortie 3 not ended yet");
+    j.end_sortie(3, None);
+    assert_eq!(j.area_resume_m(), 300.0);
+    assert!(j.mark_done("A", "t"));
+    j.end_sortie(4, None);
+    assert_eq!(j.sortie(4).unwrap().state, Interrupted);
+    assert_eq!(j.points_left(), vec!["B".to_string()]);
+    let mut spot5 = j.sorties[3].clone();
+    spot5.index = 5;
+    spot5.points = vec!["B".to_string()];
+    spot5.state = Planned;
+    let mut k = j.clone();
+    k.sorties[2].state = Planned; // as if its end was never recorded
+    k.append_replanned(Some(4), vec![spot5]);
+    assert_eq!(k.sortie(3).unwrap().state, Superseded);
+    assert_eq!(k.sortie(4).unwrap().state, Interrupted);
+    assert_eq!(
+        k.points.iter().map(|p| p.sortie).collect::<Vec<_>>(),
+        [4, 5]
+    );
+    assert_eq!(k.next_planned().unwrap().index, 5);
+}
