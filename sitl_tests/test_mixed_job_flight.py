@@ -89,3 +89,46 @@ def test_a_mixed_job_interrupted_in_its_area_is_resumed_from_the_last_metre_with
     bad = sp(sprayplan_bin, "upload", "--job", job, "--sortie", spot_sorties[0]["index"], "--connect",
              "udpout:127.0.0.1:9", timeout=30)
     assert bad.returncode == 2 and "superseded" in bad.stderr, bad.stderr
+
+
+def test_a_mixed_jobs_spot_sortie_cut_short_is_resumed_from_the_vehicle_with_the_area_and_the_points_left(
+        sprayplan_bin, mock, tmp_path):
+    scenario = tmp_path / "field.json"
+    scenario.write_text(json.dumps(SCENARIO))
+    job = tmp_path / "job.json"
+    ok(sp(sprayplan_bin, "plan", scenario, "-o", tmp_path / "m.waypoints", "--job", job, "--quiet"))
+    j = json.loads(job.read_text())
+    n0 = len(j["sorties"])
+    total = j["area"]["strip_m"]
+    # the spot sortie of two points flown first, RTL one vehicle second into its second dwell
+    s = next(s for s in j["sorties"] if "area" not in s and len(s["points"]) == 2)
+    k = s["index"]
+    rows = rows_of(tmp_path, j, k)
+    second_dwell = [i for i, r in enumerate(rows) if r["command"] == 19][1]
+    m, events, _ = fly_job_sortie(sprayplan_bin, mock, tmp_path, job, k, f"s{k}",
+                                  ["--interrupt-at", str(second_dwell), "--interrupt-after", "1"], 10,
+                                  exit_after=120, watch_timeout=90)
+    first, second = s["points"]
+    assert [e["point"] for e in events if e["event"] == "point_done"] == [first], events
+    j = json.loads(job.read_text())
+    assert sortie(j, k)["state"] == "interrupted"
+
+    # resume asks the vehicle: it holds sortie k, its current item is the second point's dwell
+    p = ok(sp(sprayplan_bin, "resume", job, "--connect", m.url, "--heartbeat-timeout", "10", "--upload",
+              timeout=90))
+    assert f"point {second}: its dwell was cut short" in p.stderr, p.stderr
+    assert "2 points left, planned into" in p.stdout, p.stdout
+    assert f"sortie {n0 + 1} uploaded and verified" in p.stdout, p.stdout
+    j = json.loads(job.read_text())
+    assert sortie(j, k)["state"] == "interrupted"
+    assert all(x["state"] == "superseded" for x in j["sorties"][:n0] if x["index"] != k)
+    new = [x for x in j["sorties"] if x["index"] > n0]
+    new_area = [x for x in new if "area" in x]
+    new_spots = [x for x in new if "area" not in x]
+    # nothing of the area was sprayed: all of it again, then the two points not done
+    assert new == new_area + new_spots and new_area and new_spots
+    assert new_area[0]["area"]["from"]["strip_m"] == 0.0
+    assert new_area[-1]["area"]["to"]["strip_m"] == total
+    left = sorted(pid for x in new_spots for pid in x["points"])
+    assert left == sorted({"P1", "P2", "P3"} - {first}), left
+    assert next(q for q in j["points"] if q["id"] == first)["state"] == "done"
