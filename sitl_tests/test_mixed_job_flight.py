@@ -23,13 +23,18 @@ SCENARIO = dict(AREA_SCENARIO, name="mixed-job-flight",
                               {"id": "P3", "at": [30, 20], "hover_s": 10.0}])
 
 
-def test_a_mixed_job_interrupted_in_its_area_is_resumed_from_the_last_metre_with_every_spot(
-        sprayplan_bin, mock, tmp_path):
+
+def plan_job(sprayplan_bin, tmp_path):
+    """Plans SCENARIO into a job file: (its path, its JSON)."""
     scenario = tmp_path / "field.json"
     scenario.write_text(json.dumps(SCENARIO))
     job = tmp_path / "job.json"
     ok(sp(sprayplan_bin, "plan", scenario, "-o", tmp_path / "m.waypoints", "--job", job, "--quiet"))
-    j = json.loads(job.read_text())
+    return job, json.loads(job.read_text())
+
+def test_a_mixed_job_interrupted_in_its_area_is_resumed_from_the_last_metre_with_every_spot(
+        sprayplan_bin, mock, tmp_path):
+    job, j = plan_job(sprayplan_bin, tmp_path)
     area_sorties = [s for s in j["sorties"] if "area" in s]
     spot_sorties = [s for s in j["sorties"] if "area" not in s]
     assert len(area_sorties) == 3 and len(spot_sorties) >= 2, [s["litres"] for s in j["sorties"]]
@@ -93,11 +98,7 @@ def test_a_mixed_job_interrupted_in_its_area_is_resumed_from_the_last_metre_with
 
 def test_a_mixed_jobs_spot_sortie_cut_short_is_resumed_from_the_vehicle_with_the_area_and_the_points_left(
         sprayplan_bin, mock, tmp_path):
-    scenario = tmp_path / "field.json"
-    scenario.write_text(json.dumps(SCENARIO))
-    job = tmp_path / "job.json"
-    ok(sp(sprayplan_bin, "plan", scenario, "-o", tmp_path / "m.waypoints", "--job", job, "--quiet"))
-    j = json.loads(job.read_text())
+    job, j = plan_job(sprayplan_bin, tmp_path)
     n0 = len(j["sorties"])
     total = j["area"]["strip_m"]
     # the spot sortie of two points flown first, RTL one vehicle second into its second dwell

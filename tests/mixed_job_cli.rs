@@ -47,6 +47,22 @@ fn mixed(dir: &Path) -> PathBuf {
     path
 }
 
+/// [`mixed`] planned with a 10 L tank into `dir/j.json`.
+fn planned_mixed(dir: &Path) -> PathBuf {
+    let scenario = mixed(dir);
+    let job = dir.join("j.json");
+    ok(run(&[
+        "plan",
+        scenario.to_str().unwrap(),
+        "--tank-l",
+        "10",
+        "--job",
+        job.to_str().unwrap(),
+        "--quiet",
+    ]));
+    job
+}
+
 fn sorties(j: &Value) -> &Vec<Value> {
     j["sorties"].as_array().expect("sorties")
 }
@@ -85,18 +101,8 @@ fn flown(s: &mut Value) {
 fn a_mixed_job_resumes_the_area_from_its_last_metre_then_the_spots_then_the_spots_alone() {
     let dir = tempfile::tempdir().expect("tmp");
     let d = |n: &str| dir.path().join(n);
-    let scenario = mixed(dir.path());
-    let job = d("j.json");
+    let job = planned_mixed(dir.path());
     let js = job.to_str().unwrap();
-    ok(run(&[
-        "plan",
-        scenario.to_str().unwrap(),
-        "--tank-l",
-        "10",
-        "--job",
-        js,
-        "--quiet",
-    ]));
     let j0 = json(&job);
     let total = j0["area"]["strip_m"].as_f64().unwrap();
     let area_n = sorties(&j0)
@@ -276,18 +282,8 @@ fn a_mixed_job_resumes_the_area_from_its_last_metre_then_the_spots_then_the_spot
 #[test]
 fn resume_of_a_mixed_job_with_a_broken_sortie_or_job_exits_2_with_one_line() {
     let dir = tempfile::tempdir().expect("tmp");
-    let scenario = mixed(dir.path());
-    let job = dir.path().join("j.json");
+    let job = planned_mixed(dir.path());
     let js = job.to_str().unwrap();
-    ok(run(&[
-        "plan",
-        scenario.to_str().unwrap(),
-        "--tank-l",
-        "10",
-        "--job",
-        js,
-        "--quiet",
-    ]));
     let before = std::fs::read(&job).unwrap();
     // a point recorded in a sortie the job does not have
     let mut j = json(&job);
