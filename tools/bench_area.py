@@ -92,11 +92,25 @@ def ours(binary: str, scenario: Path, tmp: Path) -> dict:
             length = sum(math.dist(p, q) for p, q in zip(pts, pts[1:]))
             swath_path += length
             if s["spray"]:
+                # the lead-in r before the start (on the swath line, or the
+                # last r of a straight approach into the start) and the
+                # lead-out r past the end
                 swath_path += 2 * lead
                 swath_spray += length
+    leads = 2 * lead * len(swath_idx)
+    # swaths flown in through a lead-in waypoint on their own line (the
+    # transit before them ends on that line)
+    on_line = 0
+    for i in swath_idx:
+        (ax, ay), (bx, by) = st[i]["path"][0], st[i]["path"][-1]
+        prev = st[i - 1]
+        lx, ly = prev["path"][-1] if not prev["spray"] else (ax, ay)
+        if abs((bx - ax) * (ly - ay) - (by - ay) * (lx - ax)) / max(math.dist((ax, ay), (bx, by)), 1e-9) < 1e-3:
+            on_line += 1
     return {
         "covered_pct": a["covered_pct"], "forbidden_m2": a["forbidden_m2"], "swath_path_m": swath_path,
-        "swath_spray_m": swath_spray, "moves_m": swath_path - swath_spray - 2 * lead * len(swath_idx),
+        "swath_spray_m": swath_spray, "moves_m": swath_path - swath_spray - leads,
+        "lead_ins": on_line, "overlap_pct": a["overlap_pct"],
         "path_m": a["path_m"], "swaths": len(swath_idx), "turns": max(len(swath_idx) - 1, 0),
         "corners": a["turns"], "planning_ms": r["planning_ms"], "wall_s": wall,
         "sprayable_ha": a["sprayable_ha"],
@@ -175,7 +189,7 @@ def main() -> int:
         px4 = [px4_copy(f, tmp) for f in fields]
         print(f"{'field':13} {'ha':>6} {'covered %':>9} {'forbid m2':>9} {'swath path m':>12} {'F2C live m':>10} "
               f"{'F2C best m':>10} {'ratio':>6} {'turns':>5} {'F2C':>4} {'spray m':>8} {'F2C':>7} "
-              f"{'moves m':>8} {'F2C':>6} {'full path m':>11} {'plan ms':>8}")
+              f"{'moves m':>8} {'F2C':>6} {'full path m':>11} {'plan ms':>8} {'overlap %':>9} {'lead-ins':>8}")
         f2c_note = None
         for f in fields + [big] + px4:
             o = ours(args.bin, f, tmp)
@@ -196,7 +210,8 @@ def main() -> int:
                   f"{o['swath_path_m']:12.1f} {lp:10.1f} {bp:10.1f} "
                   f"{o['swath_path_m'] / bp if best else float('nan'):6.3f} "
                   f"{o['turns']:5} {bt!s:>4} {o['swath_spray_m']:8.1f} {bs:7.1f} "
-                  f"{o['moves_m']:8.1f} {bp - bs:6.1f} {o['path_m']:11.1f} {o['planning_ms']:8.0f}")
+                  f"{o['moves_m']:8.1f} {bp - bs:6.1f} {o['path_m']:11.1f} {o['planning_ms']:8.0f} "
+                  f"{o['overlap_pct']:9.2f} {o['lead_ins']:5}/{o['swaths']:<3}")
         if f2c_note is not None:
             print(f"\nFields2Cover not run here ({f2c_note}); 'F2C live' is empty")
         else:
@@ -208,6 +223,8 @@ def main() -> int:
         print("spray m: the swaths alone; moves m: swath path - spray - leads (F2C: its transit)")
         print("lead: r before and after each swath (ArduPilot WPNAV_RADIUS 2 m; *-px4 rows: PX4 param2 0.3 m); "
               "sprayplan orders for the whole job (home to home), F2C's path is open at both ends")
+        print("lead-ins: swaths flown in through a lead-in waypoint on their own line / swaths (the others fly "
+              "straight into their start, the early pump ON landing on sprayable ground)")
     return 0
 
 

@@ -90,11 +90,18 @@ pub fn figures(
 ) -> Figures {
     let sprayed: Vec<&Stretch> = stretches.iter().filter(|s| s.spray).collect();
     let planned: Vec<MultiPolygon<f64>> = sprayed.iter().map(|s| strip(&s.path, w)).collect();
+    // where the pump may run: the lead before the start (along the line the
+    // vehicle comes in on, which need not be the strip's), the strip, and
+    // the lead-out past its end
     let flown: Vec<MultiPolygon<f64>> = sprayed
         .iter()
-        .map(|s| match s.kind {
-            super::StretchKind::Swath { .. } => strip(&[s.lead_in, s.lead_out], w),
-            _ => strip(&s.path, w),
+        .flat_map(|s| {
+            let (first, last) = (s.path[0], s.path[s.path.len() - 1]);
+            [
+                strip(&[s.lead_in, first], w),
+                strip(&s.path, w),
+                strip(&[last, s.lead_out], w),
+            ]
         })
         .collect();
     let planned_u = union(&planned);

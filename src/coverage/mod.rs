@@ -39,6 +39,12 @@
 //! (pump ON after it), ..., `lead_out` (`r` past the end, pump OFF after
 //! it): the planned strip is always sprayed, and the pump may run over
 //! `[start - r, end + r]` along the same line, which the planner keeps in S.
+//! Where the straight approach into a start (typically the diagonal from
+//! the previous swath's lead-out) has a last segment at least `r` long whose
+//! last `r` metres have a strip inside S, the lead-in waypoint is dropped:
+//! `lead_in` is then the point `r` before the start on that approach (the
+//! vehicle flies through it, the pump may start there) and the turn is
+//! `r + sqrt(spacing² + r²)` instead of `2r + spacing`.
 
 pub mod error;
 pub mod figures;
@@ -258,6 +264,74 @@ fn transit_s(world: &World, problem: &Problem, a: Pt, b: Pt, stop_s: f64) -> f64
     }
 }
 
+/// Strip area (m²) outside the sprayable region below which an early-ON
+/// strip counts as sprayable (the polygon arithmetic's noise; well under
+/// the checks' [`crate::mission::area::FORBIDDEN_TOL_M2`]).
+pub const EARLY_ON_TOL_M2: f64 = 1e-3;
+
+/// The strip `w` wide along `a`-`b` (flat ends) lies in the sprayable region.
+pub fn strip_sprayable(region: &Region, a: Pt, b: Pt, w: f64) -> bool {
+    use geo::{Area as _, BooleanOps};
+    figures::strip(&[a, b], w)
+        .difference(&region.sprayable)
+        .unsigned_area()
+        < EARLY_ON_TOL_M2
+}
+
+/// The approach to a sprayed run starting at `start` without a lead-in
+/// waypoint: the exact leg from `at` straight to the strip's start, cut `lead` before it. The pump ON
+/// after the start waypoint may fire up to `lead` early along that leg's
+/// last segment, so this is taken only where that segment is at least
+/// `lead` long and the strip of its last `lead` metres (the swath wide) is
+/// sprayable ground (typically the headland band), and where it is shorter
+/// than the approach through the lead-in (`via_len`). Returns the transit (from
+/// `at` to the new lead-in point) and that point; `None` keeps the lead-in.
+fn approach(
+    problem: &Problem,
+    world: &World,
+    region: &Region,
+    at: Pt,
+    start: Pt,
+    via_len: f64,
+) -> Option<(Vec<Pt>, Pt)> {
+    let lead = lead_m(problem);
+    let w = problem.area.as_ref()?.swath_m;
+    if lead <= 0.0 || geom::dist(at, start) < 1e-9 {
+        return None;
+    }
+    let leg = if world.segment_clear(at, start) {
+        vec![at, start]
+    } else {
+        repair_leg(
+            world,
+            at,
+            start,
+            &problem.planner,
+            problem.vehicle.waypoint_radius,
+        )?
+    };
+    let n = leg.len();
+    if n < 2 {
+        return None;
+    }
+    let prev = leg[n - 2];
+    let back = geom::dist(prev, start);
+    if back < lead {
+        return None;
+    }
+    if geom::path_length(&leg) > via_len - 1e-9 {
+        return None;
+    }
+    let q = geom::lerp(start, prev, lead / back);
+    if !strip_sprayable(region, q, start, w) {
+        return None;
+    }
+    let mut path = leg;
+    path[n - 1] = q;
+    path.dedup_by(|a, b| geom::dist(*a, *b) < 1e-9);
+    Some((path, q))
+}
+
 /// Relative job-time difference below which two bearings count as equal.
 pub const TIME_TIE: f64 = 1e-3;
 
@@ -412,7 +486,12 @@ fn plan_at(
             }
             _ => format!("swath near ({:.1}, {:.1}) m", run.path[0].x, run.path[0].y),
         };
-        let leg = transit(at, run.lead_in, &what)?;
+        let via_lead = transit(at, run.lead_in, &what)?;
+        let via_len = geom::path_length(&via_lead) + geom::dist(run.lead_in, run.path[0]);
+        let (leg, lead_in) = approach(problem, world, region, at, run.path[0], via_len)
+            .unwrap_or((via_lead, run.lead_in));
+        let mut run = run;
+        run.lead_in = lead_in;
         if leg.len() >= 2 {
             let len = geom::path_length(&leg);
             stretches.push(Stretch {

@@ -4,7 +4,9 @@
 //! # Item pattern (one sortie)
 //! - seq 0 home, `NAV_TAKEOFF`, `DO_CHANGE_SPEED` to `vehicle.speed` (as for spots);
 //! - per transit: a `NAV_WAYPOINT` at each corner and at its end, the
-//!   sprayed stretch's lead-in point;
+//!   sprayed stretch's lead-in point (none there when the lead-in lies on
+//!   the straight line from the waypoint before it to the strip's start:
+//!   the vehicle flies through it);
 //! - per sprayed stretch: `DO_CHANGE_SPEED` to the spraying speed (when not
 //!   already), `NAV_WAYPOINT` at the strip's start, pump ON, a
 //!   `NAV_WAYPOINT` at each turn point of a headland ring, `NAV_WAYPOINT`
@@ -161,13 +163,18 @@ fn items_of<'a>(
                 pts.len()
             };
             for p in pts.iter().take(end).skip(1) {
-                let accept = !last && std::ptr::eq(p, pts.last().unwrap_or(p));
-                b.wp(*p, accept)?;
+                let is_end = std::ptr::eq(p, pts.last().unwrap_or(p));
+                // the next strip's lead-in on the way to its start: no waypoint
+                let next = cov.stretches.get(k + 1).filter(|t| t.spray);
+                if is_end && next.is_some_and(|t| lead_on_the_way(here, t)) {
+                    continue;
+                }
+                b.wp(*p, !last && is_end)?;
                 here = *p;
             }
             continue;
         }
-        if geom::dist(here, s.lead_in) > 1e-6 {
+        if geom::dist(here, s.lead_in) > 1e-6 && !lead_on_the_way(here, s) {
             b.wp(s.lead_in, true)?;
         }
         b.speed(cov.spray_speed);
@@ -190,6 +197,19 @@ fn items_of<'a>(
     }
     b.b.finish()?;
     Ok((b.b, home_e7))
+}
+
+/// Whether the lead-in of sprayed stretch `s` lies strictly on the way
+/// from `here` to its start: the approach flies through it without a
+/// waypoint of its own (the pump ON after the start may fire up to the lead
+/// early along that line, which the planner found sprayable).
+fn lead_on_the_way(here: Pt, s: &crate::coverage::Stretch) -> bool {
+    let Some(&start) = s.path.first() else {
+        return false;
+    };
+    geom::dist(here, s.lead_in) > 1e-6
+        && geom::dist(s.lead_in, start) > 1e-6
+        && geom::dist_point_segment(s.lead_in, here, start) < 1e-6
 }
 
 /// Segments flown with the pump on, each with the lead before it where the
@@ -422,11 +442,121 @@ mod tests {
         }
         let e = check_area(&p, &built, Some(&cov)).unwrap_err().to_string();
         assert!(e.contains("no planned swath"), "{e}");
+        // and a detour over the pond with the pump on, after the first ON
+        let on = built
+            .set
+            .mission
+            .iter()
+            .position(|i| model.effect(i) == PumpEffect::On)
+            .unwrap();
+        let wp = built
+            .set
+            .mission
+            .iter()
+            .find(|i| i.command == cmd::NAV_WAYPOINT)
+            .copied()
+            .unwrap();
+        built.set.mission.insert(on + 1, wp);
+        built.enu.insert(on + 1, Some(geom::pt(60.0, 30.0)));
         let e = check_area(&p, &built, None).unwrap_err().to_string();
         assert!(
             e.contains("outside the field, over a no-spray zone or an obstacle"),
             "{e}"
         );
+    }
+
+    /// The sprayed stretches whose lead-in is not on their own line: the
+    /// approach flies straight into the start (no lead-in waypoint).
+    fn dropped_leads(cov: &Coverage) -> Vec<&crate::coverage::Stretch> {
+        cov.stretches
+            .iter()
+            .filter(|s| s.spray && s.path.len() == 2)
+            .filter(|s| {
+                let (a, b) = (s.path[0], s.path[1]);
+                geom::orient(a, b, s.lead_in).abs() / geom::dist(a, b) > 1e-3
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_early_on_is_checked_along_the_leg_flown_into_the_start() {
+        use crate::scenario::model::NoSprayZone;
+        // no headland: beyond a swath's end only the early-ON strip of the
+        // next swath's diagonal approach reaches
+        let mut p = problem(Autopilot::ArduPilot);
+        p.area.as_mut().unwrap().headland_passes = 0;
+        let cov = plan_area(&p).unwrap();
+        let built = build_area(&p, &cov, Some(5000)).unwrap();
+        let dropped = dropped_leads(&cov);
+        assert!(!dropped.is_empty(), "no swath flown in without a lead-in");
+        // no waypoint at a dropped lead-in: the vehicle flies through it
+        for s in &dropped {
+            assert!(
+                !built
+                    .enu
+                    .iter()
+                    .flatten()
+                    .any(|e| geom::dist(*e, s.lead_in) < 1e-6),
+                "a waypoint at the lead-in {:?}",
+                s.lead_in
+            );
+        }
+        // every other place the pump may run, and the lead along the swath
+        // line (where a check that ignored the flown leg would put it)
+        let w = p.area.as_ref().unwrap().swath_m;
+        let lead = crate::coverage::lead_m(&p);
+        let mut others: Vec<MultiPolygon<f64>> = Vec::new();
+        for s in cov.stretches.iter().filter(|s| s.spray) {
+            let (a, b) = (s.path[0], s.path[1]);
+            let back = geom::lerp(a, b, -lead / geom::dist(a, b));
+            others.push(strip(&[back, a], w));
+            others.push(strip(&s.path, w));
+            others.push(strip(&[s.path[s.path.len() - 1], s.lead_out], w));
+        }
+        // a 0.4 m square zone in one early-ON strip (the side away from the
+        // swath), clear of every other strip and inside the field
+        let field = crate::coverage::region::polygon(&p.field);
+        let mut zone = None;
+        'find: for s in &dropped {
+            let (q, st) = (s.lead_in, s.path[0]);
+            let d = geom::scale(geom::sub(st, q), 1.0 / geom::dist(q, st));
+            for side in [1.0, -1.0] {
+                let n = geom::scale(geom::pt(-d.y, d.x), side * (w / 2.0 - 0.3));
+                let c = geom::add(geom::lerp(q, st, 0.5), n);
+                let sq: Vec<Pt> = [(-0.2, -0.2), (0.2, -0.2), (0.2, 0.2), (-0.2, 0.2)]
+                    .iter()
+                    .map(|&(x, y)| geom::pt(c.x + x, c.y + y))
+                    .collect();
+                let z = MultiPolygon::new(vec![crate::coverage::region::polygon(&sq)]);
+                let clear = others
+                    .iter()
+                    .all(|o| o.intersection(&z).unsigned_area() < 1e-9);
+                let inside = z.difference(&field).unsigned_area() < 1e-9;
+                let hit = strip(&[q, st], w).intersection(&z).unsigned_area();
+                if clear && inside && hit > FORBIDDEN_TOL_M2 {
+                    zone = Some(sq);
+                    break 'find;
+                }
+            }
+        }
+        let sq = zone.expect("an early-ON strip reaching where nothing else sprays");
+        // the mission as planned passes; with that zone declared, the
+        // early-ON strip (and only it) sprays over it
+        check_area(&p, &built, Some(&cov)).unwrap();
+        let mut p2 = p.clone();
+        p2.area.as_mut().unwrap().no_spray.push(NoSprayZone {
+            id: "ditch".into(),
+            ring: sq,
+        });
+        let e = check_area(&p2, &built, Some(&cov)).unwrap_err().to_string();
+        assert!(
+            e.contains("outside the field, over a no-spray zone or an obstacle"),
+            "{e}"
+        );
+        // and the planner, given the zone, keeps the lead-in there
+        let cov2 = plan_area(&p2).unwrap();
+        assert!(cov2.figures.forbidden_m2 < 0.01, "{:?}", cov2.figures);
+        build_area(&p2, &cov2, Some(5000)).unwrap();
     }
 
     #[test]
