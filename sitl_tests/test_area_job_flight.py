@@ -16,11 +16,13 @@ from test_job_flight import fly_job_sortie
 
 HOME = (47.397742, 8.545594)
 # 4 swaths of about 50 m at 3.33 m/s (6 L/min, 50 L/ha, 6 m): about 6 L; a 2.5 L tank: 3 sorties
+# (31 m across: 30 m, a whole number of swaths, lays 5 lines whose outer two sit exactly half a swath
+# from the border, where no headland leaves no room for the strip's safety allowance)
 SCENARIO = {
     "name": "area-job-flight",
     "origin": {"lat": HOME[0], "lon": HOME[1], "alt": 488.0},
     "frame": "enu",
-    "field": {"boundary": [[-5, -5], [55, -5], [55, 25], [-5, 25]]},
+    "field": {"boundary": [[-5, -5], [55, -5], [55, 26], [-5, 26]]},
     "home": [0, 0],
     "vehicle": {"autopilot": "ardupilot", "altitude": 5.0, "speed": 5.0, "tank_l": 2.5, "flow_lpm": 6,
                 "turnaround_s": 0,

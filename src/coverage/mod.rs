@@ -225,28 +225,50 @@ pub fn plan_area(problem: &Problem) -> Result<Coverage, CoverageError> {
         None => swaths::ranked_bearings(&inner_rings, w, d, area.spray_speed, stop_s, AUTO_TRIALS),
     };
     // plan the few best-estimated bearings in full; keep the fastest job
+    // (counting the time to spray what it leaves uncovered)
     let mut best: Option<Coverage> = None;
     for b in bearings {
-        let c = plan_at(
-            problem,
-            &world,
-            &region,
-            &ring_list,
-            &inner_rings,
-            &safe_rings,
-            b,
-        )?;
+        let at = |trim: f64| {
+            plan_at(
+                problem,
+                &world,
+                &region,
+                &ring_list,
+                [&inner_rings, &safe_rings],
+                b,
+                trim,
+            )
+        };
+        let mut c = at(swaths::END_TRIM_MAX)?;
+        // slanted ends trimmed only while the field stays well covered
+        if c.figures.covered_pct < COVER_FLOOR_PCT {
+            let full = at(0.0)?;
+            if full.figures.covered_pct > c.figures.covered_pct {
+                c = full;
+            }
+        }
         // a later (worse-estimated) bearing must be faster by more than
         // TIME_TIE: differences below the time model's accuracy keep the
         // estimate's choice (a rectangle keeps its swaths along its side)
         if best
             .as_ref()
-            .is_none_or(|x| c.figures.time_s < x.figures.time_s * (1.0 - TIME_TIE))
+            .is_none_or(|x| score_s(&c) < score_s(x) * (1.0 - TIME_TIE))
         {
             best = Some(c);
         }
     }
     best.ok_or_else(|| CoverageError::NothingToSpray("no swath bearing".into()))
+}
+
+/// What a bearing's coverage costs: its predicted job time plus the time
+/// it would take to spray the ground it leaves uncovered (that area over
+/// the swath width, at the spraying speed), so that no bearing wins by
+/// leaving more of the field unsprayed (slanted swath ends, see
+/// [`swaths::END_TRIM_MAX`]).
+fn score_s(c: &Coverage) -> f64 {
+    let f = &c.figures;
+    let gap_m2 = (f.sprayable_ha * 10_000.0 * (1.0 - f.covered_pct / 100.0)).max(0.0);
+    f.time_s + gap_m2 / c.swath_m / c.spray_speed.max(0.1)
 }
 
 /// Transit time from `a` to `b`: the exact leg planner's leg (straight where
@@ -332,6 +354,11 @@ fn approach(
     Some((path, q))
 }
 
+/// Covered % below which a bearing is planned again with its slanted swath
+/// ends flown in full ([`swaths::END_TRIM_MAX`] is then 0): trimming them
+/// never takes a field below this, or below what flying them gives.
+pub const COVER_FLOOR_PCT: f64 = 99.3;
+
 /// Relative job-time difference below which two bearings count as equal.
 pub const TIME_TIE: f64 = 1e-3;
 
@@ -344,9 +371,9 @@ fn plan_at(
     world: &World,
     region: &Region,
     ring_list: &[(usize, Vec<Pt>)],
-    inner_rings: &[Vec<Pt>],
-    safe_rings: &[Vec<Pt>],
+    [inner_rings, safe_rings]: [&[Vec<Pt>]; 2],
     bearing: f64,
+    trim_max: f64,
 ) -> Result<Coverage, CoverageError> {
     let Some(area) = problem.area.as_ref() else {
         return Err(CoverageError::NothingToSpray(
@@ -361,7 +388,7 @@ fn plan_at(
     let pieces = if inner_rings.is_empty() {
         Vec::new()
     } else {
-        swaths::pieces(inner_rings, safe_rings, &axes, w, d, lead)
+        swaths::pieces(inner_rings, safe_rings, &axes, w, d, lead, trim_max)
     };
     if pieces.is_empty() && ring_list.is_empty() {
         return Err(CoverageError::NothingToSpray(format!(

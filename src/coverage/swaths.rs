@@ -56,7 +56,9 @@ pub fn lines(t_min: f64, t_max: f64, w: f64, spacing: f64) -> Vec<f64> {
     if span.is_nan() || span <= 0.0 {
         return Vec::new();
     }
-    let m = (((span - w) / spacing).ceil().max(0.0) as usize) + 1;
+    // a hair above a whole number of spacings (rounding) is that number:
+    // no extra line
+    let m = (((span - w) / spacing - 1e-9).ceil().max(0.0) as usize) + 1;
     let covered = (m - 1) as f64 * spacing + w;
     let first = t_min + w / 2.0 - (covered - span) / 2.0;
     (0..m).map(|j| first + j as f64 * spacing).collect()
@@ -81,10 +83,40 @@ pub struct Piece {
     pub s1: f64,
 }
 
+/// Slanted swath ends. A piece's strip reaches `D` past where its centre
+/// line leaves the inner area at a slanted edge. Flying all of it leaves no
+/// gap but overlaps the headland by about `w D`; not flying the last `f D`
+/// saves `f D` of spraying and about `w f D (1 - f/4)` of overlap and leaves
+/// a gap of `w f² D / 4`. For a given total gap, the same fraction `f` at
+/// every end saves the most length, so one `f` is taken per bearing: the
+/// largest, up to [`END_TRIM_MAX`], whose gaps total at most [`GAP_BUDGET`]
+/// of the inner area.
+pub const END_TRIM_MAX: f64 = 0.5;
+/// Slanted ends reaching further than this many swath widths (an edge
+/// crossed at a shallow angle, below about 7° for this value) are flown in
+/// full: trimming them would leave long thin gaps along the edge.
+pub const TRIM_REACH_MAX_W: f64 = 4.0;
+/// The share of the inner area slanted ends may leave unsprayed (see
+/// [`END_TRIM_MAX`]).
+pub const GAP_BUDGET: f64 = 0.001;
+
+/// The trimmed fraction `f` for swaths `w` wide over `area_m2` of inner
+/// area whose slanted ends reach `sum_d` metres in all (see [`END_TRIM_MAX`]).
+pub fn end_trim(area_m2: f64, sum_d: f64, w: f64) -> f64 {
+    if sum_d <= 1e-9 || w <= 0.0 {
+        return 0.0;
+    }
+    (4.0 * GAP_BUDGET * area_m2 / (w * sum_d))
+        .sqrt()
+        .min(END_TRIM_MAX)
+}
+
 /// Swath pieces over `inner` (the area the swaths must cover), each kept
 /// where its centre line is `lead` deep inside `safe` (where a strip centred
 /// on the line stays sprayable), so the flown run `[s0 - lead, s1 + lead]`
-/// is safe too. Each piece spans the strip's reach into `inner`.
+/// is safe too. Each piece spans the strip's reach into `inner`, less the
+/// fraction [`end_trim`] (at most `trim_max`) of it past where the centre
+/// line leaves `inner`.
 pub fn pieces(
     inner: &[Vec<Pt>],
     safe: &[Vec<Pt>],
@@ -92,14 +124,18 @@ pub fn pieces(
     w: f64,
     spacing: f64,
     lead: f64,
+    trim_max: f64,
 ) -> Vec<Piece> {
     let (lo, hi) = t_range(inner, axes);
-    let mut out = Vec::new();
+    // (piece, where the centre line leaves the inner area at each end)
+    let mut cands: Vec<(Piece, f64, f64)> = Vec::new();
+    let mut area = 0.0;
     for (j, t) in lines(lo, hi, w, spacing).into_iter().enumerate() {
         let probes: Vec<Vec<(f64, f64)>> = [-0.5, -0.25, 0.0, 0.25, 0.5]
             .iter()
             .map(|k| intervals(inner, axes, t + k * w * 0.999))
             .collect();
+        area += probes[2].iter().map(|(p, q)| q - p).sum::<f64>() * spacing;
         let verts: Vec<f64> = inner
             .iter()
             .flatten()
@@ -125,12 +161,44 @@ pub fn pieces(
                     s1 = s1.max(s);
                 }
             }
-            if s1 - s0 > 0.05 {
-                out.push(Piece { line: j, t, s0, s1 });
+            // where the centre line leaves the inner area, as the mean of
+            // where the strip's two edges do (exact on a straight edge; no
+            // trim where an edge of the strip misses the inner area, e.g.
+            // a line along an edge of it)
+            let reach = |k: usize| {
+                let mut e = (f64::INFINITY, f64::NEG_INFINITY);
+                for &(p, q) in &probes[k] {
+                    if q > a && p < b {
+                        e = (e.0.min(p.max(a)), e.1.max(q.min(b)));
+                    }
+                }
+                e
+            };
+            let (l, r) = (reach(0), reach(4));
+            let (mut c0, mut c1) = ((l.0 + r.0) / 2.0, (l.1 + r.1) / 2.0);
+            if !(c0.is_finite() && c1.is_finite() && c0 <= c1) {
+                (c0, c1) = (s0, s1);
             }
+            cands.push((Piece { line: j, t, s0, s1 }, c0.max(s0), c1.min(s1)));
         }
     }
-    out
+    // ends that cross their edge at a shallow angle (a reach beyond
+    // TRIM_REACH_MAX_W swaths: a line nearly along an edge) are flown in full
+    let trimmed = |d: f64| if d <= TRIM_REACH_MAX_W * w { d } else { 0.0 };
+    let sum_d: f64 = cands
+        .iter()
+        .map(|(p, c0, c1)| trimmed(c0 - p.s0) + trimmed(p.s1 - c1))
+        .sum();
+    let f = end_trim(area, sum_d, w).min(trim_max);
+    cands
+        .into_iter()
+        .map(|(p, c0, c1)| Piece {
+            s0: p.s0 + f * trimmed(c0 - p.s0),
+            s1: p.s1 - f * trimmed(p.s1 - c1),
+            ..p
+        })
+        .filter(|p| p.s1 - p.s0 > 0.05)
+        .collect()
 }
 
 /// Estimated job time of swaths along `axes` over `inner`: spraying time
@@ -146,6 +214,8 @@ pub fn estimate(
 ) -> f64 {
     let (lo, hi) = t_range(inner, axes);
     let mut len = 0.0;
+    let mut reach = 0.0;
+    let mut area = 0.0;
     let mut ends = 0usize;
     for t in lines(lo, hi, w, spacing) {
         // a piece reaches as far as its strip does (slanted ends are longer)
@@ -161,10 +231,24 @@ pub fn estimate(
                     s1 = s1.max(q);
                 }
             }
-            len += s1 - s0;
+            let (d0, d1) = (a - s0, s1 - b);
+            len += b - a;
+            area += (b - a) * spacing;
+            for d in [d0, d1] {
+                if d <= TRIM_REACH_MAX_W * w {
+                    reach += d;
+                } else {
+                    len += d;
+                }
+            }
             ends += 2;
         }
     }
+    // as `pieces` flies the slanted ends (the fraction `f` not flown), with
+    // the gap that leaves counted as the length that would spray it
+    // (f²/4 of the reach), so no bearing wins by leaving ground unsprayed
+    let f = end_trim(area, reach, w);
+    len += (1.0 - f + f * f / 4.0) * reach;
     len / speed + ends as f64 * (stop_s + spacing / speed / 2.0)
 }
 
@@ -287,6 +371,76 @@ mod tests {
     }
 
     #[test]
+    fn a_whole_number_of_swaths_lays_no_extra_line_for_rounding() {
+        // 90 m = 18 swaths of 5 m, a rounding error above it is still 18
+        for hi in [90.0, 90.0 + 1e-12, 90.0 + 3e-11] {
+            let l = lines(0.0, hi, 5.0, 5.0);
+            assert_eq!(l.len(), 18, "{hi}: {l:?}");
+            assert!((l[0] - 2.5).abs() < 1e-9);
+        }
+        assert_eq!(lines(0.0, 90.01, 5.0, 5.0).len(), 19);
+    }
+
+    #[test]
+    fn slanted_ends_are_trimmed_within_the_gap_budget() {
+        use crate::coverage::figures::strip;
+        use crate::coverage::region::polygon;
+        use geo::{Area as _, BooleanOps, MultiPolygon};
+        // a parallelogram whose short sides slant 45° across north-running swaths
+        let inner = vec![vec![
+            pt(0.0, 0.0),
+            pt(100.0, 0.0),
+            pt(200.0, 100.0),
+            pt(100.0, 100.0),
+        ]];
+        let axes = Axes::bearing(90.0); // swaths run east
+        let (w, safe) = (
+            5.0,
+            vec![vec![
+                pt(-50.0, -50.0),
+                pt(300.0, -50.0),
+                pt(300.0, 150.0),
+                pt(-50.0, 150.0),
+            ]],
+        );
+        let full = pieces(&inner, &safe, &axes, w, w, 0.0, 0.0);
+        let cut = pieces(&inner, &safe, &axes, w, w, 0.0, END_TRIM_MAX);
+        assert_eq!(full.len(), cut.len());
+        let len = |ps: &[Piece]| ps.iter().map(|p| p.s1 - p.s0).sum::<f64>();
+        let inner_mp = MultiPolygon::new(vec![polygon(&inner[0])]);
+        let uncovered = |ps: &[Piece]| {
+            let strips: Vec<MultiPolygon<f64>> = ps
+                .iter()
+                .map(|p| strip(&[axes.at(p.s0, p.t), axes.at(p.s1, p.t)], w))
+                .collect();
+            let u = geo::unary_union(strips.iter().flat_map(|m| m.0.iter()));
+            inner_mp.difference(&u).unsigned_area()
+        };
+        // flying every end in full leaves nothing of the inner area uncovered
+        assert!(uncovered(&full) < 1.0, "{}", uncovered(&full));
+        // trimmed: shorter, and the gap within the budget (10 000 m² inner area)
+        let area = inner_mp.unsigned_area();
+        let gap = uncovered(&cut);
+        assert!(
+            gap <= GAP_BUDGET * area * 1.05 + 1.0,
+            "gap {gap} m² of {area}"
+        );
+        assert!(gap > 0.0);
+        // each slanted end reaches 2.5 m past the centre line's end here (45°):
+        // the budget allows f = sqrt(4 * 0.001 * area / (w * sum_d))
+        let ends = 2.0 * full.len() as f64;
+        let f = (4.0 * GAP_BUDGET * area / (w * 2.5 * ends))
+            .sqrt()
+            .min(END_TRIM_MAX);
+        let saved = len(&full) - len(&cut);
+        assert!(
+            (saved - f * 2.5 * ends).abs() < 0.05 * saved,
+            "{saved} vs {}",
+            f * 2.5 * ends
+        );
+    }
+
+    #[test]
     fn a_square_with_a_hole_splits_lines_into_three_cells() {
         let sq = vec![
             pt(0.0, 0.0),
@@ -302,7 +456,7 @@ mod tests {
         ];
         let rings = vec![sq.clone(), hole];
         let axes = Axes::bearing(0.0); // swaths run north
-        let p = pieces(&rings, &rings, &axes, 5.0, 5.0, 0.0);
+        let p = pieces(&rings, &rings, &axes, 5.0, 5.0, 0.0, END_TRIM_MAX);
         assert_eq!(p.iter().filter(|q| q.line == 10).count(), 2);
         let c = cells(&p);
         // left block, lower and upper halves beside the hole, right block
