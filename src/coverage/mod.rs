@@ -219,15 +219,13 @@ pub fn plan_area(problem: &Problem) -> Result<Coverage, CoverageError> {
     let inner = inset(&region.sprayable, area.headland_passes as f64 * d);
     let inner_rings = rings(&inner);
     let safe_rings = rings(&inset(&region.sprayable, w / 2.0 + SAFETY_M));
+    let auto = area.angle_deg.is_none() && !inner_rings.is_empty();
     let bearings = match area.angle_deg {
         Some(a) => vec![a],
         None if inner_rings.is_empty() => vec![0.0],
         None => swaths::ranked_bearings(&inner_rings, w, d, area.spray_speed, stop_s, AUTO_TRIALS),
     };
-    // plan the few best-estimated bearings in full; keep the fastest job
-    // (counting the time to spray what it leaves uncovered)
-    let mut best: Option<Coverage> = None;
-    for b in bearings {
+    let plan = |b: f64| -> Result<Coverage, CoverageError> {
         let at = |trim: f64| {
             plan_at(
                 problem,
@@ -247,14 +245,31 @@ pub fn plan_area(problem: &Problem) -> Result<Coverage, CoverageError> {
                 c = full;
             }
         }
-        // a later (worse-estimated) bearing must be faster by more than
-        // TIME_TIE: differences below the time model's accuracy keep the
-        // estimate's choice (a rectangle keeps its swaths along its side)
-        if best
-            .as_ref()
-            .is_none_or(|x| score_s(&c) < score_s(x) * (1.0 - TIME_TIE))
-        {
+        Ok(c)
+    };
+    // a later (worse-estimated) bearing must be faster by more than
+    // TIME_TIE: differences below the time model's accuracy keep the
+    // estimate's choice (a rectangle keeps its swaths along its side)
+    let better = |c: &Coverage, best: &Option<Coverage>| {
+        best.as_ref()
+            .is_none_or(|x| score_s(c) < score_s(x) * (1.0 - TIME_TIE))
+    };
+    // plan the few best-estimated bearings in full; keep the fastest job
+    // (counting the time to spray what it leaves uncovered)
+    let mut best: Option<Coverage> = None;
+    for b in bearings {
+        let c = plan(b)?;
+        if better(&c, &best) {
             best = Some(c);
+        }
+    }
+    // then a few degrees either side of the winner, planned in full too
+    if let (true, Some(b0)) = (auto, best.as_ref().map(|c| c.bearing_deg)) {
+        for db in REFINE_DEG {
+            let c = plan((b0 + db).rem_euclid(180.0))?;
+            if better(&c, &best) {
+                best = Some(c);
+            }
         }
     }
     best.ok_or_else(|| CoverageError::NothingToSpray("no swath bearing".into()))
@@ -361,6 +376,11 @@ pub const COVER_FLOOR_PCT: f64 = 99.3;
 
 /// Relative job-time difference below which two bearings count as equal.
 pub const TIME_TIE: f64 = 1e-3;
+
+/// Offsets (degrees) from the best planned bearing that `"auto"` plans in
+/// full as well: the estimate ranks whole degrees and edge directions 3°
+/// apart, and the planned job time is not smooth in the bearing.
+pub const REFINE_DEG: [f64; 2] = [-3.0, 3.0];
 
 /// How many of the best-estimated bearings `"auto"` plans in full.
 pub const AUTO_TRIALS: usize = 4;

@@ -131,6 +131,73 @@ fn obstacles_low_sheds_and_no_spray_zones_are_not_sprayed() {
     assert_transits_clear(&p, &c);
 }
 
+#[test]
+fn auto_is_no_slower_than_the_bearings_beside_it() {
+    // the benchmark's irregular hexagon with two buildings, a low shed and a
+    // water buffer (../shared/benchmarks/area/obstacles.json)
+    let ring = |v: &[(f64, f64)]| v.iter().map(|&(x, y)| pt(x, y)).collect::<Vec<Pt>>();
+    let field = ring(&[
+        (275.2, 141.7),
+        (223.5, 267.3),
+        (81.9, 257.0),
+        (6.3, 172.3),
+        (86.8, 33.0),
+        (222.2, -3.5),
+    ]);
+    let ob = |id: &str, v: &[(f64, f64)], height: f64| Obstacle {
+        id: id.into(),
+        shape: Shape::Polygon(ring(v)),
+        height,
+    };
+    let obstacles = vec![
+        ob(
+            "B1",
+            &[(98.6, 144.7), (118.3, 148.2), (113.1, 177.7), (93.4, 174.3)],
+            9.0,
+        ),
+        ob(
+            "B2",
+            &[
+                (182.7, 109.4),
+                (197.7, 108.1),
+                (199.0, 123.1),
+                (184.0, 124.4),
+            ],
+            14.0,
+        ),
+        ob(
+            "S1",
+            &[
+                (150.9, 192.2),
+                (160.9, 192.2),
+                (160.9, 200.2),
+                (150.9, 200.2),
+            ],
+            2.5,
+        ),
+    ];
+    let mut a = area(5.0);
+    a.no_spray = vec![NoSprayZone {
+        id: "water_buffer".into(),
+        ring: ring(&[(6.3, 172.3), (86.8, 33.0), (97.7, 30.1), (11.9, 178.5)]),
+    }];
+    let p = field_problem(field, pt(245.7, 203.0), obstacles, a);
+    let c = plan_area(&p).unwrap();
+    for db in REFINE_DEG {
+        let mut q = p.clone();
+        q.area.as_mut().unwrap().angle_deg = Some((c.bearing_deg + db).rem_euclid(180.0));
+        let beside = plan_area(&q).unwrap();
+        assert!(
+            score_s(&c) <= score_s(&beside) / (1.0 - TIME_TIE) + 1e-6,
+            "auto {} ({} s) vs {} ({} s)",
+            c.bearing_deg,
+            score_s(&c),
+            beside.bearing_deg,
+            score_s(&beside)
+        );
+    }
+}
+
 mod props {
     use super::*;
     use proptest::prelude::*;
