@@ -72,6 +72,23 @@ fn a_rectangle_is_covered_with_nothing_sprayed_outside() {
             w[1].kind
         );
     }
+    // the turn between two swaths: lead-out, then straight into the next
+    // start (no lead-in waypoint), r + sqrt(spacing² + r²) in all
+    let r = lead_m(&p);
+    let mut turns = 0;
+    for k in 1..c.stretches.len() - 1 {
+        let (a, t, b) = (&c.stretches[k - 1], &c.stretches[k], &c.stretches[k + 1]);
+        let swath = |s: &Stretch| matches!(s.kind, StretchKind::Swath { .. });
+        if swath(a) && swath(b) && !t.spray && t.path.len() == 2 {
+            let end = a.path[a.path.len() - 1];
+            let turn =
+                geom::dist(end, a.lead_out) + t.length_m() + geom::dist(b.lead_in, b.path[0]);
+            assert!((turn - (r + 29f64.sqrt())).abs() < 1e-6, "turn {turn} m");
+            assert!(geom::dist_point_segment(b.lead_in, a.lead_out, b.path[0]) < 1e-9);
+            turns += 1;
+        }
+    }
+    assert!(turns >= 15, "{turns} swath-to-swath turns");
     // litres: spraying length at 4 m/s and 6 L/min
     assert!((f.litres - f.spray_m / 4.0 * 6.0 / 60.0).abs() < 1e-9);
     // same input, same output
