@@ -12,8 +12,13 @@
 //!    Swath lines `d` apart cross I at the bearing that minimises the
 //!    estimated job time (spraying time plus a stop, `v / accel`, and a hop
 //!    at every piece end: turns are stops for a multicopter), or
-//!    `angle_deg`. A piece of a line runs as far as its strip reaches into
-//!    I (so slanted edges leave no saw-tooth gaps), and only where the line
+//!    `angle_deg` ("auto" plans the [`AUTO_TRIALS`] best-estimated bearings
+//!    and [`REFINE_DEG`] either side of the best, scoring job time plus the
+//!    time to spray what a bearing leaves uncovered). A piece of a line runs
+//!    as far as its strip reaches into I (so slanted edges leave no
+//!    saw-tooth gaps) less the fraction [`swaths::end_trim`] of that reach
+//!    past the centre line's end (no lower than [`COVER_FLOOR_PCT`] covered),
+//!    and only where the line
 //!    is `lead` inside "safe" = S shrunk by half a swath + 0.15 m, so the
 //!    strip of the flown run never leaves S.
 //! 4. [`swaths::cells`]: pieces are grouped into boustrophedon cells
