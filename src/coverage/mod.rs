@@ -12,8 +12,13 @@
 //!    Swath lines `d` apart cross I at the bearing that minimises the
 //!    estimated job time (spraying time plus a stop, `v / accel`, and a hop
 //!    at every piece end: turns are stops for a multicopter), or
-//!    `angle_deg`. A piece of a line runs as far as its strip reaches into
-//!    I (so slanted edges leave no saw-tooth gaps), and only where the line
+//!    `angle_deg` ("auto" plans the [`AUTO_TRIALS`] best-estimated bearings
+//!    and [`REFINE_DEG`] either side of the best, scoring job time plus the
+//!    time to spray what a bearing leaves uncovered). A piece of a line runs
+//!    as far as its strip reaches into I (so slanted edges leave no
+//!    saw-tooth gaps) less the fraction [`swaths::end_trim`] of that reach
+//!    past the centre line's end (no lower than [`COVER_FLOOR_PCT`] covered),
+//!    and only where the line
 //!    is `lead` inside "safe" = S shrunk by half a swath + 0.15 m, so the
 //!    strip of the flown run never leaves S.
 //! 4. [`swaths::cells`]: pieces are grouped into boustrophedon cells
@@ -39,6 +44,12 @@
 //! (pump ON after it), ..., `lead_out` (`r` past the end, pump OFF after
 //! it): the planned strip is always sprayed, and the pump may run over
 //! `[start - r, end + r]` along the same line, which the planner keeps in S.
+//! Where the straight approach into a start (typically the diagonal from
+//! the previous swath's lead-out) has a last segment at least `r` long whose
+//! last `r` metres have a strip inside S, the lead-in waypoint is dropped:
+//! `lead_in` is then the point `r` before the start on that approach (the
+//! vehicle flies through it, the pump may start there) and the turn is
+//! `r + sqrt(spacing² + r²)` instead of `2r + spacing`.
 
 pub mod error;
 pub mod figures;
@@ -213,34 +224,71 @@ pub fn plan_area(problem: &Problem) -> Result<Coverage, CoverageError> {
     let inner = inset(&region.sprayable, area.headland_passes as f64 * d);
     let inner_rings = rings(&inner);
     let safe_rings = rings(&inset(&region.sprayable, w / 2.0 + SAFETY_M));
+    let auto = area.angle_deg.is_none() && !inner_rings.is_empty();
     let bearings = match area.angle_deg {
         Some(a) => vec![a],
         None if inner_rings.is_empty() => vec![0.0],
         None => swaths::ranked_bearings(&inner_rings, w, d, area.spray_speed, stop_s, AUTO_TRIALS),
     };
+    let plan = |b: f64| -> Result<Coverage, CoverageError> {
+        let at = |trim: f64| {
+            plan_at(
+                problem,
+                &world,
+                &region,
+                &ring_list,
+                [&inner_rings, &safe_rings],
+                b,
+                trim,
+            )
+        };
+        let mut c = at(swaths::END_TRIM_MAX)?;
+        // slanted ends trimmed only while the field stays well covered
+        if c.figures.covered_pct < COVER_FLOOR_PCT {
+            let full = at(0.0)?;
+            if full.figures.covered_pct > c.figures.covered_pct {
+                c = full;
+            }
+        }
+        Ok(c)
+    };
+    // a later (worse-estimated) bearing must be faster by more than
+    // TIME_TIE: differences below the time model's accuracy keep the
+    // estimate's choice (a rectangle keeps its swaths along its side)
+    let better = |c: &Coverage, best: &Option<Coverage>| {
+        best.as_ref()
+            .is_none_or(|x| score_s(c) < score_s(x) * (1.0 - TIME_TIE))
+    };
     // plan the few best-estimated bearings in full; keep the fastest job
+    // (counting the time to spray what it leaves uncovered)
     let mut best: Option<Coverage> = None;
     for b in bearings {
-        let c = plan_at(
-            problem,
-            &world,
-            &region,
-            &ring_list,
-            &inner_rings,
-            &safe_rings,
-            b,
-        )?;
-        // a later (worse-estimated) bearing must be faster by more than
-        // TIME_TIE: differences below the time model's accuracy keep the
-        // estimate's choice (a rectangle keeps its swaths along its side)
-        if best
-            .as_ref()
-            .is_none_or(|x| c.figures.time_s < x.figures.time_s * (1.0 - TIME_TIE))
-        {
+        let c = plan(b)?;
+        if better(&c, &best) {
             best = Some(c);
         }
     }
+    // then a few degrees either side of the winner, planned in full too
+    if let (true, Some(b0)) = (auto, best.as_ref().map(|c| c.bearing_deg)) {
+        for db in REFINE_DEG {
+            let c = plan((b0 + db).rem_euclid(180.0))?;
+            if better(&c, &best) {
+                best = Some(c);
+            }
+        }
+    }
     best.ok_or_else(|| CoverageError::NothingToSpray("no swath bearing".into()))
+}
+
+/// What a bearing's coverage costs: its predicted job time plus the time
+/// it would take to spray the ground it leaves uncovered (that area over
+/// the swath width, at the spraying speed), so that no bearing wins by
+/// leaving more of the field unsprayed (slanted swath ends, see
+/// [`swaths::END_TRIM_MAX`]).
+fn score_s(c: &Coverage) -> f64 {
+    let f = &c.figures;
+    let gap_m2 = (f.sprayable_ha * 10_000.0 * (1.0 - f.covered_pct / 100.0)).max(0.0);
+    f.time_s + gap_m2 / c.swath_m / c.spray_speed.max(0.1)
 }
 
 /// Transit time from `a` to `b`: the exact leg planner's leg (straight where
@@ -258,8 +306,86 @@ fn transit_s(world: &World, problem: &Problem, a: Pt, b: Pt, stop_s: f64) -> f64
     }
 }
 
+/// Strip area (m²) outside the sprayable region below which an early-ON
+/// strip counts as sprayable (the polygon arithmetic's noise; well under
+/// the checks' [`crate::mission::area::FORBIDDEN_TOL_M2`]).
+pub const EARLY_ON_TOL_M2: f64 = 1e-3;
+
+/// The strip `w` wide along `a`-`b` (flat ends) lies in the sprayable region.
+pub fn strip_sprayable(region: &Region, a: Pt, b: Pt, w: f64) -> bool {
+    use geo::{Area as _, BooleanOps};
+    figures::strip(&[a, b], w)
+        .difference(&region.sprayable)
+        .unsigned_area()
+        < EARLY_ON_TOL_M2
+}
+
+/// The approach to a sprayed run starting at `start` without a lead-in
+/// waypoint: the exact leg from `at` straight to the strip's start, cut `lead` before it. The pump ON
+/// after the start waypoint may fire up to `lead` early along that leg's
+/// last segment, so this is taken only where that segment is at least
+/// `lead` long and the strip of its last `lead` metres (the swath wide) is
+/// sprayable ground (typically the headland band), and where it is shorter
+/// than the approach through the lead-in (`via_len`). Returns the transit (from
+/// `at` to the new lead-in point) and that point; `None` keeps the lead-in.
+fn approach(
+    problem: &Problem,
+    world: &World,
+    region: &Region,
+    at: Pt,
+    start: Pt,
+    via_len: f64,
+) -> Option<(Vec<Pt>, Pt)> {
+    let lead = lead_m(problem);
+    let w = problem.area.as_ref()?.swath_m;
+    if lead <= 0.0 || geom::dist(at, start) < 1e-9 {
+        return None;
+    }
+    let leg = if world.segment_clear(at, start) {
+        vec![at, start]
+    } else {
+        repair_leg(
+            world,
+            at,
+            start,
+            &problem.planner,
+            problem.vehicle.waypoint_radius,
+        )?
+    };
+    let n = leg.len();
+    if n < 2 {
+        return None;
+    }
+    let prev = leg[n - 2];
+    let back = geom::dist(prev, start);
+    if back < lead {
+        return None;
+    }
+    if geom::path_length(&leg) > via_len - 1e-9 {
+        return None;
+    }
+    let q = geom::lerp(start, prev, lead / back);
+    if !strip_sprayable(region, q, start, w) {
+        return None;
+    }
+    let mut path = leg;
+    path[n - 1] = q;
+    path.dedup_by(|a, b| geom::dist(*a, *b) < 1e-9);
+    Some((path, q))
+}
+
+/// Covered % below which a bearing is planned again with its slanted swath
+/// ends flown in full ([`swaths::END_TRIM_MAX`] is then 0): trimming them
+/// never takes a field below this, or below what flying them gives.
+pub const COVER_FLOOR_PCT: f64 = 99.3;
+
 /// Relative job-time difference below which two bearings count as equal.
 pub const TIME_TIE: f64 = 1e-3;
+
+/// Offsets (degrees) from the best planned bearing that `"auto"` plans in
+/// full as well: the estimate ranks whole degrees and edge directions 3°
+/// apart, and the planned job time is not smooth in the bearing.
+pub const REFINE_DEG: [f64; 2] = [-3.0, 3.0];
 
 /// How many of the best-estimated bearings `"auto"` plans in full.
 pub const AUTO_TRIALS: usize = 4;
@@ -270,9 +396,9 @@ fn plan_at(
     world: &World,
     region: &Region,
     ring_list: &[(usize, Vec<Pt>)],
-    inner_rings: &[Vec<Pt>],
-    safe_rings: &[Vec<Pt>],
+    [inner_rings, safe_rings]: [&[Vec<Pt>]; 2],
     bearing: f64,
+    trim_max: f64,
 ) -> Result<Coverage, CoverageError> {
     let Some(area) = problem.area.as_ref() else {
         return Err(CoverageError::NothingToSpray(
@@ -287,7 +413,7 @@ fn plan_at(
     let pieces = if inner_rings.is_empty() {
         Vec::new()
     } else {
-        swaths::pieces(inner_rings, safe_rings, &axes, w, d, lead)
+        swaths::pieces(inner_rings, safe_rings, &axes, w, d, lead, trim_max)
     };
     if pieces.is_empty() && ring_list.is_empty() {
         return Err(CoverageError::NothingToSpray(format!(
@@ -412,7 +538,12 @@ fn plan_at(
             }
             _ => format!("swath near ({:.1}, {:.1}) m", run.path[0].x, run.path[0].y),
         };
-        let leg = transit(at, run.lead_in, &what)?;
+        let via_lead = transit(at, run.lead_in, &what)?;
+        let via_len = geom::path_length(&via_lead) + geom::dist(run.lead_in, run.path[0]);
+        let (leg, lead_in) = approach(problem, world, region, at, run.path[0], via_len)
+            .unwrap_or((via_lead, run.lead_in));
+        let mut run = run;
+        run.lead_in = lead_in;
         if leg.len() >= 2 {
             let len = geom::path_length(&leg);
             stretches.push(Stretch {

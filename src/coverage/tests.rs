@@ -72,6 +72,23 @@ fn a_rectangle_is_covered_with_nothing_sprayed_outside() {
             w[1].kind
         );
     }
+    // the turn between two swaths: lead-out, then straight into the next
+    // start (no lead-in waypoint), r + sqrt(spacing² + r²) in all
+    let r = lead_m(&p);
+    let mut turns = 0;
+    for k in 1..c.stretches.len() - 1 {
+        let (a, t, b) = (&c.stretches[k - 1], &c.stretches[k], &c.stretches[k + 1]);
+        let swath = |s: &Stretch| matches!(s.kind, StretchKind::Swath { .. });
+        if swath(a) && swath(b) && !t.spray && t.path.len() == 2 {
+            let end = a.path[a.path.len() - 1];
+            let turn =
+                geom::dist(end, a.lead_out) + t.length_m() + geom::dist(b.lead_in, b.path[0]);
+            assert!((turn - (r + 29f64.sqrt())).abs() < 1e-6, "turn {turn} m");
+            assert!(geom::dist_point_segment(b.lead_in, a.lead_out, b.path[0]) < 1e-9);
+            turns += 1;
+        }
+    }
+    assert!(turns >= 15, "{turns} swath-to-swath turns");
     // litres: spraying length at 4 m/s and 6 L/min
     assert!((f.litres - f.spray_m / 4.0 * 6.0 / 60.0).abs() < 1e-9);
     // same input, same output
@@ -129,6 +146,73 @@ fn obstacles_low_sheds_and_no_spray_zones_are_not_sprayed() {
     assert_eq!(c.headland_rings, 4);
     assert!(c.cells > 1);
     assert_transits_clear(&p, &c);
+}
+
+#[test]
+fn auto_is_no_slower_than_the_bearings_beside_it() {
+    // the benchmark's irregular hexagon with two buildings, a low shed and a
+    // water buffer (../shared/benchmarks/area/obstacles.json)
+    let ring = |v: &[(f64, f64)]| v.iter().map(|&(x, y)| pt(x, y)).collect::<Vec<Pt>>();
+    let field = ring(&[
+        (275.2, 141.7),
+        (223.5, 267.3),
+        (81.9, 257.0),
+        (6.3, 172.3),
+        (86.8, 33.0),
+        (222.2, -3.5),
+    ]);
+    let ob = |id: &str, v: &[(f64, f64)], height: f64| Obstacle {
+        id: id.into(),
+        shape: Shape::Polygon(ring(v)),
+        height,
+    };
+    let obstacles = vec![
+        ob(
+            "B1",
+            &[(98.6, 144.7), (118.3, 148.2), (113.1, 177.7), (93.4, 174.3)],
+            9.0,
+        ),
+        ob(
+            "B2",
+            &[
+                (182.7, 109.4),
+                (197.7, 108.1),
+                (199.0, 123.1),
+                (184.0, 124.4),
+            ],
+            14.0,
+        ),
+        ob(
+            "S1",
+            &[
+                (150.9, 192.2),
+                (160.9, 192.2),
+                (160.9, 200.2),
+                (150.9, 200.2),
+            ],
+            2.5,
+        ),
+    ];
+    let mut a = area(5.0);
+    a.no_spray = vec![NoSprayZone {
+        id: "water_buffer".into(),
+        ring: ring(&[(6.3, 172.3), (86.8, 33.0), (97.7, 30.1), (11.9, 178.5)]),
+    }];
+    let p = field_problem(field, pt(245.7, 203.0), obstacles, a);
+    let c = plan_area(&p).unwrap();
+    for db in REFINE_DEG {
+        let mut q = p.clone();
+        q.area.as_mut().unwrap().angle_deg = Some((c.bearing_deg + db).rem_euclid(180.0));
+        let beside = plan_area(&q).unwrap();
+        assert!(
+            score_s(&c) <= score_s(&beside) / (1.0 - TIME_TIE) + 1e-6,
+            "auto {} ({} s) vs {} ({} s)",
+            c.bearing_deg,
+            score_s(&c),
+            beside.bearing_deg,
+            score_s(&beside)
+        );
+    }
 }
 
 mod props {
