@@ -294,3 +294,39 @@ fn spots_after_the_area_are_flown_in_sorties_of_their_own_after_it() {
         .all(|p| p["sortie"] == n));
     assert!(j["area"].is_object());
 }
+
+#[test]
+fn an_area_covered_less_than_99_percent_is_flagged_with_what_to_change() {
+    let dir = tempfile::tempdir().expect("tmp");
+    let scenario = edited(
+        dir.path(),
+        "no-headland.json",
+        "\"headland_passes\": 1",
+        "\"headland_passes\": 0",
+    );
+    let out = dir.path().join("m.waypoints");
+    let o = run(&[
+        "plan",
+        scenario.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let warning = text
+        .lines()
+        .find(|l| l.starts_with("warning: the swaths cover only"))
+        .unwrap_or_else(|| panic!("no warning in {text}"));
+    assert!(
+        warning.contains("set area.headland_passes to 1"),
+        "{warning}"
+    );
+    // with the bundled headland pass the field is covered and nothing is flagged
+    let o = run(&[
+        "plan",
+        repo("missions/area-field.json").to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("warning:"));
+}

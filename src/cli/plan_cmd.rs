@@ -1155,6 +1155,31 @@ fn area_sortie_table(p: &Planned, a: &sortie::AreaSorties) -> Vec<String> {
     lines
 }
 
+/// Below this covered share `plan` warns: an operator expects a whole field.
+const LOW_COVER_PCT: f64 = 99.0;
+
+/// Why an area is covered less than [`LOW_COVER_PCT`], and what to change.
+fn low_cover_hint(problem: &Problem, c: &Coverage) -> String {
+    let mut s = format!(
+        "the swaths cover only {:.2} % of the sprayable area",
+        c.figures.covered_pct
+    );
+    if problem
+        .area
+        .as_ref()
+        .is_some_and(|a| a.headland_passes == 0)
+    {
+        s.push_str(&format!(
+            ": with area.headland_passes 0 no pass sprays along the border; every swath stays {:.2} m from it (half a swath and a safety allowance) and its ends {:.2} m more (the pump's lead, the waypoint radius); set area.headland_passes to 1 or more",
+            c.swath_m / 2.0 + coverage::region::SAFETY_M,
+            coverage::lead_m(problem)
+        ));
+    } else {
+        s.push_str(": parts narrower than a swath, or beside obstacles and no-spray zones, are left; check the picture (--svg)");
+    }
+    s
+}
+
 fn print_area_summary(p: &Planned, c: &Coverage, outputs: &[(PathBuf, String)]) {
     let f = &c.figures;
     say!(
@@ -1167,6 +1192,9 @@ fn print_area_summary(p: &Planned, c: &Coverage, outputs: &[(PathBuf, String)]) 
         p.built.iter().map(|b| b.set.mission.len()).sum::<usize>(),
         p.planning_ms.round()
     );
+    if f.covered_pct < LOW_COVER_PCT {
+        say!("warning: {}", low_cover_hint(&p.problem, c));
+    }
     say!(
         "swaths at bearing {:.1}°, {} cells, {} headland rings; path {:.1} m (spraying {:.1} m, transit {:.1} m), {} turns",
         c.bearing_deg,

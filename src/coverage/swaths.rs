@@ -64,6 +64,46 @@ pub fn lines(t_min: f64, t_max: f64, w: f64, spacing: f64) -> Vec<f64> {
     (0..m).map(|j| first + j as f64 * spacing).collect()
 }
 
+/// How far inside the safe band's edge (metres) an outermost line is
+/// pulled: a line exactly on the edge would be lost to rounding.
+pub const SAFE_T_TOL_M: f64 = 1e-3;
+
+/// [`lines`], with the outermost lines pulled in to `[safe_lo + tol,
+/// safe_hi - tol]` (where a line's strip stays sprayable) where they would
+/// lie outside it, e.g. a span of whole swaths with no headland beside it:
+/// the lines in between then spread evenly, a little closer than
+/// `spacing`, rather than an edge line being dropped.
+pub fn lines_within(
+    t_min: f64,
+    t_max: f64,
+    w: f64,
+    spacing: f64,
+    (safe_lo, safe_hi): (f64, f64),
+    tol: f64,
+) -> Vec<f64> {
+    let mut l = lines(t_min, t_max, w, spacing);
+    let (lo, hi) = (safe_lo + tol, safe_hi - tol);
+    let (Some(&first), Some(&last)) = (l.first(), l.last()) else {
+        return l;
+    };
+    if first >= lo && last <= hi {
+        return l;
+    }
+    let (a, b) = (first.max(lo), last.min(hi));
+    if b < a {
+        return l;
+    }
+    let m = l.len();
+    if m == 1 {
+        l[0] = (a + b) / 2.0;
+    } else {
+        for (j, x) in l.iter_mut().enumerate() {
+            *x = a + (b - a) * j as f64 / (m - 1) as f64;
+        }
+    }
+    l
+}
+
 fn t_range(rings: &[Vec<Pt>], axes: &Axes) -> (f64, f64) {
     let mut lo = f64::INFINITY;
     let mut hi = f64::NEG_INFINITY;
@@ -130,7 +170,8 @@ pub fn pieces(
     // (piece, where the centre line leaves the inner area at each end)
     let mut cands: Vec<(Piece, f64, f64)> = Vec::new();
     let mut area = 0.0;
-    for (j, t) in lines(lo, hi, w, spacing).into_iter().enumerate() {
+    let lines = lines_within(lo, hi, w, spacing, t_range(safe, axes), SAFE_T_TOL_M);
+    for (j, t) in lines.into_iter().enumerate() {
         let probes: Vec<Vec<(f64, f64)>> = [-0.5, -0.25, 0.0, 0.25, 0.5]
             .iter()
             .map(|k| intervals(inner, axes, t + k * w * 0.999))
@@ -437,6 +478,24 @@ mod tests {
             (saved - f * 2.5 * ends).abs() < 0.05 * saved,
             "{saved} vs {}",
             f * 2.5 * ends
+        );
+    }
+
+    #[test]
+    fn outer_lines_outside_the_safe_band_are_pulled_in_not_dropped() {
+        // 30 m of whole 6 m swaths: lines at 3 .. 27, the safe band 3.15 .. 26.85
+        let l = lines_within(0.0, 30.0, 6.0, 6.0, (3.15, 26.85), 0.0);
+        assert_eq!(l.len(), 5);
+        assert!(
+            (l[0] - 3.15).abs() < 1e-12 && (l[4] - 26.85).abs() < 1e-12,
+            "{l:?}"
+        );
+        let gaps: Vec<f64> = l.windows(2).map(|p| p[1] - p[0]).collect();
+        assert!(gaps.iter().all(|g| (g - 5.925).abs() < 1e-9), "{gaps:?}");
+        // lines already inside the band are left alone
+        assert_eq!(
+            lines_within(0.0, 30.0, 6.0, 6.0, (0.0, 30.0), 0.0),
+            lines(0.0, 30.0, 6.0, 6.0)
         );
     }
 

@@ -375,3 +375,33 @@ mod props {
         }
     }
 }
+
+#[test]
+fn a_field_of_whole_swaths_without_a_headland_gets_every_swath() {
+    // 60 x 30 m, 6 m swaths along it, no headland: five swaths, the outer
+    // two pulled in by the strip's safety allowance rather than dropped
+    let mut a = area(6.0);
+    a.headland_passes = 0;
+    a.angle_deg = Some(90.0);
+    let p = field_problem(rect(-5.0, -5.0, 55.0, 25.0), pt(0.0, 0.0), vec![], a);
+    let c = plan_area(&p).unwrap();
+    let swaths: Vec<f64> = c
+        .stretches
+        .iter()
+        .filter(|s| matches!(s.kind, StretchKind::Swath { .. }))
+        .map(|s| s.path[0].y)
+        .collect();
+    assert_eq!(swaths.len(), 5, "{swaths:?}");
+    let (lo, hi) = swaths
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &y| {
+            (l.min(y), h.max(y))
+        });
+    // a strip half a swath (3 m) plus SAFETY_M from the border
+    assert!((lo - (-5.0 + 3.0 + SAFETY_M)).abs() < 0.01, "{swaths:?}");
+    assert!((hi - (25.0 - 3.0 - SAFETY_M)).abs() < 0.01, "{swaths:?}");
+    assert!(c.figures.forbidden_m2 < 0.01, "{:?}", c.figures);
+    // only the swath ends (each r + w/2 + SAFETY_M short of the border) and
+    // the two 0.15 m bands along it are left
+    assert!(c.figures.covered_pct > 80.0, "{:?}", c.figures);
+}
