@@ -15,16 +15,16 @@ from test_e2e import FAST_LINK, ok, sp
 from test_job_flight import fly_job_sortie
 
 HOME = (47.397742, 8.545594)
-# 4 swaths of about 50 m at 3.33 m/s (6 L/min, 50 L/ha, 6 m): about 6 L; a 2.5 L tank: 3 sorties
-# (31 m across: 30 m, a whole number of swaths, lays 5 lines whose outer two sit exactly half a swath
-# from the border, where no headland leaves no room for the strip's safety allowance)
+# 5 swaths of about 50 m at 3.33 m/s (6 L/min, 50 L/ha, 6 m; the outer two pulled in to keep their
+# strips in the field): about 7.5 L; a 2.8 L tank: 3 sorties
+TANK_L = 2.8
 SCENARIO = {
     "name": "area-job-flight",
     "origin": {"lat": HOME[0], "lon": HOME[1], "alt": 488.0},
     "frame": "enu",
-    "field": {"boundary": [[-5, -5], [55, -5], [55, 26], [-5, 26]]},
+    "field": {"boundary": [[-5, -5], [55, -5], [55, 25], [-5, 25]]},
     "home": [0, 0],
-    "vehicle": {"autopilot": "ardupilot", "altitude": 5.0, "speed": 5.0, "tank_l": 2.5, "flow_lpm": 6,
+    "vehicle": {"autopilot": "ardupilot", "altitude": 5.0, "speed": 5.0, "tank_l": TANK_L, "flow_lpm": 6,
                 "turnaround_s": 0,
                 "pump": {"method": "servo", "channel": 9, "on_pwm": 1900, "off_pwm": 1100}},
     "area": {"swath_m": 6.0, "rate_l_ha": 50.0, "headland_passes": 0, "angle_deg": 90.0, "no_spray": []},
@@ -101,7 +101,7 @@ def test_an_area_sortie_interrupted_mid_swath_is_resumed_from_its_last_metre(spr
     assert new[-1]["area"]["to"]["strip_m"] == total
     for x, y in zip(new, new[1:]):
         assert x["area"]["to"]["strip_m"] == y["area"]["from"]["strip_m"]
-    assert all(s["litres"] <= 2.5 + 1e-6 for s in new)
+    assert all(s["litres"] <= TANK_L + 1e-6 for s in new)
     stored = m1.store()["mission"]
     rows4 = rows_of(tmp_path, j, 4)
     assert [(r["command"], r["x"], r["y"]) for r in stored[1:]] == [(r["command"], r["x"], r["y"]) for r in rows4[1:]]

@@ -11,11 +11,12 @@ import json
 
 from missionlib import read_waypoints
 from test_area_job_flight import SCENARIO as AREA_SCENARIO
+from test_area_job_flight import TANK_L
 from test_area_job_flight import pump_ons, rows_of, sortie
 from test_e2e import ok, sp
 from test_job_flight import fly_job_sortie
 
-# the area job's field (about 6 L of strip, a 2.5 L tank: 3 area sorties) and three spots of
+# the area job's field (about 7.5 L of strip, a 2.8 L tank: 3 area sorties) and three spots of
 # 10 s at 6 L/min = 1 L each: 2 more sorties
 SCENARIO = dict(AREA_SCENARIO, name="mixed-job-flight",
                 spray_points=[{"id": "P1", "at": [10, 10], "hover_s": 10.0},
@@ -80,7 +81,7 @@ def test_a_mixed_job_interrupted_in_its_area_is_resumed_from_the_last_metre_with
     assert sorted(pid for s in new_spots for pid in s["points"]) == ["P1", "P2", "P3"]
     assert {p["id"]: p["sortie"] for p in j["points"]} == {
         pid: s["index"] for s in new_spots for pid in s["points"]}
-    assert all(s["litres"] <= 2.5 + 1e-6 for s in new)
+    assert all(s["litres"] <= TANK_L + 1e-6 for s in new)
     # each spot sortie's mission dwells at its points: a loiter (NAV_LOITER_TIME) per point
     for s in new_spots:
         rows = read_waypoints(str(tmp_path / s["files"][0]["path"]))

@@ -228,7 +228,23 @@ pub fn plan_area(problem: &Problem) -> Result<Coverage, CoverageError> {
     let bearings = match area.angle_deg {
         Some(a) => vec![a],
         None if inner_rings.is_empty() => vec![0.0],
-        None => swaths::ranked_bearings(&inner_rings, w, d, area.spray_speed, stop_s, AUTO_TRIALS),
+        None => {
+            let mut b =
+                swaths::ranked_bearings(&inner_rings, w, d, area.spray_speed, stop_s, AUTO_TRIALS);
+            // and the field's main edge directions, which the estimate can
+            // rank below a degree beside them (an L-shaped field at 1° off
+            // its sides is cut into slivers)
+            for e in swaths::main_edge_bearings(&inner_rings, MAIN_EDGES) {
+                let near = b.iter().any(|&o| {
+                    let d = (o - e).rem_euclid(180.0);
+                    d.min(180.0 - d) < 0.5
+                });
+                if !near {
+                    b.push(e);
+                }
+            }
+            b
+        }
     };
     let plan = |b: f64| -> Result<Coverage, CoverageError> {
         let at = |trim: f64| {
@@ -389,6 +405,9 @@ pub const REFINE_DEG: [f64; 2] = [-3.0, 3.0];
 
 /// How many of the best-estimated bearings `"auto"` plans in full.
 pub const AUTO_TRIALS: usize = 4;
+/// "auto" also plans this many of the inner area's main edge directions
+/// (longest in total), see [`swaths::main_edge_bearings`].
+pub const MAIN_EDGES: usize = 2;
 
 /// The coverage with swaths along `bearing` (the rest of [`plan_area`]).
 fn plan_at(

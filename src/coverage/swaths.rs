@@ -339,6 +339,50 @@ pub fn ranked_bearings(
     out
 }
 
+/// The bearings (degrees in [0, 180)) of the `k` directions along which
+/// the edges of `rings` are longest in total, longest first: edges grouped
+/// by direction to 0.5°, each group's bearing its longest edge's, the ones
+/// taken at least 3° apart.
+pub fn main_edge_bearings(rings: &[Vec<Pt>], k: usize) -> Vec<f64> {
+    // (bin, total length, longest edge's length, its bearing)
+    let mut bins: Vec<(i64, f64, f64, f64)> = Vec::new();
+    for r in rings {
+        for (a, b) in geom::edges(r) {
+            let d = geom::sub(b, a);
+            let len = d.x.hypot(d.y);
+            if len < 1e-9 {
+                continue;
+            }
+            let brg = d.x.atan2(d.y).to_degrees().rem_euclid(180.0);
+            let bin = ((brg * 2.0).round() as i64).rem_euclid(360);
+            match bins.iter_mut().find(|x| x.0 == bin) {
+                Some(x) => {
+                    x.1 += len;
+                    if len > x.2 {
+                        (x.2, x.3) = (len, brg);
+                    }
+                }
+                None => bins.push((bin, len, len, brg)),
+            }
+        }
+    }
+    bins.sort_by(|x, y| y.1.total_cmp(&x.1).then(x.0.cmp(&y.0)));
+    let mut out: Vec<f64> = Vec::new();
+    for (_, _, _, brg) in bins {
+        if out.len() == k {
+            break;
+        }
+        let far = out.iter().all(|&o| {
+            let d = (o - brg).rem_euclid(180.0);
+            d.min(180.0 - d) >= 3.0
+        });
+        if far {
+            out.push(brg);
+        }
+    }
+    out
+}
+
 /// The swath bearing with the best [`estimate`] (see [`ranked_bearings`]).
 pub fn best_bearing(inner: &[Vec<Pt>], w: f64, spacing: f64, speed: f64, stop_s: f64) -> f64 {
     ranked_bearings(inner, w, spacing, speed, stop_s, 1)

@@ -215,6 +215,40 @@ fn auto_is_no_slower_than_the_bearings_beside_it() {
     }
 }
 
+#[test]
+fn auto_plans_the_main_edge_directions_of_an_l_shaped_field() {
+    // the benchmark's L with a pond (../shared/benchmarks/area/lshape.json):
+    // the estimate ranks bearings beside its sides above the sides
+    // themselves, where it is fastest; the sides are planned too
+    let text = r#"{"name": "lshape", "origin": {"lat": 47.397742, "lon": 8.545594, "alt": 488.0},
+      "frame": "enu", "home": [4, 4], "obstacles": [],
+      "field": {"boundary": [[0, 0], [250, 0], [250, 130], [130, 130], [130, 250], [0, 250]]},
+      "vehicle": {"autopilot": "ardupilot", "altitude": 5.0, "speed": 5.0, "flow_lpm": 6.0,
+        "pump": {"method": "servo", "channel": 9, "on_pwm": 1900, "off_pwm": 1100}},
+      "area": {"swath_m": 5.0, "rate_l_ha": 50.0, "headland_passes": 1, "angle_deg": "auto",
+        "no_spray": [{"id": "pond", "polygon": [[50, 62.5], [90, 62.5], [90, 87.5], [50, 87.5]]}]},
+      "planner": {"seed": 1, "safety_margin": 2.0}}"#;
+    let p = crate::scenario::parse(text, crate::scenario::SourceKind::Json, &Default::default())
+        .unwrap();
+    let edges = swaths::main_edge_bearings(std::slice::from_ref(&p.field), 2);
+    assert_eq!(edges.len(), 2);
+    assert!(edges.iter().any(|&e| (e - 90.0).abs() < 1e-9), "{edges:?}");
+    assert!(edges.iter().any(|&e| e.abs() < 1e-9), "{edges:?}");
+    let c = plan_area(&p).unwrap();
+    for b in [0.0, 90.0, 91.0] {
+        let mut q = p.clone();
+        q.area.as_mut().unwrap().angle_deg = Some(b);
+        let fixed = plan_area(&q).unwrap();
+        assert!(
+            score_s(&c) <= score_s(&fixed) + 1e-6,
+            "auto {} ({} s) vs {b} ({} s)",
+            c.bearing_deg,
+            score_s(&c),
+            score_s(&fixed)
+        );
+    }
+}
+
 mod props {
     use super::*;
     use proptest::prelude::*;
