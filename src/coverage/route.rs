@@ -19,7 +19,7 @@
 
 use crate::geom;
 use crate::plan::order::kmeans::{self, ClusterOrder};
-use crate::plan::order::pso::{decode, encode, inertia, initial_keys, move_particle};
+use crate::plan::order::pso::{decode, encode, inertia, initial_keys, move_particle, Swarm};
 use crate::plan::order::Matrix;
 use crate::scenario::model::{PlannerConfig, Pt};
 use rand::SeedableRng;
@@ -489,14 +489,7 @@ fn pso(costs: &CellCosts, cfg: &PlannerConfig) -> Vec<usize> {
     };
     let groups = kmeans::cluster(&mat, k, &mut rng);
 
-    let mut x: Vec<Vec<f64>> = Vec::with_capacity(particles);
-    let mut v: Vec<Vec<f64>> = Vec::with_capacity(particles);
-    let mut fit = vec![f64::INFINITY; particles];
-    let mut pbest: Vec<Vec<f64>> = Vec::with_capacity(particles);
-    let mut pbest_fit = vec![f64::INFINITY; particles];
-    let mut gbest = vec![0.5; m];
-    let mut gbest_order: Vec<usize> = (0..m).collect();
-    let mut gbest_fit = f64::INFINITY;
+    let mut sw = Swarm::new(particles, m, (0..m).collect());
     let nodes = |o: &[usize]| -> Vec<usize> { o.iter().map(|c| c + 1).collect() };
 
     let mut order: Vec<usize> = Vec::with_capacity(m);
@@ -513,30 +506,22 @@ fn pso(costs: &CellCosts, cfg: &PlannerConfig) -> Vec<usize> {
             kmeans::initial_order(&mat, &groups, how, &mut rng)
         };
         let (keys, vel) = initial_keys(&init, m, p > 0, &mut rng);
-        pbest.push(keys.clone());
-        x.push(keys);
-        v.push(vel);
+        sw.pbest.push(keys.clone());
+        sw.x.push(keys);
+        sw.v.push(vel);
     }
     // evaluate; particle 0 (the NN tour) is polished and written back
     for i in 0..particles {
-        decode(&x[i], &mut packed, &mut order);
+        decode(&sw.x[i], &mut packed, &mut order);
         let mut cells: Vec<usize> = order.iter().map(|c| c - 1).collect();
-        fit[i] = if i == 0 {
+        sw.fit[i] = if i == 0 {
             let f = local_search(costs, &mut cells, &mut budget);
-            encode(&nodes(&cells), &mut x[i]);
+            encode(&nodes(&cells), &mut sw.x[i]);
             f
         } else {
             budget.score(costs, &cells)
         };
-        if fit[i] < pbest_fit[i] {
-            pbest_fit[i] = fit[i];
-            pbest[i].clone_from(&x[i]);
-        }
-        if fit[i] < gbest_fit {
-            gbest_fit = fit[i];
-            gbest.clone_from(&x[i]);
-            gbest_order = cells;
-        }
+        sw.update_bests(i, &cells);
     }
 
     for t in 1..=iterations {
@@ -548,53 +533,37 @@ fn pso(costs: &CellCosts, cfg: &PlannerConfig) -> Vec<usize> {
         let mut iter_best = (f64::INFINITY, 0usize);
         for i in 0..particles {
             move_particle(
-                &mut x[i],
-                &mut v[i],
-                &pbest[i],
-                &gbest,
+                &mut sw.x[i],
+                &mut sw.v[i],
+                &sw.pbest[i],
+                &sw.gbest,
                 cfg,
                 (w, step),
                 &mut rng,
             );
-            decode(&x[i], &mut packed, &mut order);
+            decode(&sw.x[i], &mut packed, &mut order);
             let cells: Vec<usize> = order.iter().map(|c| c - 1).collect();
-            fit[i] = budget.score(costs, &cells);
-            if fit[i] < iter_best.0 {
-                iter_best = (fit[i], i);
+            sw.fit[i] = budget.score(costs, &cells);
+            if sw.fit[i] < iter_best.0 {
+                iter_best = (sw.fit[i], i);
             }
-            if fit[i] < pbest_fit[i] {
-                pbest_fit[i] = fit[i];
-                pbest[i].clone_from(&x[i]);
-            }
-            if fit[i] < gbest_fit {
-                gbest_fit = fit[i];
-                gbest.clone_from(&x[i]);
-                gbest_order = cells;
-            }
+            sw.update_bests(i, &cells);
         }
         if t % POLISH_EVERY == 0 {
             // polish the iteration's best and write it back into its keys
             let b = iter_best.1;
-            decode(&x[b], &mut packed, &mut order);
+            decode(&sw.x[b], &mut packed, &mut order);
             let mut cells: Vec<usize> = order.iter().map(|c| c - 1).collect();
-            fit[b] = local_search(costs, &mut cells, &mut budget);
-            encode(&nodes(&cells), &mut x[b]);
-            if fit[b] < pbest_fit[b] {
-                pbest_fit[b] = fit[b];
-                pbest[b].clone_from(&x[b]);
-            }
-            if fit[b] < gbest_fit {
-                gbest_fit = fit[b];
-                gbest.clone_from(&x[b]);
-                gbest_order = cells;
-            }
+            sw.fit[b] = local_search(costs, &mut cells, &mut budget);
+            encode(&nodes(&cells), &mut sw.x[b]);
+            sw.update_bests(b, &cells);
         }
     }
     // final polish of the global best (a fresh budget slice for it)
     budget.left = budget.left.max(WORK_BUDGET / 8);
-    let mut best = gbest_order;
+    let mut best = sw.gbest_order;
     let f = local_search(costs, &mut best, &mut budget);
-    debug_assert!(f <= gbest_fit + 1e-9);
+    debug_assert!(f <= sw.gbest_fit + 1e-9);
     best
 }
 

@@ -159,20 +159,37 @@ pub fn cauchy(u: f64) -> f64 {
     (std::f64::consts::PI * (u - 0.5)).tan()
 }
 
-struct Swarm {
-    x: Vec<Vec<f64>>,
-    v: Vec<Vec<f64>>,
-    fit: Vec<f64>,
-    pbest: Vec<Vec<f64>>,
-    pbest_fit: Vec<f64>,
-    gbest: Vec<f64>,
-    gbest_order: Vec<usize>,
-    gbest_fit: f64,
+/// A swarm's positions, velocities, fitness and bests (also the coverage
+/// cell order's swarm, `crate::coverage::route`).
+pub(crate) struct Swarm {
+    pub(crate) x: Vec<Vec<f64>>,
+    pub(crate) v: Vec<Vec<f64>>,
+    pub(crate) fit: Vec<f64>,
+    pub(crate) pbest: Vec<Vec<f64>>,
+    pub(crate) pbest_fit: Vec<f64>,
+    pub(crate) gbest: Vec<f64>,
+    pub(crate) gbest_order: Vec<usize>,
+    pub(crate) gbest_fit: f64,
 }
 
 impl Swarm {
+    /// An empty swarm of `particles` over `m` keys, nothing evaluated yet
+    /// (`gbest_order` until one is).
+    pub(crate) fn new(particles: usize, m: usize, gbest_order: Vec<usize>) -> Swarm {
+        Swarm {
+            x: Vec::with_capacity(particles),
+            v: Vec::with_capacity(particles),
+            fit: vec![f64::INFINITY; particles],
+            pbest: Vec::with_capacity(particles),
+            pbest_fit: vec![f64::INFINITY; particles],
+            gbest: vec![0.5; m],
+            gbest_order,
+            gbest_fit: f64::INFINITY,
+        }
+    }
+
     /// Personal and global bests after particle `i` was evaluated.
-    fn update_bests(&mut self, i: usize, order: &[usize]) {
+    pub(crate) fn update_bests(&mut self, i: usize, order: &[usize]) {
         if self.fit[i] < self.pbest_fit[i] {
             self.pbest_fit[i] = self.fit[i];
             self.pbest[i].clone_from(&self.x[i]);
@@ -226,16 +243,7 @@ pub fn run(
         cfg.clusters
     };
     let groups = kmeans::cluster(mat, k, &mut rng);
-    let mut swarm = Swarm {
-        x: Vec::with_capacity(particles),
-        v: Vec::with_capacity(particles),
-        fit: vec![f64::INFINITY; particles],
-        pbest: Vec::with_capacity(particles),
-        pbest_fit: vec![f64::INFINITY; particles],
-        gbest: vec![0.5; m],
-        gbest_order: (1..n).collect(),
-        gbest_fit: f64::INFINITY,
-    };
+    let mut swarm = Swarm::new(particles, m, (1..n).collect());
     let mut idx: Vec<u64> = Vec::with_capacity(m);
     let mut order = Vec::with_capacity(m);
     for p in 0..particles {
