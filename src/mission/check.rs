@@ -213,23 +213,39 @@ fn sprays_while_moving(
 /// waypoint legs are sprayed stretches, not findings.
 pub fn file_sprays_while_moving(set: &MissionSet) -> bool {
     let items = &set.mission;
-    let Some(home_item) = items.first() else {
+    let Some(frame) = items.first().and_then(home_frame) else {
         return false;
     };
-    if !is_global_frame(home_item.frame) || home_item.x == INT_UNSET || home_item.y == INT_UNSET {
-        return false;
-    }
-    let frame = LocalFrame::new(Geodetic {
-        lat: f64::from(home_item.x) / 1e7,
-        lon: f64::from(home_item.y) / 1e7,
+    let pos = file_positions(&frame, items);
+    sprays_while_moving(items, &pos, FILE_HOME, &PumpModel::infer(items))
+}
+
+/// Home in a mission file's local frame ([`home_frame`]).
+const FILE_HOME: Pt = Pt { x: 0.0, y: 0.0 };
+
+/// The local frame centred on an item's latitude/longitude (degrees e7).
+fn frame_at(x: i32, y: i32) -> LocalFrame {
+    LocalFrame::new(Geodetic {
+        lat: f64::from(x) / 1e7,
+        lon: f64::from(y) / 1e7,
         alt: 0.0,
-    });
-    let home = Pt { x: 0.0, y: 0.0 };
-    let mut pos: Vec<Option<Pt>> = items.iter().map(|it| file_position(&frame, it)).collect();
+    })
+}
+
+/// A mission file's local frame, its home (row 0) at the origin; `None`
+/// when that row has no latitude/longitude.
+fn home_frame(home_item: &MissionItem) -> Option<LocalFrame> {
+    (is_global_frame(home_item.frame) && home_item.x != INT_UNSET && home_item.y != INT_UNSET)
+        .then(|| frame_at(home_item.x, home_item.y))
+}
+
+/// Each row's position in `frame`, home (row 0) at [`FILE_HOME`].
+fn file_positions(frame: &LocalFrame, items: &[MissionItem]) -> Vec<Option<Pt>> {
+    let mut pos: Vec<Option<Pt>> = items.iter().map(|it| file_position(frame, it)).collect();
     if let Some(p0) = pos.first_mut() {
-        *p0 = Some(home);
+        *p0 = Some(FILE_HOME);
     }
-    sprays_while_moving(items, &pos, home, &PumpModel::infer(items))
+    pos
 }
 
 /// [`walk`], reporting to `findings`. A pump that stays on over several
@@ -527,29 +543,16 @@ fn file_checks(set: &MissionSet, findings: &mut Findings) -> Result<(), MissionE
     let Some(home_item) = items.first() else {
         if let Some(first) = set.fence.first() {
             // a fence file: its shapes must be whole
-            let frame = LocalFrame::new(Geodetic {
-                lat: f64::from(first.x) / 1e7,
-                lon: f64::from(first.y) / 1e7,
-                alt: 0.0,
-            });
-            fence_shapes(&frame, &set.fence)?;
+            fence_shapes(&frame_at(first.x, first.y), &set.fence)?;
             return Ok(());
         }
         return Err(fail(0, "the mission has no items (row 0 must be home)"));
     };
-    if !is_global_frame(home_item.frame) || home_item.x == INT_UNSET || home_item.y == INT_UNSET {
+    let Some(frame) = home_frame(home_item) else {
         return Err(fail(0, "row 0 (home) has no latitude/longitude"));
-    }
-    let frame = LocalFrame::new(Geodetic {
-        lat: f64::from(home_item.x) / 1e7,
-        lon: f64::from(home_item.y) / 1e7,
-        alt: 0.0,
-    });
-    let home = Pt { x: 0.0, y: 0.0 };
-    let mut pos: Vec<Option<Pt>> = items.iter().map(|it| file_position(&frame, it)).collect();
-    if let Some(p0) = pos.first_mut() {
-        *p0 = Some(home);
-    }
+    };
+    let home = FILE_HOME;
+    let pos = file_positions(&frame, items);
     let model = PumpModel::infer(items);
     let moving_spray = sprays_while_moving(items, &pos, home, &model);
     let w = walk_with(items, &pos, home, &model, moving_spray, findings)?;
