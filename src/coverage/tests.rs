@@ -252,6 +252,27 @@ fn auto_plans_the_main_edge_directions_of_an_l_shaped_field() {
 mod props {
     use super::*;
     use proptest::prelude::*;
+    use proptest::test_runner::TestCaseError;
+
+    /// `p` planned: covered >= 99 %, nothing sprayed where forbidden, every
+    /// stretch clear as flown, and its mission passing the area checks.
+    fn covered_clear_and_checked(p: &Problem) -> Result<Coverage, TestCaseError> {
+        let c = plan_area(p).unwrap();
+        let f = c.figures;
+        prop_assert!(f.covered_pct >= 99.0, "{:?}", f);
+        prop_assert!(f.forbidden_m2 < 0.05, "{:?}", f);
+        let world = World::new(p).unwrap();
+        for s in &c.stretches {
+            prop_assert!(
+                world.flown_path_clear(&s.flown(), p.vehicle.waypoint_radius),
+                "{:?}",
+                s
+            );
+        }
+        let built = crate::mission::area::build_area(p, &c, Some(100_000)).unwrap();
+        prop_assert!(crate::mission::area::check_area(p, &built, Some(&c)).is_ok());
+        Ok(c)
+    }
 
     /// A star-shaped field round the origin (convex or not), radii 150-250 m,
     /// with a hole in the middle: a blocking barn, a no-spray pond or a low
@@ -295,16 +316,7 @@ mod props {
                 _ => obstacles.push(Obstacle { id: "shed".into(), shape: Shape::Polygon(sq), height: 1.0 }),
             }
             let p = field_problem(field, home, obstacles, a);
-            let c = plan_area(&p).unwrap();
-            let f = c.figures;
-            prop_assert!(f.covered_pct >= 99.0, "{:?}", f);
-            prop_assert!(f.forbidden_m2 < 0.05, "{:?}", f);
-            let world = World::new(&p).unwrap();
-            for s in &c.stretches {
-                prop_assert!(world.flown_path_clear(&s.flown(), p.vehicle.waypoint_radius), "{:?}", s);
-            }
-            let built = crate::mission::area::build_area(&p, &c, Some(100_000)).unwrap();
-            prop_assert!(crate::mission::area::check_area(&p, &built, Some(&c)).is_ok());
+            covered_clear_and_checked(&p)?;
         }
     }
 
@@ -390,22 +402,13 @@ mod props {
             }
             let home = rot(pt(4.0, 4.0));
             let p = field_problem(field, home, obstacles, a);
-            let c = plan_area(&p).unwrap();
-            let f = c.figures;
-            prop_assert!(f.covered_pct >= 99.0, "{:?}", f);
-            prop_assert!(f.forbidden_m2 < 0.05, "{:?}", f);
-            let world = World::new(&p).unwrap();
-            for s in &c.stretches {
-                prop_assert!(world.flown_path_clear(&s.flown(), p.vehicle.waypoint_radius), "{:?}", s);
-            }
+            let c = covered_clear_and_checked(&p)?;
             // every stretch joins the next, from home back to home
             prop_assert!(geom::dist(c.stretches[0].flown()[0], p.home) < 1e-9);
             for w2 in c.stretches.windows(2) {
                 let (x, y) = (*w2[0].flown().last().unwrap(), w2[1].flown()[0]);
                 prop_assert!(geom::dist(x, y) < 1e-9, "gap {:?} -> {:?}", w2[0].kind, w2[1].kind);
             }
-            let built = crate::mission::area::build_area(&p, &c, Some(100_000)).unwrap();
-            prop_assert!(crate::mission::area::check_area(&p, &built, Some(&c)).is_ok());
         }
     }
 }
