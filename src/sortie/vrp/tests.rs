@@ -287,18 +287,23 @@ fn convergence_has_one_entry_per_iteration_and_never_rises() {
     assert_eq!(calls, (0..=20).map(|d| (d, 20)).collect::<Vec<_>>());
 }
 
-#[test]
-fn the_search_improves_on_the_split_of_its_first_giant_tour() {
-    let inst = random_instance(80, 11);
-    let got = solve(&inst, &cfg(1), &mut |_, _| {}).expect("solvable");
+/// `got` costs less than 0.8 of Prins' split of the identity giant tour.
+fn assert_beats_its_first_split(inst: &Instance, got: &Solution) {
     let identity: Vec<usize> = (1..inst.n).collect();
-    let plain = split(&inst, &identity).expect("feasible");
+    let plain = split(inst, &identity).expect("feasible");
     assert!(
         got.cost < plain.cost * 0.8,
         "{} vs {}",
         got.cost,
         plain.cost
     );
+}
+
+#[test]
+fn the_search_improves_on_the_split_of_its_first_giant_tour() {
+    let inst = random_instance(80, 11);
+    let got = solve(&inst, &cfg(1), &mut |_, _| {}).expect("solvable");
+    assert_beats_its_first_split(&inst, &got);
 }
 
 #[test]
@@ -345,14 +350,7 @@ fn a_large_job_is_valid_and_far_better_than_its_plain_split() {
     let got = solve(&inst, &cfg, &mut |d, _| last = d).expect("solvable");
     assert_eq!(last, cfg.iterations);
     assert_valid(&inst, &got);
-    let identity: Vec<usize> = (1..inst.n).collect();
-    let plain = split(&inst, &identity).expect("feasible");
-    assert!(
-        got.cost < plain.cost * 0.8,
-        "{} vs {}",
-        got.cost,
-        plain.cost
-    );
+    assert_beats_its_first_split(&inst, &got);
 }
 
 #[test]
