@@ -6,6 +6,7 @@
 //! - [`scenario`]: scenario files (JSON, TOML, GeoJSON) to a validated [`scenario::Problem`]. Pure.
 //! - [`geodesy`]: exact WGS84 <-> local ENU. Pure.
 //! - [`geom`]: planar geometry primitives shared by the layers (rings, segments, hulls). Pure.
+//! - [`scurve`]: jerk-limited moves as the autopilots fly them (time model, mission speed changes). Pure.
 //! - [`plan`]: obstacles, leg costs (visibility graph, grid A*), order (improved PSO + local search),
 //!   fitness, smoothing. Pure.
 //! - [`mission`]: plan -> MAVLink mission items with per-autopilot pump commands, checks. Pure.
@@ -21,4 +22,5 @@ pub mod link;
 pub mod mission;
 pub mod plan;
 pub mod scenario;
+pub mod scurve;
 pub mod sortie;

@@ -228,7 +228,7 @@ fn an_area_no_sortie_can_fly_exits_2_with_one_line_naming_the_limit() {
         (
             "--max-items",
             "8",
-            "needs 11 mission items, more than the limit of 8",
+            "needs 10 mission items, more than the limit of 8",
         ),
     ] {
         let o = run(&[

@@ -12,7 +12,8 @@
 //! its route built into every autopilot × pump mission.
 
 use sprayplan::formats::{read_mission, write_mission, write_plan_file, MissionFormat};
-use sprayplan::mission::{build, check_file};
+use sprayplan::mission::check::is_nav;
+use sprayplan::mission::{build, check_file, cmd, MissionItem};
 use sprayplan::scenario::{self, Autopilot, Overrides, Problem, Pump, SourceKind};
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
@@ -201,6 +202,7 @@ fn area_goldens(path: &Path, stem: &str, own: &Problem) -> Vec<(String, String)>
         assert!(cov.figures.forbidden_m2 < 0.05, "{base}: {:?}", cov.figures);
         let built = sprayplan::mission::area::build_area(&p, &cov, None)
             .unwrap_or_else(|e| panic!("{base}: {e}"));
+        every_speed_item_changes_the_speed_of_a_leg(&base, &built.set.mission);
         // the sprayer method says how to set its speed-proportional pump
         let expect_notes = usize::from(method == "sprayer");
         assert_eq!(built.notes.len(), expect_notes, "{base}: {:?}", built.notes);
@@ -224,6 +226,33 @@ fn area_goldens(path: &Path, stem: &str, own: &Problem) -> Vec<(String, String)>
         out.push((format!("{base}.plan"), plan_text));
     }
     out
+}
+
+/// Every `DO_CHANGE_SPEED` sets a speed other than the one in effect, and a
+/// NAV item follows it before the next one: none is overridden unflown.
+fn every_speed_item_changes_the_speed_of_a_leg(base: &str, items: &[MissionItem]) {
+    let mut speed: Option<f32> = None;
+    let mut pending: Option<usize> = None;
+    let mut seen = 0;
+    for (seq, it) in items.iter().enumerate() {
+        if it.command == cmd::DO_CHANGE_SPEED {
+            assert!(pending.is_none(), "{base}: seq {seq} overrides the speed item at seq {pending:?} before any leg flies it");
+            assert_ne!(
+                speed,
+                Some(it.param2),
+                "{base}: seq {seq} sets the speed already in effect"
+            );
+            speed = Some(it.param2);
+            pending = Some(seq);
+            seen += 1;
+        } else if is_nav(it.command) {
+            pending = None;
+        }
+    }
+    assert!(
+        seen >= 2,
+        "{base}: the spraying and the transit speed are both set"
+    );
 }
 
 #[test]

@@ -8,6 +8,7 @@ const PURE: &[&str] = &[
     "src/scenario",
     "src/geodesy.rs",
     "src/geom.rs",
+    "src/scurve.rs",
     "src/plan",
     "src/mission",
     "src/formats",

@@ -2,7 +2,9 @@
 //! of a mission that sprays while it moves (pure).
 //!
 //! # Item pattern (one sortie)
-//! - seq 0 home, `NAV_TAKEOFF`, `DO_CHANGE_SPEED` to `vehicle.speed` (as for spots);
+//! - seq 0 home, `NAV_TAKEOFF`, `DO_CHANGE_SPEED` to the first leg's speed
+//!   (`vehicle.speed`, or the spraying speed where the first leg flies
+//!   straight into a strip's start);
 //! - per transit: a `NAV_WAYPOINT` at each corner and at its end, the
 //!   sprayed stretch's lead-in point (none there when the lead-in lies on
 //!   the straight line from the waypoint before it to the strip's start:
@@ -11,7 +13,9 @@
 //!   already), `NAV_WAYPOINT` at the strip's start, pump ON, a
 //!   `NAV_WAYPOINT` at each turn point of a headland ring, `NAV_WAYPOINT`
 //!   at the lead-out (`lead_m` past the end), pump OFF; back to
-//!   `vehicle.speed` before a transit longer than [`FAST_TRANSIT_M`];
+//!   `vehicle.speed` before a transit longer than [`FAST_TRANSIT_M`]
+//!   (each `DO_CHANGE_SPEED` only where a NAV item follows it before the
+//!   next one, and only where it changes the speed);
 //! - `NAV_RETURN_TO_LAUNCH` or `NAV_LAND` at home.
 //!
 //! On PX4 the lead-in, start and lead-out waypoints carry param2 (acceptance
@@ -41,6 +45,7 @@ use crate::coverage::Coverage;
 use crate::geom;
 use crate::plan::world::World;
 use crate::scenario::model::{Autopilot, Problem, Pt, Pump};
+use crate::scurve;
 use geo::{Area as _, BooleanOps, MultiPolygon};
 
 /// Transits longer than this (metres) are flown at `vehicle.speed`; shorter
@@ -56,10 +61,14 @@ fn fail(seq: usize, reason: impl Into<String>) -> MissionError {
     }
 }
 
-/// The area builder: the shared [`Builder`] and the speed last set.
+/// The area builder: the shared [`Builder`], the speed last set by an item
+/// and the speed wanted for the next NAV item (set only when a NAV item
+/// follows, so a transit flown without a waypoint of its own does not
+/// leave a `DO_CHANGE_SPEED` pair that cancels out).
 struct B<'a> {
     b: Builder<'a>,
     speed: f64,
+    want: f64,
 }
 
 impl B<'_> {
@@ -72,15 +81,21 @@ impl B<'_> {
             _ => 0.0,
         };
         let (z, yaw) = (v.altitude as f32, self.b.yaw());
+        self.flush_speed();
         self.b
             .nav(cmd::NAV_WAYPOINT, at, z, [0.0, param2, 0.0, yaw])
     }
+    /// The speed for the NAV items from the next one on.
     fn speed(&mut self, s: f64) {
-        if (s - self.speed).abs() < 1e-9 {
+        self.want = s;
+    }
+    /// `DO_CHANGE_SPEED` to the wanted speed, where it is not the one set.
+    fn flush_speed(&mut self) {
+        if (self.want - self.speed).abs() < 1e-9 {
             return;
         }
-        self.speed = s;
-        self.b.push(speed_item(s), None);
+        self.speed = self.want;
+        self.b.push(speed_item(self.want), None);
     }
 }
 
@@ -147,31 +162,54 @@ fn items_of<'a>(
     pump::validate(&v.pump, v.autopilot)?;
     let mut b = B {
         b: Builder::new(problem),
-        speed: v.speed,
+        // none set yet: the first NAV item after the takeoff sets its own
+        speed: f64::NAN,
+        want: v.speed,
     };
-    let home_e7 = b.b.start()?;
+    let home_e7 = b.b.takeoff()?;
     let home = problem.home;
     let mut here = home;
     let n = cov.stretches.len();
     for (k, s) in cov.stretches.iter().enumerate() {
         if !s.spray {
             let last = k + 1 == n;
+            let next = cov.stretches.get(k + 1).filter(|t| t.spray);
+            // the transit's waypoints: (position, the point's own radius applies)
             let pts = &s.path;
             let end = if last {
                 pts.len().saturating_sub(1)
             } else {
                 pts.len()
             };
-            for p in pts.iter().take(end).skip(1) {
-                let is_end = std::ptr::eq(p, pts.last().unwrap_or(p));
+            let mut route: Vec<(Pt, bool)> = Vec::new();
+            let mut at = here;
+            for (i, p) in pts.iter().enumerate().take(end).skip(1) {
+                let is_end = i + 1 == pts.len();
                 // the next strip's lead-in on the way to its start: no waypoint
-                let next = cov.stretches.get(k + 1).filter(|t| t.spray);
-                if is_end && next.is_some_and(|t| lead_on_the_way(here, t)) {
+                if is_end && next.is_some_and(|t| lead_on_the_way(at, t)) {
                     continue;
                 }
-                b.wp(*p, !last && is_end)?;
-                here = *p;
+                route.push((*p, !last && is_end));
+                at = *p;
             }
+            // slow to the spraying speed early enough to spray at it
+            let slow = match next {
+                Some(t) => {
+                    let d = slow_down_m(problem, b.want, cov.spray_speed, cov.lead_m);
+                    slow_after(&mut route, here, t, d)
+                }
+                None => Slow::Never,
+            };
+            if slow == Slow::AtStart {
+                b.speed(cov.spray_speed);
+            }
+            for (i, &(p, accept)) in route.iter().enumerate() {
+                b.wp(p, accept)?;
+                if slow == Slow::After(i) {
+                    b.speed(cov.spray_speed);
+                }
+            }
+            here = route.last().map_or(here, |r| r.0);
             continue;
         }
         if geom::dist(here, s.lead_in) > 1e-6 && !lead_on_the_way(here, s) {
@@ -195,9 +233,89 @@ fn items_of<'a>(
             b.speed(v.speed);
         }
     }
+    b.flush_speed();
     b.b.finish()?;
     Ok((b.b, home_e7))
 }
+
+/// Where a transit into a sprayed stretch slows to the spraying speed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Slow {
+    /// Before its first waypoint: it is too short to fly faster.
+    AtStart,
+    /// After its waypoint `i`.
+    After(usize),
+    /// It leads to no sprayed stretch.
+    Never,
+}
+
+/// Metres before a strip's start where a transit flown at `from` m/s
+/// starts changing to the spraying speed `spray`, so that it flies the
+/// strip at that speed: the jerk-limited change as the autopilot flies it
+/// ([`scurve::change_m`], the vehicle's `accel` and `jerk`), plus the lead
+/// (the pump ON may run that early). 0 when the speeds are the same.
+pub(crate) fn slow_down_m(problem: &Problem, from: f64, spray: f64, lead: f64) -> f64 {
+    if (from - spray).abs() < 1e-9 {
+        return 0.0;
+    }
+    let v = &problem.vehicle;
+    let lim = scurve::Limits {
+        speed: from.max(spray),
+        accel: v.kinematics.accel,
+        jerk: v.kinematics.jerk,
+        jerk_time: scurve::jerk_time_s(v.autopilot),
+    };
+    scurve::change_m(from, spray, &lim) + lead
+}
+
+/// Where the transit flying `route` from `here` into sprayed stretch `t`
+/// changes to the spraying speed: at the point `d` metres before `t`'s start
+/// along the way (a waypoint inserted there, on a leg already flown, unless
+/// one lies within [`SLOW_SNAP_M`] before it), or from the start when the
+/// way is too short to speed up and slow down again (`2 d - lead` at least,
+/// taken as `2 d`). `d` 0: no change needed.
+fn slow_after(route: &mut Vec<(Pt, bool)>, here: Pt, t: &crate::coverage::Stretch, d: f64) -> Slow {
+    let Some(&start) = t.path.first() else {
+        return Slow::AtStart;
+    };
+    if d <= 0.0 {
+        return Slow::AtStart;
+    }
+    let way: Vec<Pt> = std::iter::once(here)
+        .chain(route.iter().map(|r| r.0))
+        .chain(std::iter::once(start))
+        .collect();
+    let total: f64 = way.windows(2).map(|w| geom::dist(w[0], w[1])).sum();
+    if total < 2.0 * d {
+        return Slow::AtStart;
+    }
+    // walk back from the start: segment (j, j + 1) holds the point d before it
+    let mut back = 0.0;
+    for j in (0..way.len() - 1).rev() {
+        let l = geom::dist(way[j], way[j + 1]);
+        if back + l < d {
+            back += l;
+            continue;
+        }
+        let q = geom::lerp(way[j + 1], way[j], (d - back) / l);
+        if geom::dist(q, way[j]) < SLOW_SNAP_M {
+            // a waypoint just before it: slow there (way[0] is `here`)
+            return if j == 0 {
+                Slow::AtStart
+            } else {
+                Slow::After(j - 1)
+            };
+        }
+        // way[j] is route[j - 1] (or `here`): q goes in after it
+        route.insert(j, (q, false));
+        return Slow::After(j);
+    }
+    Slow::AtStart
+}
+
+/// A waypoint within this many metres before the slow-down point serves as
+/// it (slowing a little earlier is safe).
+pub const SLOW_SNAP_M: f64 = 1.0;
 
 /// Whether the lead-in of sprayed stretch `s` lies strictly on the way
 /// from `here` to its start: the approach flies through it without a
@@ -388,10 +506,54 @@ pub fn check_area(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::coverage::plan_area;
     use crate::plan::testutil::area_problem as problem;
+
+    /// Every strip starts at the spraying speed: the `DO_CHANGE_SPEED` to it
+    /// acts at least `slow_down_m` before the strip's start along the
+    /// flown path (after a stop, e.g. the takeoff, the vehicle accelerates
+    /// from rest as at every turn: not asserted). Returns how many strips
+    /// followed a change of speed.
+    pub(crate) fn assert_strips_start_at_the_spraying_speed(
+        p: &Problem,
+        built: &BuiltMission,
+        spray: f64,
+        lead: f64,
+    ) -> usize {
+        let model = PumpModel::Known(p.vehicle.pump.clone());
+        let (mut here, mut cum) = (p.home, 0.0);
+        let (mut speed, mut from, mut since) = (None::<f64>, None::<f64>, 0.0);
+        let mut changed = 0;
+        for (seq, it) in built.set.mission.iter().enumerate() {
+            if let (true, Some(Some(at))) = (
+                crate::mission::check::is_nav(it.command),
+                built.enu.get(seq).copied(),
+            ) {
+                cum += geom::dist(here, at);
+                here = at;
+            } else if it.command == cmd::DO_CHANGE_SPEED {
+                let v = f64::from(it.param2);
+                assert_ne!(speed, Some(v), "seq {seq}: the speed already set");
+                (from, speed, since) = (speed, Some(v), cum);
+            } else if model.effect(it) == PumpEffect::On {
+                let v = speed.expect("a speed is set before the pump runs");
+                assert!((v - spray).abs() < 1e-4, "seq {seq}: pump ON at {v} m/s");
+                if let Some(v0) = from {
+                    let need = slow_down_m(p, v0, spray, lead);
+                    assert!(
+                        cum - since >= need - 1e-6,
+                        "seq {seq}: {} m from {v0} m/s to the spraying speed, {need} m needed",
+                        cum - since
+                    );
+                    changed += 1;
+                }
+                from = None;
+            }
+        }
+        changed
+    }
 
     #[test]
     fn area_missions_build_and_pass_their_checks_on_both_autopilots() {

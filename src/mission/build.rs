@@ -129,6 +129,14 @@ impl<'a> Builder<'a> {
     /// Items 0-2 of every mission: home (AMSL), the takeoff at home, the
     /// mission speed. Returns home's degrees × 1e7.
     pub(crate) fn start(&mut self) -> Result<(i32, i32), MissionError> {
+        let home_e7 = self.takeoff()?;
+        self.push(speed_item(self.problem.vehicle.speed), None);
+        Ok(home_e7)
+    }
+
+    /// Home (seq 0) and `NAV_TAKEOFF`, without the speed item [`Self::start`]
+    /// adds: the caller sets the first leg's speed.
+    pub(crate) fn takeoff(&mut self) -> Result<(i32, i32), MissionError> {
         let v = &self.problem.vehicle;
         let home = self.problem.home;
         let (hx, hy) = self.latlon(home)?;
@@ -150,7 +158,6 @@ impl<'a> Builder<'a> {
             v.altitude as f32,
             [0.0, 0.0, 0.0, yaw],
         )?;
-        self.push(speed_item(v.speed), None);
         Ok((hx, hy))
     }
 

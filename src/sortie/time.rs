@@ -4,7 +4,7 @@
 //! - The takeoff climbs from the ground to the spray altitude along a
 //!   jerk-limited vertical move, plus [`Firmware::takeoff_ground_s`] (motor
 //!   spool-up and leaving the ground, fitted on the flights).
-//! - Every leg is a stop-to-stop S-curve move ([`scurve`]) with the
+//! - Every leg is a stop-to-stop S-curve move ([`crate::scurve`]) with the
 //!   vehicle's acceleration and jerk limits. A pass-through corner (a
 //!   detour vertex) overlaps the two moves within the waypoint radius, as
 //!   ArduPilot blends its legs; a stop ends with
@@ -28,12 +28,10 @@
 //! "Flight-time model"); the PX4 figures come from PX4's parameter
 //! reference with the ArduPilot-fitted overheads (no PX4 flight yet).
 
-pub mod scurve;
-
 use crate::geom::dist;
 use crate::mission::item::{cmd, MissionItem};
 use crate::scenario::model::{Autopilot, Finish, Kinematics, Pt, Vehicle};
-use scurve::{corner_overlap, Blend, Limits, Move};
+use crate::scurve::{corner_overlap, Blend, Limits, Move};
 
 /// `v > 0` (false for NaN).
 fn positive(v: f64) -> bool {
@@ -100,7 +98,7 @@ impl Firmware {
     pub fn of(autopilot: Autopilot) -> Firmware {
         // fitted on the two ArduPilot flights (README, "Flight-time model")
         let ardupilot = Firmware {
-            jerk_time_s: 0.3,
+            jerk_time_s: crate::scurve::jerk_time_s(Autopilot::ArduPilot),
             accel_up: 1.0,
             accel_down: 1.0,
             takeoff_speed: None,
@@ -117,7 +115,7 @@ impl Firmware {
         match autopilot {
             Autopilot::ArduPilot => ardupilot,
             Autopilot::Px4 => Firmware {
-                jerk_time_s: 0.0,
+                jerk_time_s: crate::scurve::jerk_time_s(Autopilot::Px4),
                 accel_up: 4.0,
                 accel_down: 3.0,
                 takeoff_speed: Some(1.5),

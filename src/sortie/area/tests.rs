@@ -93,6 +93,12 @@ fn assert_sound(p: &Problem, cov: &Coverage, plan: &AreaSorties, max_items: Opti
             .filter(|i| model.effect(i) == PumpEffect::On)
             .count();
         assert_eq!(ons, s.coverage.stretches.iter().filter(|t| t.spray).count());
+        crate::mission::area::tests::assert_strips_start_at_the_spraying_speed(
+            p,
+            &s.built,
+            cov.spray_speed,
+            cov.lead_m,
+        );
         // home first and last
         let first = &s.coverage.stretches[0];
         assert!(geom::dist(first.path[0], p.home) < 1e-9 || first.spray);
@@ -145,6 +151,34 @@ fn the_tank_cuts_the_path_into_full_tank_sorties() {
         assert!(
             (w[0].to.path_m - w[1].from.path_m).abs() < 1e-9 || w[0].to.swath != w[1].from.swath
         );
+    }
+}
+
+#[test]
+fn sorties_fly_out_fast_and_slow_to_the_spraying_speed_before_their_strip() {
+    for ap in [Autopilot::ArduPilot, Autopilot::Px4] {
+        let mut p = problem(ap);
+        p.vehicle.speed = 8.0;
+        let cov = plan_area(&p).unwrap();
+        p.vehicle.tank_l = Some(6.0);
+        let plan = plan_area_sorties(&p, &cov, None, 0.0, 1).unwrap();
+        let mut changed = 0;
+        for s in &plan.sorties {
+            changed += crate::mission::area::tests::assert_strips_start_at_the_spraying_speed(
+                &p,
+                &s.built,
+                cov.spray_speed,
+                cov.lead_m,
+            );
+        }
+        // the later sorties start far from home: out at 8 m/s, then slowed
+        assert!(
+            changed >= plan.sorties.len() / 2,
+            "{ap:?}: {changed} strips after a fast transit"
+        );
+        // the change is jerk-limited: metres, not the lead alone
+        let d = crate::mission::area::slow_down_m(&p, 8.0, cov.spray_speed, cov.lead_m);
+        assert!(d > cov.lead_m + 5.0, "{ap:?}: {d} m");
     }
 }
 

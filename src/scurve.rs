@@ -43,6 +43,28 @@ fn pos(v: f64) -> bool {
     v.is_finite() && v > 0.0
 }
 
+/// The jerk ramp of an autopilot's moves, s: ArduPilot's raised cosine of
+/// twice `ATC_INPUT_TC` (0.15 s by default), PX4's constant jerk (0).
+pub fn jerk_time_s(autopilot: crate::scenario::model::Autopilot) -> f64 {
+    match autopilot {
+        crate::scenario::model::Autopilot::ArduPilot => 0.3,
+        crate::scenario::model::Autopilot::Px4 => 0.0,
+    }
+}
+
+/// Metres flown while the speed changes from `v0` to `v1` (m/s) as fast as
+/// `lim` allows (its `speed` is not used): the ramp's shape is that of a
+/// ramp from rest to `|v1 - v0|`, symmetric about its middle, so the mean
+/// speed is `(v0 + v1) / 2`. 0 for a speed that is not positive and finite.
+pub fn change_m(v0: f64, v1: f64, lim: &Limits) -> f64 {
+    if !(pos(v0) && pos(v1)) {
+        return 0.0;
+    }
+    let dv = (v1 - v0).abs();
+    let ramp = Ramp::to_speed(dv, &Limits { speed: dv, ..*lim });
+    (v0 + v1) / 2.0 * ramp.duration()
+}
+
 /// A speed change from rest to `peak`: jerk pulse up (ramp `tj`, hold `t2`,
 /// ramp `tj`), constant acceleration for `t4`, jerk pulse down.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -457,6 +479,24 @@ mod tests {
                 assert!((r.distance_at(half) - xh).abs() < 1e-3);
             }
         }
+    }
+
+    #[test]
+    fn a_speed_change_covers_the_integrated_distance_either_way() {
+        for (v0, v1) in [(8.0, 4.0), (6.0, 3.333), (4.0, 10.0), (5.0, 4.9)] {
+            let r = Ramp::to_speed(f64::abs(v1 - v0), &AP);
+            // down: the lower speed plus the ramp's own distance, mirrored
+            let (x, _) = numeric_distance(&r, r.duration());
+            let want = f64::min(v0, v1) * r.duration() + (f64::abs(v1 - v0) * r.duration() - x);
+            let want = if v1 > v0 { v0 * r.duration() + x } else { want };
+            assert!((change_m(v0, v1, &AP) - want).abs() < 1e-3, "{v0} -> {v1}");
+            assert!((change_m(v0, v1, &AP) - change_m(v1, v0, &AP)).abs() < 1e-9);
+        }
+        // a bigger change takes longer; none, or a stop, takes nothing here
+        assert!(change_m(8.0, 4.0, &AP) > change_m(6.0, 4.0, &AP));
+        assert_eq!(change_m(4.0, 4.0, &AP), 0.0);
+        assert_eq!(change_m(0.0, 4.0, &AP), 0.0);
+        assert_eq!(change_m(f64::NAN, 4.0, &AP), 0.0);
     }
 
     #[test]
