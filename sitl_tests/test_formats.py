@@ -181,9 +181,12 @@ def test_plan_beside_it_holds_the_same_items(path):
 @pytest.mark.parametrize("path", AREA_FILES, ids=[p.name for p in AREA_FILES])
 def test_area_missions_switch_the_pump_after_waypoints_and_never_on_a_climb_or_return(path):
     """An area mission: home, takeoff, speed; every pump ON and OFF follows a
-    NAV_WAYPOINT, ON and OFF alternate, the spraying speed is set before each
-    ON, the pump is off on takeoff, landing and RTL and at the end."""
+    NAV_WAYPOINT, ON and OFF alternate, the spraying speed (not the
+    scenario's transit speed) is set before each ON, the pump is off on
+    takeoff, landing and RTL and at the end."""
     items = load(path)
+    scenario = json.loads((ROOT / "missions" / (path.name.split(".")[0] + ".json")).read_text())
+    transit = scenario["vehicle"]["speed"]
     assert items[0].command == NAV_WAYPOINT and items[0].frame == FRAME_GLOBAL
     assert items[1].command == NAV_TAKEOFF
     assert items[2].command == DO_CHANGE_SPEED
@@ -202,7 +205,7 @@ def test_area_missions_switch_the_pump_after_waypoints_and_never_on_a_climb_or_r
             on = not on
             if turning_on:
                 ons += 1
-                assert speed != items[2].param2, f"seq {it.seq}: pump on at the transit speed"
+                assert speed != pytest.approx(transit), f"seq {it.seq}: pump on at the transit speed"
                 spray_speed = speed if spray_speed is None else spray_speed
                 assert speed == spray_speed, f"seq {it.seq}: another spraying speed"
         elif it.command == DO_CHANGE_SPEED:
