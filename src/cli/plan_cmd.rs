@@ -563,13 +563,22 @@ fn area_json(c: &Coverage) -> serde_json::Value {
         .stretches
         .iter()
         .map(|s| {
-            json!({
+            let xy = |p: &sprayplan::scenario::model::Pt| [r3(p.x), r3(p.y)];
+            let mut v = json!({
                 "kind": s.kind,
                 "spray": s.spray,
                 "swath": s.swath,
                 "start_m": r3(s.start_m),
-                "path": s.path.iter().map(|p| [r3(p.x), r3(p.y)]).collect::<Vec<_>>(),
-            })
+                "path": s.path.iter().map(xy).collect::<Vec<_>>(),
+            });
+            // a sprayed stretch is flown from its lead-in to its lead-out
+            // (the pump may run from `lead_m` before the start, and runs to
+            // the lead-out)
+            if s.spray {
+                v["lead_in"] = json!(xy(&s.lead_in));
+                v["lead_out"] = json!(xy(&s.lead_out));
+            }
+            v
         })
         .collect();
     json!({

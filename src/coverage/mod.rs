@@ -169,6 +169,49 @@ impl Run {
     }
 }
 
+/// Where a headland ring may be entered: at a vertex, or at a point inserted
+/// after vertex `i` on the edge from it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum RingEntry {
+    Vertex(usize),
+    OnEdge(usize, Pt),
+}
+
+/// The entries of `ring` for a vehicle at `from`: every vertex whose two
+/// edges are at least `lead` long, and on every edge at least `2 lead`
+/// long its point nearest `from` at least `lead` from both ends; every
+/// vertex where there is none (each with its position).
+fn ring_entries(ring: &[Pt], from: Pt, lead: f64) -> Vec<(Pt, RingEntry)> {
+    let n = ring.len();
+    let mut out = Vec::new();
+    for i in 0..n {
+        let (prev, v, next) = (ring[(i + n - 1) % n], ring[i], ring[(i + 1) % n]);
+        if geom::dist(prev, v) >= lead && geom::dist(v, next) >= lead {
+            out.push((v, RingEntry::Vertex(i)));
+        }
+        let l = geom::dist(v, next);
+        if l >= 2.0 * lead && l > 1e-9 {
+            let d = geom::sub(next, v);
+            let t = (geom::dot(geom::sub(from, v), d) / l).clamp(lead, l - lead);
+            // strictly inside the edge: a vertex entry covers its ends
+            if t > 1e-6 && t < l - 1e-6 {
+                out.push((
+                    geom::lerp(v, next, t / l),
+                    RingEntry::OnEdge(i, geom::lerp(v, next, t / l)),
+                ));
+            }
+        }
+    }
+    if out.is_empty() {
+        out = ring
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (*p, RingEntry::Vertex(i)))
+            .collect();
+    }
+    out
+}
+
 fn ring_run(ring: &[Pt], start: usize, lead: f64, pass: usize) -> Run {
     let n = ring.len();
     let mut path: Vec<Pt> = (0..=n).map(|k| ring[(start + k) % n]).collect();
@@ -441,22 +484,36 @@ fn plan_at(
     }
     let cells = swaths::cells(&pieces);
 
-    // headland rings: nearest first, entered at the vertex nearest the vehicle
+    // headland rings: nearest first, each entered where it is nearest the
+    // vehicle among the points whose ring runs on straight for at least the
+    // lead both ways (a vertex with both edges that long, or a point of an
+    // edge at least the lead from its ends): the lead-in and the lead-out
+    // then lie a whole lead before and past the start, so however early
+    // the pump ON or OFF fires, nothing is sprayed off the ring and no gap
+    // is left where it closes (a ring with no such point: its vertices)
     let mut runs: Vec<Run> = Vec::new();
     let mut here = problem.home;
     let mut left: Vec<usize> = (0..ring_list.len()).collect();
     while !left.is_empty() {
-        let mut best = (f64::INFINITY, 0usize, 0usize);
+        let mut best: (f64, usize, RingEntry) = (f64::INFINITY, 0, RingEntry::Vertex(0));
         for (li, &r) in left.iter().enumerate() {
-            for (vi, p) in ring_list[r].1.iter().enumerate() {
-                let dd = geom::dist(here, *p);
+            for (p, e) in ring_entries(&ring_list[r].1, here, lead) {
+                let dd = geom::dist(here, p);
                 if dd < best.0 {
-                    best = (dd, li, vi);
+                    best = (dd, li, e);
                 }
             }
         }
         let r = left.remove(best.1);
-        let run = ring_run(&ring_list[r].1, best.2, lead, ring_list[r].0);
+        let (ring, start) = match best.2 {
+            RingEntry::Vertex(v) => (ring_list[r].1.clone(), v),
+            RingEntry::OnEdge(i, p) => {
+                let mut ring = ring_list[r].1.clone();
+                ring.insert(i + 1, p);
+                (ring, i + 1)
+            }
+        };
+        let run = ring_run(&ring, start, lead, ring_list[r].0);
         here = run.lead_out;
         runs.push(run);
     }

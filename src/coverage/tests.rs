@@ -269,6 +269,21 @@ mod props {
                 s
             );
         }
+        // every strip is flown in a whole lead before its start and out a
+        // whole lead past its end (the pump items may fire that early)
+        for s in c.stretches.iter().filter(|s| s.spray) {
+            let (a, b) = (s.path[0], s.path[s.path.len() - 1]);
+            prop_assert!(
+                (geom::dist(s.lead_in, a) - c.lead_m).abs() < 1e-6,
+                "{:?}",
+                s
+            );
+            prop_assert!(
+                (geom::dist(b, s.lead_out) - c.lead_m).abs() < 1e-6,
+                "{:?}",
+                s
+            );
+        }
         let built = crate::mission::area::build_area(p, &c, Some(100_000)).unwrap();
         prop_assert!(crate::mission::area::check_area(p, &built, Some(&c)).is_ok());
         Ok(c)

@@ -388,8 +388,18 @@ fn walk(
         };
         if on && geom::dist(here, target) > 1e-6 {
             let from = if just_on {
-                // the pump may start up to `lead` before the waypoint that turns it on
+                // the pump may start up to `lead` before the waypoint that
+                // turns it on: the leg into it must be that long, or the
+                // strip tested here would not be all it may spray
                 let back = geom::dist(prev, here);
+                if back < lead - 1e-6 {
+                    return Err(fail(
+                        seq,
+                        format!(
+                            "the pump ON may fire {lead} m early, before the {back:.2} m leg into its waypoint"
+                        ),
+                    ));
+                }
                 if back > 1e-9 {
                     geom::lerp(here, prev, (lead / back).min(1.0))
                 } else {

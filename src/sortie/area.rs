@@ -220,30 +220,51 @@ impl<'a> Line<'a> {
         }
     }
 
-    /// The largest place at or before `s` where a cut may fall (module docs).
+    /// The largest place at or before `s` where a cut may fall (module docs):
+    /// the pump ON of the sortie starting there may fire a lead early and
+    /// the OFF of the one ending there a lead early, so both leads must lie
+    /// on the stretch's own flown line: a cut lies at least a lead from a
+    /// straight swath's start (before that its lead-in would leave the line
+    /// the swath is flown in on) and, on a polyline, either on a side at
+    /// least a lead from its ends or at a corner whose sides are both at
+    /// least a lead long (else at the stretch's start).
     pub fn snap_down(&self, s: f64) -> f64 {
         let (k, a) = self.locate(s, false);
         let st = self.stretch(k);
+        let lead = self.lead;
         if st.path.len() <= 2 {
-            return s;
+            return if a < lead { self.cum[k] } else { s };
         }
+        let sides: Vec<f64> = st.path.windows(2).map(|w| geom::dist(w[0], w[1])).collect();
+        // the side `a` lies on, and how far along it
+        let mut i = 0;
         let mut at = 0.0;
-        for w in st.path.windows(2) {
-            let l = geom::dist(w[0], w[1]);
-            if a <= at + l + EPS {
-                let t = a - at;
-                let snapped = if t >= l - EPS {
-                    l
-                } else if t < self.lead || l < 2.0 * self.lead {
-                    0.0
-                } else {
-                    t.min(l - self.lead)
-                };
-                return self.cum[k] + at + snapped;
-            }
-            at += l;
+        while i + 1 < sides.len() && a > at + sides[i] + EPS {
+            at += sides[i];
+            i += 1;
         }
-        s
+        let mut t = a - at;
+        if i + 1 == sides.len() && t >= sides[i] - EPS {
+            // the stretch's end: the next one starts there
+            return self.cum[k] + at + sides[i];
+        }
+        loop {
+            let l = sides[i];
+            // the corner at this side's end
+            if t >= l - EPS && l >= lead && sides.get(i + 1).is_some_and(|&n| n >= lead) {
+                return self.cum[k] + at + l;
+            }
+            // on this side, a lead clear of both its ends
+            if l >= 2.0 * lead && t >= lead {
+                return self.cum[k] + at + t.min(l - lead);
+            }
+            if i == 0 {
+                return self.cum[k];
+            }
+            i -= 1;
+            at -= sides[i];
+            t = sides[i];
+        }
     }
 
     /// Point at `a` metres along stretch `k`'s path, the index of the

@@ -297,6 +297,52 @@ fn cuts_on_a_headland_ring_fall_at_corners_or_clear_of_them() {
 }
 
 #[test]
+fn every_cut_leaves_a_whole_lead_either_side() {
+    let p = problem(Autopilot::ArduPilot);
+    let cov = plan_area(&p).unwrap();
+    let line = Line::new(&cov);
+    let lead = cov.lead_m;
+    let mut swaths = 0;
+    for (k, &i) in line.idx.iter().enumerate() {
+        let st = &cov.stretches[i];
+        if st.path.len() != 2 || st.length_m() < 4.0 * lead {
+            continue;
+        }
+        swaths += 1;
+        let c = line.cum[k];
+        // its lead-in would leave the line the swath is flown in on
+        assert_eq!(line.snap_down(c + 0.5 * lead), c);
+        assert_eq!(line.snap_down(c + 1.5 * lead), c + 1.5 * lead);
+    }
+    assert!(swaths > 5);
+    // wherever a cut falls (rings with short, rounded sides too), the sortie
+    // ending there flies a whole lead past it and the next a whole lead in
+    let mut cuts = 0;
+    for k in 0..line.idx.len() {
+        let len = line.cum[k + 1] - line.cum[k];
+        let mut a = 0.35;
+        while a < len {
+            let c = line.snap_down(line.cum[k] + a) - line.cum[k];
+            if c > EPS && c < len - EPS {
+                let (end, start) = (line.part(k, 0.0, c), line.part(k, c, len));
+                let at = *end.path.last().unwrap();
+                assert!(
+                    (geom::dist(at, end.lead_out) - lead).abs() < 1e-6,
+                    "stretch {k} cut at {c}"
+                );
+                assert!(
+                    (geom::dist(start.lead_in, at) - lead).abs() < 1e-6,
+                    "stretch {k} cut at {c}"
+                );
+                cuts += 1;
+            }
+            a += 0.7;
+        }
+    }
+    assert!(cuts > 100, "{cuts}");
+}
+
+#[test]
 fn same_input_same_sorties() {
     let mut p = problem(Autopilot::Px4);
     let cov = plan_area(&p).unwrap();
