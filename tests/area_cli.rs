@@ -57,6 +57,24 @@ fn an_area_job_prints_its_figures_and_writes_identical_files_twice() {
         serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
     assert!(r["area"]["covered_pct"].as_f64().unwrap() >= 99.0);
     assert_eq!(r["area"]["forbidden_m2"].as_f64().unwrap(), 0.0);
+    // each sprayed stretch is flown from its lead-in to its lead-out, a lead
+    // before its start and past its end
+    let lead = r["area"]["lead_m"].as_f64().unwrap();
+    let xy = |v: &serde_json::Value| (v[0].as_f64().unwrap(), v[1].as_f64().unwrap());
+    let d = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).hypot(a.1 - b.1);
+    let mut sprayed = 0;
+    for st in r["area"]["stretches"].as_array().unwrap() {
+        let path = st["path"].as_array().unwrap();
+        if st["spray"].as_bool().unwrap() {
+            let (a, b) = (xy(&path[0]), xy(&path[path.len() - 1]));
+            assert!((d(xy(&st["lead_in"]), a) - lead).abs() < 0.01, "{st}");
+            assert!((d(b, xy(&st["lead_out"])) - lead).abs() < 0.01, "{st}");
+            sprayed += 1;
+        } else {
+            assert!(st.get("lead_in").is_none(), "{st}");
+        }
+    }
+    assert!(sprayed > 10);
 }
 
 #[test]
