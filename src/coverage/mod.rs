@@ -169,12 +169,12 @@ impl Run {
     }
 }
 
-/// Where a headland ring may be entered: at a vertex, or at a point inserted
-/// after vertex `i` on the edge from it.
+/// Where a headland ring may be entered: at a vertex, or at a point (given
+/// beside it) inserted after vertex `i` on the edge from it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 enum RingEntry {
     Vertex(usize),
-    OnEdge(usize, Pt),
+    OnEdge(usize),
 }
 
 /// The entries of `ring` for a vehicle at `from`: every vertex whose two
@@ -195,10 +195,7 @@ fn ring_entries(ring: &[Pt], from: Pt, lead: f64) -> Vec<(Pt, RingEntry)> {
             let t = (geom::dot(geom::sub(from, v), d) / l).clamp(lead, l - lead);
             // strictly inside the edge: a vertex entry covers its ends
             if t > 1e-6 && t < l - 1e-6 {
-                out.push((
-                    geom::lerp(v, next, t / l),
-                    RingEntry::OnEdge(i, geom::lerp(v, next, t / l)),
-                ));
+                out.push((geom::lerp(v, next, t / l), RingEntry::OnEdge(i)));
             }
         }
     }
@@ -495,21 +492,21 @@ fn plan_at(
     let mut here = problem.home;
     let mut left: Vec<usize> = (0..ring_list.len()).collect();
     while !left.is_empty() {
-        let mut best: (f64, usize, RingEntry) = (f64::INFINITY, 0, RingEntry::Vertex(0));
+        let mut best = (f64::INFINITY, 0, here, RingEntry::Vertex(0));
         for (li, &r) in left.iter().enumerate() {
             for (p, e) in ring_entries(&ring_list[r].1, here, lead) {
                 let dd = geom::dist(here, p);
                 if dd < best.0 {
-                    best = (dd, li, e);
+                    best = (dd, li, p, e);
                 }
             }
         }
         let r = left.remove(best.1);
-        let (ring, start) = match best.2 {
+        let (ring, start) = match best.3 {
             RingEntry::Vertex(v) => (ring_list[r].1.clone(), v),
-            RingEntry::OnEdge(i, p) => {
+            RingEntry::OnEdge(i) => {
                 let mut ring = ring_list[r].1.clone();
-                ring.insert(i + 1, p);
+                ring.insert(i + 1, best.2);
                 (ring, i + 1)
             }
         };
