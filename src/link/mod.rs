@@ -8,6 +8,8 @@
 //!   on simulated time, for tests and benchmarks (pure, seeded).
 //! - [`follow`]: following a sortie in flight (pump OFF on an interruption,
 //!   points done) as a pure state machine.
+//! - [`terrain`]: terrain data for ArduPilot (`TERRAIN_REQUEST` answered
+//!   from a DEM, a terrain-frame mission's ground loaded) as a pure state machine.
 //! - [`driver`]: the tokio loop that moves the engine's messages over a
 //!   `mavlink` connection (the only part here that does I/O).
 
@@ -15,9 +17,12 @@ pub mod engine;
 pub mod follow;
 pub mod items;
 pub mod sim;
+pub mod terrain;
 pub mod verify;
 pub mod wire;
 
 pub mod driver;
 #[cfg(test)]
 mod engine_tests;
+#[cfg(test)]
+mod terrain_tests;
