@@ -24,3 +24,4 @@ pub mod plan;
 pub mod scenario;
 pub mod scurve;
 pub mod sortie;
+pub mod terrain;

@@ -15,6 +15,7 @@ const PURE: &[&str] = &[
     "src/sortie",
     "src/job",
     "src/coverage",
+    "src/terrain",
     // the link layer's protocol engine and its helpers: only
     // `src/link/driver.rs` knows tokio, sockets and the clock
     "src/link/engine.rs",
@@ -88,6 +89,10 @@ fn pure_layers_do_no_io_read_no_clock_and_never_print() {
             if l.starts_with("//") {
                 continue;
             }
+            // a reader over bytes already in memory (the DEM's GeoTIFF
+            // decoder needs `Read + Seek`) is not I/O
+            let l = l.replace("use std::io::Cursor;", "");
+            let l = l.as_str();
             for bad in FORBIDDEN {
                 if l.contains(bad) {
                     offences.push(format!(
