@@ -73,6 +73,7 @@ from pymavlink.dialects.v20 import common as mavlink  # noqa: E402
 from pymavlink.generator.mavcrc import x25crc  # noqa: E402
 
 import mock_flight  # noqa: E402  (--fly: arming, modes, the flight, a second link)
+import mock_terrain  # noqa: E402  (ArduPilot's terrain database)
 
 MT_MISSION, MT_FENCE, MT_RALLY, MT_ALL = 0, 1, 2, 255
 TYPE_NAMES = {MT_MISSION: "mission", MT_FENCE: "fence", MT_RALLY: "rally"}
@@ -129,6 +130,10 @@ def default_params(personality: str) -> dict:
     t.update({f"RELAY{n}_FUNCTION": 0.0 for n in range(1, 7)})
     t.update({"SPRAY_ENABLE": 0.0, "SPRAY_PUMP_MIN": 0.0, "SPRAY_SPEED_MIN": 100.0, "SPRAY_PUMP_RATE": 10.0,
               "SPRAY_SPINNER": 1300.0, "WPNAV_RADIUS": 200.0, "WPNAV_SPEED": 1000.0})
+    # terrain (AP_Terrain, Copter 4.5 defaults): data on, 100 m grid; waypoints
+    # would use a downward rangefinder (WPNAV_RFND_USE 1), but none is fitted
+    t.update({"TERRAIN_ENABLE": 1.0, "TERRAIN_SPACING": 100.0, "WPNAV_RFND_USE": 1.0,
+              "RNGFND1_TYPE": 0.0, "RNGFND1_ORIENT": 25.0})
     return t
 
 
@@ -524,6 +529,11 @@ class Vehicle:
         self.dirty = False
         self.ops = []  # what happened, for the store file
         self.rebooted_at = None
+        # ArduPilot's terrain database (TERRAIN_ENABLE): its traffic starts once
+        # a terrain-frame mission is held or --ground is given (a real Copter
+        # sends it whenever it knows its position; the other tests keep a quiet link)
+        self.terrain = None if self.px4 else mock_terrain.TerrainDb(self, emit)
+        self.terrain_on = args.ground is not None
 
     # ---- helpers
     def booting(self, now):
@@ -583,6 +593,9 @@ class Vehicle:
         partner = (msg.get_srcSystem(), msg.get_srcComponent())
         flight = getattr(self, "flight", None)
         if flight is not None and flight.handle(msg, partner, now):
+            return
+        if self.terrain is not None and self.terrain.handle(msg, now):
+            self.terrain_on = True
             return
         handler = {
             "MISSION_COUNT": self.on_count,
@@ -960,7 +973,16 @@ class Vehicle:
             self.emit(mavlink.MAVLink_global_position_int_message(0, lat7, lon7, alt_mm, 0, 0, 0, 0, 0))
 
     # ---- timers
+    def terrain_active(self):
+        if self.terrain is None or self.silent:
+            return False
+        if not self.terrain_on and any(it["frame"] in (10, 11) for it in self.stores[MT_MISSION]):
+            self.terrain_on = True
+        return self.terrain_on
+
     def tick(self, now):
+        if self.terrain_active():
+            self.terrain.tick(now)
         if self.silent:
             if self.silent_until is not None and now >= self.silent_until:
                 self.silent = False
@@ -994,6 +1016,10 @@ class Vehicle:
         if self.silent:
             return self.silent_until
         times = []
+        if self.terrain_active():
+            t = self.terrain.next_deadline()
+            if t is not None:
+                times.append(t)
         up = self.upload
         if up is not None:
             times += [up.last_recv + self.timeout_s + 0.001, up.last_request + self.retry_s + 0.001]
@@ -1020,6 +1046,10 @@ class Vehicle:
             "rally": self.stores[MT_RALLY],
             "readback": {TYPE_NAMES[t]: self.readback(t) for t in TYPE_NAMES},
             "ops": self.ops,
+            "terrain": None if self.terrain is None else {
+                "spacing": self.terrain.spacing(), "requests_sent": self.terrain.requests_sent,
+                "data_received": self.terrain.data_received,
+                "pending": self.terrain.statistics()[0], "loaded": self.terrain.statistics()[1]},
         }
 
     def flush_store(self):
@@ -1295,6 +1325,9 @@ def build_parser():
     p.add_argument("--store", metavar="FILE")
     p.add_argument("--exit-after", type=float, default=60.0, metavar="S")
     p.add_argument("--verbose", action="store_true")
+    p.add_argument("--ground", type=mock_terrain.ground_model, default=None, metavar="hills:LAT,LON",
+                   help="the true ground (metres AMSL) under the flying mock, for --output-log's agl; "
+                        "starts the terrain database's traffic at once")
     mock_flight.add_arguments(p)
     return p
 

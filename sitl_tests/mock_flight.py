@@ -49,7 +49,19 @@ Enabled with --fly (mock_autopilot.py calls the hooks here). Both personalities:
   start: {"t", "event": "output", "output": "servo9", "value", "lat", "lon",
   "alt", "moving"}, {"event": "mode", "mode", "armed"}, {"event": "move"} /
   {"event": "stop"} (the vehicle starts / stops moving), {"event":
-  "current", "seq"}, {"event": "landed"}.
+  "current", "seq"}, {"event": "landed"}; with --ground also {"event":
+  "track", "lat", "lon", "alt", "amsl", "agl", "seq"} every vehicle second
+  while armed, and "amsl" / "agl" (above the --ground model) on the output,
+  move and stop events.
+- Altitude frames: relative (3, 6) is above home, AMSL (0, 5) above sea level
+  (home's altitude taken off); terrain (10, 11, ArduPilot) above the ground
+  the vehicle's terrain database holds under it, followed as it flies (the
+  terrain offset of AC_WPNav), climbing or descending to the item's height at
+  the climb / descent rate. With no terrain data under it the terrain
+  failsafe switches to RTL ("Terrain data missing"). Arming refuses a
+  terrain-frame mission while terrain data is pending ("PreArm: Waiting for
+  Terrain data") or with TERRAIN_ENABLE 0 and no downward rangefinder
+  ("PreArm: terrain disabled").
 """
 
 from __future__ import annotations
@@ -289,8 +301,8 @@ class Flight:
     # ---- outputs
     def set_output(self, name, value):
         lat, lon = self.latlon()
-        self.log({"event": "output", "output": name, "value": value, "lat": round(lat, 8),
-                  "lon": round(lon, 8), "alt": round(self.pos[2], 2), "moving": self.moving})
+        self.log(self.heights({"event": "output", "output": name, "value": value, "lat": round(lat, 8),
+                               "lon": round(lon, 8), "alt": round(self.pos[2], 2), "moving": self.moving}))
 
     def run_pump(self, command, p, from_mission):
         """Acts on the outputs; returns a MAV_RESULT."""
@@ -401,7 +413,54 @@ class Flight:
         return t.target if isinstance(t, LinkSet) and t.target is not None else 0
 
     def items_ok(self):
+        items = self.vehicle.stores[0]
+        if self.px4 or not any(it["frame"] in (10, 11) for it in items):
+            return True
+        db = self.vehicle.terrain
+        rangefinder = (self.param("WPNAV_RFND_USE", 1) == 1 and self.param("RNGFND1_TYPE", 0) != 0
+                       and self.param("RNGFND1_ORIENT", 25) == 25)
+        if db is None or not db.enabled():
+            if rangefinder:
+                return True
+            self.vehicle.statustext(mavlink.MAV_SEVERITY_CRITICAL, "PreArm: terrain disabled")
+            return False
+        if db.statistics()[0] != 0:
+            self.vehicle.statustext(mavlink.MAV_SEVERITY_CRITICAL, "PreArm: Waiting for Terrain data")
+            return False
         return True
+
+    # ---- heights
+    def amsl(self):
+        return self.home_alt + self.pos[2]
+
+    def db_ground(self):
+        """The ground the terrain database holds under the vehicle (None: no data)."""
+        db = self.vehicle.terrain
+        if db is None or not db.enabled():
+            return None
+        lat, lon = self.latlon()
+        return db.height_amsl((int(round(lat * 1e7)), int(round(lon * 1e7))), self.mock.now)
+
+    def heights(self, rec):
+        g = self.args.ground
+        if g is not None:
+            lat, lon = self.latlon()
+            rec["amsl"] = round(self.amsl(), 3)
+            rec["agl"] = round(self.amsl() - g(lat, lon), 3)
+        return rec
+
+    def rel_alt(self, frame, z):
+        """An item's altitude as height above home (terrain: None, followed as it flies)."""
+        if frame in (0, 5):
+            return z - self.home_alt
+        if frame in (10, 11):
+            return None
+        return z
+
+    def terrain_failsafe(self):
+        self.vehicle.statustext(mavlink.MAV_SEVERITY_CRITICAL, "Terrain data missing")
+        self.log({"event": "terrain_failsafe"})
+        self.set_mode(PX4_RTL if self.px4 else 6, "terrain failsafe")
 
     def set_mode(self, mode, why):
         if mode == self.mode:
@@ -479,12 +538,15 @@ class Flight:
     def item_plan(self, it):
         c = it["command"]
         e, n = self.enu(it["x"], it["y"]) if (it["x"] or it["y"]) else (self.pos[0], self.pos[1])
+        frame = it["frame"]
         if c == 22:
-            return [("climb", it["z"])]
-        if c == 16:
-            return [("go", e, n, it["z"]), ("wait", it["param1"])]
-        if c == 19:
-            return [("go", e, n, it["z"]), ("wait", it["param1"])]
+            if frame in (10, 11):
+                return [("tclimb", it["z"])]
+            return [("climb", self.rel_alt(frame, it["z"]))]
+        if c in (16, 19):
+            z = self.rel_alt(frame, it["z"])
+            go = ("tgo", e, n, it["z"]) if z is None else ("go", e, n, z)
+            return [go, ("wait", it["param1"])]
         if c == 20:
             return self.rtl_plan()
         if c == 21:
@@ -534,6 +596,15 @@ class Flight:
         act = self.plan[0]
         kind = act[0]
         moved = False
+        ground = None
+        if kind in ("tclimb", "tgo"):
+            ground = self.db_ground()
+            if ground is None:
+                self.terrain_failsafe()
+                return
+            if kind == "tclimb":
+                self.plan[0] = act = ("climb", ground + act[1] - self.home_alt)
+                kind = "climb"
         if kind == "climb":
             if self.pos[2] < act[1] - 1e-6:
                 self.landed = False
@@ -556,6 +627,31 @@ class Flight:
                     self.pos[1] += dn / dist * h
                 vs = CLIMB_MS if dz > 0 else DESCENT_MS
                 self.pos[2] += max(-vs * dt, min(vs * dt, dz))
+                moved = True
+        elif kind == "tgo":
+            # height above the database's ground, held as the ground moves under it
+            _, e, n, hag_want = act
+            hag = self.amsl() - ground
+            de, dn = e - self.pos[0], n - self.pos[1]
+            dist = math.hypot(de, dn)
+            dz = hag_want - hag
+            if dist < 1e-3 and abs(dz) < 1e-3:
+                self.pos[0], self.pos[1] = e, n
+                self.pos[2] = ground + hag_want - self.home_alt
+                self.plan.pop(0)
+            else:
+                self.landed = False
+                h = min(dist, self.speed * dt)
+                if dist > 0:
+                    self.pos[0] += de / dist * h
+                    self.pos[1] += dn / dist * h
+                vs = CLIMB_MS if dz > 0 else DESCENT_MS
+                hag += max(-vs * dt, min(vs * dt, dz))
+                under = self.db_ground()
+                if under is None:
+                    self.terrain_failsafe()
+                    return
+                self.pos[2] = under + hag - self.home_alt
                 moved = True
         elif kind == "wait":
             if act[1] is None or act[1] <= 1e-9:
@@ -586,8 +682,8 @@ class Flight:
         if moving != self.moving:
             self.moving = moving
             lat, lon = self.latlon()
-            self.log({"event": "move" if moving else "stop", "lat": round(lat, 8), "lon": round(lon, 8),
-                      "alt": round(self.pos[2], 2)})
+            self.log(self.heights({"event": "move" if moving else "stop", "lat": round(lat, 8),
+                                   "lon": round(lon, 8), "alt": round(self.pos[2], 2)}))
 
     # ---- telemetry
     def default_interval(self, mid):
@@ -638,6 +734,11 @@ class Flight:
 
     def tick(self, now):
         self.advance(now)
+        if self.args.ground is not None and self.armed and self.vt >= getattr(self, "next_track", 0.0):
+            self.next_track = self.vt + 1.0
+            lat, lon = self.latlon()
+            self.log(self.heights({"event": "track", "lat": round(lat, 8), "lon": round(lon, 8),
+                                   "alt": round(self.pos[2], 2), "seq": self.seq}))
         if self.vehicle.silent:
             return
         for link in range(self.nlinks()):

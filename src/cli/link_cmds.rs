@@ -7,7 +7,8 @@ use clap::Args;
 use sprayplan::formats::{waypoints::is_fence_file, write_mission_noted, MissionFormat};
 use sprayplan::link::driver::{Link, LinkError, LinkOptions, PositionSource};
 use sprayplan::link::engine::{Flavour, Operation, Summary, Timing, TransferError};
-use sprayplan::link::{items, verify};
+use sprayplan::link::{items, terrain, verify};
+use sprayplan::terrain::Dem;
 use sprayplan::mission::{required_params_for_items, MissionItem, MissionSet, MissionType};
 use sprayplan::scenario::model::Autopilot;
 use std::io::IsTerminal;
@@ -71,6 +72,11 @@ pub struct UploadArgs {
     /// Types to upload: mission,fence,rally.
     #[arg(long, value_name = "LIST", default_value = "mission,fence,rally")]
     pub types: String,
+    /// DEM (GeoTIFF or SRTM .hgt): after a terrain-frame mission is uploaded,
+    /// ArduPilot's terrain requests are answered from it until the vehicle
+    /// holds the ground under every item.
+    #[arg(long, value_name = "FILE")]
+    pub dem: Option<PathBuf>,
 }
 
 #[derive(Args, Debug)]
@@ -359,6 +365,8 @@ pub fn upload(args: UploadArgs) -> CliResult {
         })
         .collect();
     let quiet = args.link.quiet;
+    let dem = args.dem.as_deref().map(read_dem).transpose()?;
+    let todo_mission = todo.contains(&MissionType::Mission);
     let rt = runtime()?;
     let report = rt.block_on(async {
         let mut link = Link::connect(opts).await.map_err(link_failure)?;
@@ -382,6 +390,13 @@ pub fn upload(args: UploadArgs) -> CliResult {
         }
         if args.check_params {
             check_params(&mut link, &set.mission).await?;
+        }
+        let terrain_mission = terrain::uses_terrain_frame(&set.mission);
+        if dem.is_some() && terrain_mission && vehicle.flavour == Flavour::Px4 {
+            return Err(bad_input(anyhow!(
+                "{}: terrain-frame items on PX4, which has no terrain frame in missions (plan with AMSL altitudes)",
+                file.display()
+            )));
         }
         let mut rows = Vec::new();
         for t in todo {
@@ -415,12 +430,19 @@ pub fn upload(args: UploadArgs) -> CliResult {
                 "extra_items_sent": up.extra_items_sent,
             }));
         }
+        let mut terrain_json = serde_json::Value::Null;
+        if let (Some(dem), true) = (&dem, terrain_mission && todo_mission) {
+            terrain_json = load_terrain(&mut link, dem, &set.mission, quiet, args.link.json).await?;
+        } else if dem.is_some() && !quiet && !args.link.json {
+            eprintln!("{}: no terrain-frame items: the vehicle needs no terrain data", file.display());
+        }
         Ok::<_, Failure>(serde_json::json!({
             "ok": true,
             "command": "upload",
             "file": file.display().to_string(),
             "vehicle": vehicle_json(&link),
             "transfers": rows,
+            "terrain": terrain_json,
         }))
     })?;
     if let (Some(job_path), Some((mut j, index, _))) = (&args.job, job) {
@@ -446,12 +468,77 @@ fn vehicle_json(link: &Link) -> serde_json::Value {
     })
 }
 
+/// Reads a DEM file (GeoTIFF or SRTM `.hgt`); a bad one is bad input.
+pub(crate) fn read_dem(path: &Path) -> Result<Dem, Failure> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| bad_input(anyhow!("{}: cannot read the DEM: {e}", path.display())))?;
+    let name = path.display().to_string();
+    Dem::from_bytes(&name, &bytes).map_err(bad_input)
+}
+
+/// Serves the DEM to the vehicle until it holds the ground under every
+/// item of `mission` and nothing is pending; a progress bar meanwhile.
+async fn load_terrain(
+    link: &mut Link,
+    dem: &Dem,
+    mission: &[MissionItem],
+    quiet: bool,
+    json: bool,
+) -> Result<serde_json::Value, Failure> {
+    let checks = terrain::checks_for(mission);
+    let bar = (!quiet && std::io::stderr().is_terminal()).then(|| {
+        let b = indicatif::ProgressBar::new(checks.len() as u64);
+        if let Ok(style) =
+            indicatif::ProgressStyle::with_template("{msg:>18} [{bar:40}] {pos}/{len} places")
+        {
+            b.set_style(style.progress_chars("=> "));
+        }
+        b.set_message("terrain");
+        b
+    });
+    let r = link
+        .load_terrain(dem, checks, terrain::LoadTiming::default(), &mut |d, t| {
+            if let Some(b) = &bar {
+                b.set_length(t as u64);
+                b.set_position(d as u64);
+            }
+        })
+        .await;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    let s = r.map_err(link_failure)?;
+    if !quiet && !json {
+        eprintln!(
+            "terrain: the vehicle holds the ground of {} places, nothing pending ({} grid blocks at {} m, {} TERRAIN_DATA sent in {:.1} s)",
+            s.places,
+            s.stats.blocks,
+            s.stats.spacing.unwrap_or(0),
+            s.stats.data_sent,
+            s.elapsed.as_secs_f64()
+        );
+    }
+    Ok(serde_json::json!({
+        "places": s.places,
+        "blocks": s.stats.blocks,
+        "spacing_m": s.stats.spacing,
+        "data_sent": s.stats.data_sent,
+        "requests": s.stats.requests,
+        "load_ms": s.elapsed.as_millis() as u64,
+        "heights_m": s.stats.heights.map(|(lo, hi)| [lo, hi]),
+    }))
+}
+
 async fn check_params(link: &mut Link, mission: &[MissionItem]) -> Result<(), Failure> {
     let reqs = required_params_for_items(mission);
-    if reqs.is_empty() {
+    let terrain_mission = terrain::uses_terrain_frame(mission);
+    if reqs.is_empty() && !terrain_mission {
         return Ok(());
     }
     let mut names: Vec<String> = reqs.iter().flat_map(|r| r.names.iter().cloned()).collect();
+    if terrain_mission {
+        names.extend(terrain::TERRAIN_PARAMS.iter().map(|n| n.to_string()));
+    }
     names.sort();
     names.dedup();
     let values = link.read_params(&names).await.map_err(link_failure)?;
@@ -466,6 +553,11 @@ async fn check_params(link: &mut Link, mission: &[MissionItem]) -> Result<(), Fa
                 format!("vehicle has {}", seen.join(", "))
             };
             wrong.push(format!("{} ({seen})", r.text));
+        }
+    }
+    if terrain_mission {
+        if let Err(why) = terrain::terrain_params_hold(&value_of) {
+            wrong.push(why);
         }
     }
     if wrong.is_empty() {

@@ -40,6 +40,9 @@ pub struct WatchArgs {
     /// Give up when the vehicle sends nothing for this many seconds.
     #[arg(long, value_name = "S", default_value_t = 30.0)]
     pub link_dead_s: f64,
+    /// Answer the vehicle's terrain requests from this DEM during the flight (ArduPilot).
+    #[arg(long, value_name = "FILE")]
+    pub dem: Option<PathBuf>,
 }
 
 /// What to follow: the CLI fills it from `--mission`, or (with `--job`) from
@@ -414,12 +417,16 @@ pub fn watch(
         )));
     }
     let Sortie { rows, ids, what } = sortie;
+    let dem = args.dem.as_deref().map(super::link_cmds::read_dem).transpose()?;
     let quiet = args.link.quiet;
     let json = args.link.json;
     let rt = runtime()?;
     let end = rt.block_on(async {
         let mut link = Link::connect(opts).await.map_err(link_failure)?;
         let flavour = link.vehicle.flavour;
+        if let Some(dem) = dem {
+            link.serve_terrain(Box::new(dem));
+        }
         let held = match rows {
             Some(rows) => items::to_wire(flavour, MissionType::Mission, &rows),
             None => {

@@ -23,6 +23,10 @@ use tokio::time::Instant;
 #[path = "watch.rs"]
 pub mod watch;
 
+/// The terrain loop (a child module: it moves a terrain load's messages over this link).
+#[path = "terrain_link.rs"]
+pub mod terrain_link;
+
 /// How to reach the vehicle.
 #[derive(Clone, Debug, PartialEq)]
 pub struct LinkOptions {
@@ -78,6 +82,8 @@ pub enum LinkError {
     Lost { url: String, error: String },
     #[error(transparent)]
     Transfer(#[from] TransferError),
+    #[error(transparent)]
+    Terrain(#[from] super::terrain::LoadError),
     #[error("interrupted (ctrl-c): {0} cancelled")]
     Interrupted(&'static str),
 }
@@ -130,6 +136,8 @@ pub struct Link {
     /// The vehicle's current mission item (`MISSION_CURRENT`), when seen.
     current: Option<u16>,
     position: Option<Position>,
+    /// A DEM answering terrain requests (`serve_terrain`).
+    terrain: Option<terrain_link::TerrainFeed>,
 }
 
 impl Drop for Link {
@@ -322,6 +330,7 @@ impl Link {
             home: None,
             current: None,
             position: None,
+            terrain: None,
         };
         link.vehicle = link.wait_heartbeat().await?;
         link.v1.store(link.vehicle.mavlink1, Ordering::Relaxed);

@@ -485,7 +485,7 @@ pub struct LoadSummary {
 
 /// Why a load failed. One line, lower case.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum TerrainError {
+pub enum LoadError {
     #[error("terrain: the vehicle answered no TERRAIN_CHECK within {secs} s: terrain is off (TERRAIN_ENABLE 0) or not in this firmware")]
     NoReport { secs: u64 },
     #[error("terrain: the DEM does not cover what the vehicle asks for: {bits} of the 56 sub-blocks of the grid block at {lat:.7}, {lon:.7} (TERRAIN_SPACING {spacing} m), e.g. no ground at {point_lat:.7}, {point_lon:.7}; ArduPilot keeps them pending and will not arm (\"waiting for terrain data\"): use a DEM that covers the grid blocks around the field, or a larger TERRAIN_SPACING")]
@@ -533,7 +533,7 @@ pub struct Load<'a> {
     /// Requests in a row for a block asking only for sub-blocks the DEM lacks.
     gap_asks: BTreeMap<(i32, i32, u16), u32>,
     checks_sent: u32,
-    outcome: Option<Result<LoadSummary, TerrainError>>,
+    outcome: Option<Result<LoadSummary, LoadError>>,
 }
 
 impl<'a> Load<'a> {
@@ -589,11 +589,11 @@ impl<'a> Load<'a> {
         Some(t)
     }
 
-    pub fn outcome(&self) -> Option<&Result<LoadSummary, TerrainError>> {
+    pub fn outcome(&self) -> Option<&Result<LoadSummary, LoadError>> {
         self.outcome.as_ref()
     }
 
-    pub fn take_outcome(&mut self) -> Option<Result<LoadSummary, TerrainError>> {
+    pub fn take_outcome(&mut self) -> Option<Result<LoadSummary, LoadError>> {
         self.outcome.take()
     }
 
@@ -616,7 +616,7 @@ impl<'a> Load<'a> {
 
     pub fn cancel(&mut self) {
         if self.outcome.is_none() {
-            self.outcome = Some(Err(TerrainError::Cancelled));
+            self.outcome = Some(Err(LoadError::Cancelled));
         }
     }
 
@@ -673,7 +673,7 @@ impl<'a> Load<'a> {
             return;
         }
         if self.report.is_none() && now >= self.start + self.timing.no_report {
-            self.outcome = Some(Err(TerrainError::NoReport {
+            self.outcome = Some(Err(LoadError::NoReport {
                 secs: self.timing.no_report.as_secs(),
             }));
             return;
@@ -688,7 +688,7 @@ impl<'a> Load<'a> {
                 .iter()
                 .find(|p| !p.loaded)
                 .map_or(0, |p| p.check.seq);
-            self.outcome = Some(Err(TerrainError::Stalled {
+            self.outcome = Some(Err(LoadError::Stalled {
                 secs: self.timing.stall.as_secs(),
                 loaded,
                 total,
@@ -744,7 +744,7 @@ impl<'a> Load<'a> {
             bits: 0,
             point: (f64::from(key.0) * 1e-7, f64::from(key.1) * 1e-7),
         });
-        self.outcome = Some(Err(TerrainError::Uncovered {
+        self.outcome = Some(Err(LoadError::Uncovered {
             bits: gap.bits.count_ones(),
             lat: f64::from(gap.lat_e7) * 1e-7,
             lon: f64::from(gap.lon_e7) * 1e-7,
@@ -752,5 +752,11 @@ impl<'a> Load<'a> {
             point_lat: gap.point.0,
             point_lon: gap.point.1,
         }));
+    }
+}
+
+impl TerrainSource for crate::terrain::Dem {
+    fn elevation(&self, lat_deg: f64, lon_deg: f64) -> Option<f64> {
+        crate::terrain::Dem::elevation(self, lat_deg, lon_deg)
     }
 }

@@ -691,7 +691,7 @@ fn a_dem_short_of_the_blocks_around_the_vehicle_fails_naming_the_block() {
         Duration::from_secs(600),
     );
     let e = load.take_outcome().expect("ended").unwrap_err();
-    let TerrainError::Uncovered { bits, spacing, .. } = &e else {
+    let LoadError::Uncovered { bits, spacing, .. } = &e else {
         panic!("{e}");
     };
     assert!(*bits > 0 && *spacing == 30);
@@ -727,7 +727,7 @@ fn terrain_off_is_told_within_the_report_timeout() {
         Duration::from_secs(60),
     );
     let e = load.take_outcome().expect("ended").unwrap_err();
-    assert!(matches!(e, TerrainError::NoReport { secs: 6 }), "{e}");
+    assert!(matches!(e, LoadError::NoReport { secs: 6 }), "{e}");
     assert!(end <= Duration::from_secs(6) + Duration::from_millis(1));
 }
 

@@ -112,6 +112,7 @@ impl Link {
                             last_heard = now;
                         }
                         f.handle_message(now, from, &msg);
+                        self.feed_terrain(now, from, &msg).await?;
                     }
                     Some(Err(error)) => return Err(LinkError::Lost { url: self.url.clone(), error }),
                     None => return Err(LinkError::Lost { url: self.url.clone(), error: "connection closed".into() }),
