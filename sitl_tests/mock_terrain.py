@@ -147,6 +147,7 @@ class TerrainDb:
             if g.state == DIRTY:
                 self.disk[(g.corner, s)] = (g.bitmap, [row[:] for row in g.height])
                 g.state = VALID
+                self.vehicle.dirty = True
                 return
         for g in self.cache:
             if g.state == DISKWAIT:
@@ -282,6 +283,7 @@ class TerrainDb:
                 g.bitmap |= 1 << msg.gridbit
                 g.state = DIRTY
                 self.data_received += 1
+                self.vehicle.dirty = True  # the store file shows it
                 break
         return True
 
