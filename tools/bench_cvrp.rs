@@ -9,8 +9,10 @@
 //! `tools/data/cvrp/` (capacity only, unlimited routes, no service,
 //! route gap 0, TSPLIB-rounded distances: objective = distance). `--json
 //! FILE` runs a generic instance: `{"cost": [[..]], "service": [..],
-//! "demand": [..], "capacity": .., "max_route_cost": .., "route_gap": ..}`
-//! (node 0 the depot; absent or null limits are unlimited).
+//! "demand": [..], "capacity": .., "max_route_cost": .., "route_gap": ..,
+//! "xy": [[x, y], ..]}` (node 0 the depot; absent or null limits are
+//! unlimited; `xy`, the nodes' planar coordinates, is optional: without it
+//! there is no SWAP*).
 //!
 //! Prints one JSON object per line on stdout: instance, seed, cost, routes,
 //! wall ms, CPU ms, peak MB. `tools/bench_cvrp.py` runs it beside PyVRP and
@@ -26,7 +28,15 @@ use sprayplan::sortie::vrp::{self, Instance};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
-const CVRPLIB: [&str; 4] = ["A-n32-k5", "E-n51-k5", "X-n101-k25", "X-n120-k6"];
+const CVRPLIB: [&str; 7] = [
+    "A-n32-k5",
+    "E-n51-k5",
+    "X-n101-k25",
+    "X-n120-k6",
+    "X-n157-k13",
+    "X-n209-k16",
+    "X-n261-k13",
+];
 
 fn repo_root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -104,7 +114,9 @@ fn read_vrp(path: &Path) -> Result<(Instance, Vec<[f64; 2]>), String> {
         })
         .collect();
     let capacity = capacity.ok_or_else(|| format!("{}: no CAPACITY", path.display()))?;
-    Ok((Instance::cvrp(cost, demand, capacity), coords))
+    let mut inst = Instance::cvrp(cost, demand, capacity);
+    inst.coords = Some(coords.clone());
+    Ok((inst, coords))
 }
 
 /// A generic instance from JSON (see the module docs).
@@ -139,6 +151,22 @@ fn read_json(path: &Path) -> Result<Instance, String> {
             Some(x) => x.as_f64().map(Some).ok_or_else(|| err(k)),
         }
     };
+    let coords = match v.get("xy") {
+        None | Some(Value::Null) => None,
+        Some(a) => Some(
+            a.as_array()
+                .ok_or_else(|| err("xy"))?
+                .iter()
+                .map(|p| match p.as_array().map(Vec::as_slice) {
+                    Some([x, y]) => Ok([
+                        x.as_f64().ok_or_else(|| err("xy"))?,
+                        y.as_f64().ok_or_else(|| err("xy"))?,
+                    ]),
+                    _ => Err(err("xy")),
+                })
+                .collect::<Result<Vec<_>, _>>()?,
+        ),
+    };
     if cost.iter().any(|r| r.len() != n) {
         return Err(format!("{}: cost is not a square matrix", path.display()));
     }
@@ -154,6 +182,7 @@ fn read_json(path: &Path) -> Result<Instance, String> {
         max_route_cost: scalar("max_route_cost")?,
         max_items: None,
         route_gap: scalar("route_gap")?.unwrap_or(0.0),
+        coords,
     })
 }
 

@@ -61,6 +61,7 @@ fn main() -> Result<(), String> {
         "capacity": inst.capacity,
         "max_route_cost": inst.max_route_cost,
         "route_gap": inst.route_gap,
+        "xy": inst.coords,
     });
     std::fs::write(out, v.to_string()).map_err(|e| format!("{out}: {e}"))?;
     eprintln!("{out}: {n} nodes");

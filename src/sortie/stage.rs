@@ -293,6 +293,12 @@ pub fn instance(problem: &Problem, tm: &TimeModel, table: &LegTable, limit: usiz
         max_route_cost: problem.vehicle.endurance_s,
         max_items: Some(u32::try_from(limit).unwrap_or(u32::MAX)),
         route_gap: problem.vehicle.turnaround_s,
+        coords: Some(
+            std::iter::once(home)
+                .chain(problem.spray_points.iter().map(|s| s.at))
+                .map(|p| [p.x, p.y])
+                .collect(),
+        ),
     }
 }
 

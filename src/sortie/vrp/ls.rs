@@ -16,15 +16,21 @@
 //!   `u -> v` with the tails reversed); inside a route, 2-opt (the path
 //!   between `u` and `v` reversed);
 //! - (after the first pass) `u`, `(u, succ u)` moved into an empty route,
-//!   and the route of `u` cut after `u` into two.
+//!   and the route of `u` cut after `u` into two;
+//! - after each pass over the customers, SWAP* between routes whose polar
+//!   sectors overlap ([`swapstar`], when the instance has coordinates).
 //!
 //! The first improving move is applied. Capacity, route cost and items are
 //! soft: their excess is charged with the weights in [`Penalty`]. A pair
 //! `(u, v)` is skipped when neither route changed since `u` was last tried.
 
+#[path = "swapstar.rs"]
+mod swapstar;
+
 use super::Instance;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
+use swapstar::{polar_angle, Best3, Sector};
 
 /// Weights of the excess over each limit.
 #[derive(Clone, Copy, Debug)]
@@ -118,6 +124,8 @@ struct Route {
     /// `pre[p]` for p in 0..=len (`pre[len]` closes the node sums).
     pre: Vec<Prefix>,
     value: f64,
+    /// Polar sector of the customers (SWAP*; default without coordinates).
+    sector: Sector,
 }
 
 pub(super) struct LocalSearch<'a> {
@@ -139,8 +147,17 @@ pub(super) struct LocalSearch<'a> {
     last_test: Vec<u64>,
     clock: u64,
     order: Vec<usize>,
-    /// Moves applied (work counter).
+    /// Polar angle of each node around the depot (empty: no coordinates,
+    /// no SWAP*).
+    angle: Vec<i32>,
+    /// `ins[r][u]`: the three best insertions of customer `u` into route `r`.
+    ins: Vec<Vec<Best3>>,
+    /// Clock when each route was last tried first in a SWAP* pair.
+    last_star: Vec<u64>,
+    route_order: Vec<usize>,
+    /// Moves applied (work counter), of them SWAP* moves.
     pub moves: u64,
+    pub star_moves: u64,
     pub evals: u64,
     pub full: u64,
 }
@@ -169,7 +186,14 @@ impl<'a> LocalSearch<'a> {
             last_test: vec![0; inst.n],
             clock: 1,
             order: (1..inst.n).collect(),
+            angle: inst.coords.as_ref().map_or_else(Vec::new, |xy| {
+                xy.iter().map(|&p| polar_angle(xy[0], p)).collect()
+            }),
+            ins: Vec::new(),
+            last_star: Vec::new(),
+            route_order: Vec::new(),
             moves: 0,
+            star_moves: 0,
             evals: 0,
             full: 0,
         }
@@ -194,6 +218,9 @@ impl<'a> LocalSearch<'a> {
                     improved = true;
                 }
             }
+            if self.has_sectors() && self.star_pass(loop_id == 0, rng) {
+                improved = true;
+            }
             // The first pass leaves out the moves into an empty route:
             // always make a second one.
             if !improved && loop_id > 0 {
@@ -211,6 +238,7 @@ impl<'a> LocalSearch<'a> {
     fn load(&mut self, routes: &[Vec<usize>]) {
         self.routes.clear();
         self.when_mod.clear();
+        self.last_star.clear();
         for r in routes.iter().filter(|r| !r.is_empty()) {
             let mut nodes = Vec::with_capacity(r.len() + 2);
             nodes.push(0);
@@ -219,14 +247,16 @@ impl<'a> LocalSearch<'a> {
             self.push_route(nodes);
         }
         self.push_route(vec![0, 0]);
+        // The clock runs on across runs: the cached insertions and the
+        // removal bounds are stamped with it.
         self.last_test.iter_mut().for_each(|t| *t = 0);
-        self.clock = 1;
     }
 
     fn push_route(&mut self, nodes: Vec<usize>) {
         let idx = self.routes.len();
         self.routes.push(Route::default());
         self.when_mod.push(0);
+        self.last_star.push(0);
         self.set_route(idx, nodes);
     }
 
@@ -259,6 +289,9 @@ impl<'a> LocalSearch<'a> {
             }
         }
         route.pre.push(acc);
+        if self.has_sectors() {
+            route.sector = self.sector_of(&nodes);
+        }
         route.nodes = nodes;
         self.routes[r] = route;
         let whole = self.seg(pc(r, 0, len - 1));

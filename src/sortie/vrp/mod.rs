@@ -10,7 +10,8 @@
 //!   the maximum mission items;
 //! - local search on the routes ([`ls`]): relocate of 1-3 nodes (reversed
 //!   or not, also inside a route: Or-opt), swap of 1-2 with 1-2 nodes,
-//!   2-opt* between routes (both ways), intra-route 2-opt, on granular
+//!   2-opt* between routes (both ways), intra-route 2-opt, SWAP* between
+//!   routes whose polar sectors overlap (`ls/swapstar`), on granular
 //!   neighbour lists (the 16 nearest customers, 12 above 500 nodes, 80 in a
 //!   last search on the best); infeasibility is penalised
 //!   during the search with adaptive weights, and a penalised local optimum
@@ -64,6 +65,10 @@ pub struct Instance {
     /// added to the objective once between consecutive routes:
     /// objective = Σ route costs + route_gap × (routes - 1) (turnaround)
     pub route_gap: f64,
+    /// Planar coordinates of the nodes (metres, or any one unit), when
+    /// known: SWAP* is tried between routes whose polar sectors around the
+    /// depot overlap; without them there is no SWAP*.
+    pub coords: Option<Vec<[f64; 2]>>,
 }
 
 /// A solution: routes of customers (depot not listed), each flown
@@ -213,6 +218,17 @@ impl Instance {
                 ));
             }
         }
+        if let Some(xy) = &self.coords {
+            if xy.len() != n {
+                return bad(format!("coords has {} entries, expected n = {n}", xy.len()));
+            }
+            if let Some(i) = xy
+                .iter()
+                .position(|p| !p[0].is_finite() || !p[1].is_finite())
+            {
+                return bad(format!("coords of node {i} are not finite"));
+            }
+        }
         if let Some(k) = self.cost.iter().position(|c| !c.is_finite() || *c < 0.0) {
             return bad(format!(
                 "cost of arc {} -> {} is {} (must be finite and >= 0)",
@@ -294,6 +310,7 @@ impl Instance {
             max_route_cost: None,
             max_items: None,
             route_gap: 0.0,
+            coords: None,
         }
     }
 }

@@ -63,6 +63,7 @@ fn random_instance(customers: usize, seed: u64) -> Instance {
         max_route_cost: Some(worst_alone * rng.random_range(1.05..1.6)),
         max_items: Some(rng.random_range(13..30)),
         route_gap: rng.random_range(0.0..50.0),
+        coords: None,
     }
 }
 
@@ -261,6 +262,7 @@ fn reversed_routes_are_costed_on_the_reversed_arcs() {
         max_route_cost: None,
         max_items: None,
         route_gap: 0.0,
+        coords: None,
     };
     let got = solve(&inst, &cfg(1), &mut |_, _| {}).expect("solvable");
     assert_eq!(got.routes, vec![vec![1, 2, 3]]);
