@@ -48,6 +48,13 @@ const CROSSOVER_SHARE: f64 = 0.8;
 /// particle and iteration. Measured on CVRPLIB X-n101-k25 (2-core machine):
 /// about 1.5 ms of CPU per education at n = 100.
 const EDUCATION_WORK: usize = 50_000;
+/// Up to `WIDE_BUDGET_N` nodes the budget is `WIDE_EDUCATION_WORK / n`
+/// (about 2.6 s of CPU at n = 261 on the loaded 2-core machine, within the
+/// 3 s for 300 points; CVRPLIB X-n157..X-n261 shorter on the mean of 3
+/// seeds than with 50 000 / n). Above it, the bundled 1000-point job keeps
+/// its 50 educations.
+const WIDE_BUDGET_N: usize = 300;
+const WIDE_EDUCATION_WORK: usize = 75_000;
 const MIN_EDUCATIONS: usize = 50;
 const MAX_EDUCATIONS: usize = 800;
 /// Granular neighbourhood of the last local search on the best solution
@@ -101,6 +108,55 @@ fn crossover(pa: &[f64], pb: &[f64], out: &mut [f64], xo: &mut Crossover, rng: &
         if !xo.taken[v] {
             xo.child[fill] = v;
             fill = (fill + 1) % m;
+        }
+    }
+    encode(&xo.child, out);
+}
+
+/// Share of the crossovers that keep whole routes of the first parent
+/// ([`route_crossover`]) instead of a slice of its giant tour.
+const ROUTE_CROSSOVER_SHARE: f64 = 0.5;
+
+/// Crossover keeping whole routes: the routes of `ra` whose mean polar
+/// angle around the depot lies in a random arc of 1/4 to 3/4 of a turn
+/// (without coordinates: each route with probability 1/2) are kept, in
+/// their order, followed by the other customers in the order of the giant
+/// tour of keys `pb`. The child's ranks are written into `out`.
+fn route_crossover(
+    ra: &[Vec<usize>],
+    angle: &[f64],
+    pb: &[f64],
+    out: &mut [f64],
+    xo: &mut Crossover,
+    rng: &mut ChaCha8Rng,
+) {
+    let m = out.len();
+    decode(pb, &mut xo.packed, &mut xo.b);
+    xo.taken.clear();
+    xo.taken.resize(m + 1, false);
+    xo.child.clear();
+    let turn = std::f64::consts::TAU;
+    let from = rng.random_range(0.0..turn);
+    let width = rng.random_range(0.25..0.75) * turn;
+    for r in ra.iter().filter(|r| !r.is_empty()) {
+        let keep = if angle.is_empty() {
+            rng.random_bool(0.5)
+        } else {
+            let (sx, sy) = r.iter().fold((0.0, 0.0), |(x, y), &v| {
+                (x + angle[v].cos(), y + angle[v].sin())
+            });
+            (sy.atan2(sx) - from).rem_euclid(turn) < width
+        };
+        if keep {
+            for &v in r {
+                xo.taken[v] = true;
+                xo.child.push(v);
+            }
+        }
+    }
+    for &v in &xo.b {
+        if !xo.taken[v] {
+            xo.child.push(v);
         }
     }
     encode(&xo.child, out);
@@ -287,6 +343,7 @@ pub(super) fn run(
     let mut bests = Bests {
         pbest: x.clone(),
         pbest_cost: vec![f64::INFINITY; particles],
+        pbest_routes: vec![Vec::new(); particles],
         gbest: x[0].clone(),
         routes: Vec::new(),
         cost: f64::INFINITY,
@@ -313,12 +370,23 @@ pub(super) fn run(
         bests.consider(i, keys, routes, cost);
     }
     let mut xo = Crossover::default();
+    // Polar angles of the nodes around the depot (empty without coordinates).
+    let angle: Vec<f64> = inst.coords.as_ref().map_or_else(Vec::new, |xy| {
+        xy.iter()
+            .map(|p| (p[1] - xy[0][1]).atan2(p[0] - xy[0][0]))
+            .collect()
+    });
     let mut convergence = Vec::with_capacity(iterations + 1);
     convergence.push(bests.cost);
     progress(0, iterations);
     // The work: `budget` educations after initialisation, spread evenly
     // over the iterations, particles taken in turn.
-    let budget = (EDUCATION_WORK / inst.n).clamp(MIN_EDUCATIONS, MAX_EDUCATIONS);
+    let work = if inst.n <= WIDE_BUDGET_N {
+        WIDE_EDUCATION_WORK
+    } else {
+        EDUCATION_WORK
+    };
+    let budget = (work / inst.n).clamp(MIN_EDUCATIONS, MAX_EDUCATIONS);
     let mut next = 0usize;
     let mut done = 0usize;
     for t in 1..=iterations {
@@ -333,7 +401,12 @@ pub(super) fn run(
             if particles >= 2 && rng.random_bool(CROSSOVER_SHARE) {
                 let a = bests.tournament(&mut rng);
                 let b = bests.tournament(&mut rng);
-                crossover(&bests.pbest[a], &bests.pbest[b], keys, &mut xo, &mut rng);
+                if rng.random_bool(ROUTE_CROSSOVER_SHARE) {
+                    let ra = &bests.pbest_routes[a];
+                    route_crossover(ra, &angle, &bests.pbest[b], keys, &mut xo, &mut rng);
+                } else {
+                    crossover(&bests.pbest[a], &bests.pbest[b], keys, &mut xo, &mut rng);
+                }
             } else {
                 move_particle(
                     keys,
@@ -379,6 +452,8 @@ pub(super) fn run(
 struct Bests {
     pbest: Vec<Vec<f64>>,
     pbest_cost: Vec<f64>,
+    /// The routes of each personal best.
+    pbest_routes: Vec<Vec<Vec<usize>>>,
     gbest: Vec<f64>,
     routes: Vec<Vec<usize>>,
     cost: f64,
@@ -401,6 +476,7 @@ impl Bests {
         if cost < self.pbest_cost[i] {
             self.pbest_cost[i] = cost;
             self.pbest[i].copy_from_slice(keys);
+            self.pbest_routes[i].clone_from(&routes);
         }
         if cost < self.cost {
             self.cost = cost;

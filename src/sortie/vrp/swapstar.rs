@@ -441,7 +441,7 @@ mod tests {
     fn instance(customers: usize, seed: u64) -> Instance {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         let n = customers + 1;
-        let mut xy = vec![[50.0, 50.0]];
+        let mut xy: Vec<[f64; 2]> = vec![[50.0, 50.0]];
         for _ in 0..customers {
             xy.push([rng.random_range(0.0..100.0), rng.random_range(0.0..100.0)]);
         }

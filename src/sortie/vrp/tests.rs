@@ -63,7 +63,7 @@ fn random_instance(customers: usize, seed: u64) -> Instance {
         max_route_cost: Some(worst_alone * rng.random_range(1.05..1.6)),
         max_items: Some(rng.random_range(13..30)),
         route_gap: rng.random_range(0.0..50.0),
-        coords: None,
+        coords: Some(pts),
     }
 }
 
