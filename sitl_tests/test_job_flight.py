@@ -152,7 +152,7 @@ def test_job_prints_the_operation_at_a_glance(sprayplan_bin, tmp_path):
     ok(sp(sprayplan_bin, "plan", scenario, "-o", tmp_path / "m.waypoints", "--job", job, "--quiet"))
     p = ok(sp(sprayplan_bin, "job", job))
     assert "0 of 6 points done, 6 left" in p.stdout
-    assert p.stdout.count("planned") >= 3 and "predicted time left" in p.stdout
+    assert p.stdout.count("planned") >= 3 and "job time left" in p.stdout
     j = json.loads(job.read_text())
     j["points"][0]["state"] = "done"
     job.write_text(json.dumps(j))

@@ -144,7 +144,7 @@ fn a_tank_cuts_the_area_into_sorties_each_continuing_where_the_last_stopped() {
     let need = r["area"]["litres"].as_f64().unwrap();
     assert_eq!(sorties.len(), (need / 10.0).ceil() as usize, "{need} L");
     assert!(out.contains(&format!(
-        "({} sorties, {} turnarounds",
+        "the flight times of {} sorties + {} turnarounds",
         sorties.len(),
         sorties.len() - 1
     )));

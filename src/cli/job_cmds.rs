@@ -69,8 +69,7 @@ fn read_job(path: &Path) -> Result<Job, Failure> {
 }
 
 fn fmt_s(s: f64) -> String {
-    let t = s.round().max(0.0) as u64;
-    format!("{}m{:02}s", t / 60, t % 60)
+    plan_cmd::fmt_duration(s)
 }
 
 /// `sprayplan job JOB.json`.
@@ -122,13 +121,13 @@ pub fn show(args: JobArgs) -> CliResult {
         );
     }
     say!(
-        "{:>6}  {:<11}  {:>6}  {:>4}  {:>8}  {:>9}  {:>7}  {:>5}",
+        "{:>6}  {:<11}  {:>6}  {:>4}  {:>8}  {:>11}  {:>7}  {:>5}",
         "sortie",
         "state",
         "points",
         "done",
         "litres",
-        "predicted",
+        "flight time",
         "flown",
         "items"
     );
@@ -139,7 +138,7 @@ pub fn show(args: JobArgs) -> CliResult {
             .filter(|id| done.contains(&id.as_str()))
             .count();
         say!(
-            "{:>6}  {:<11}  {:>6}  {:>4}  {:>8.2}  {:>9}  {:>7}  {:>5}{}",
+            "{:>6}  {:<11}  {:>6}  {:>4}  {:>8.2}  {:>11}  {:>7}  {:>5}{}",
             s.index,
             s.state.name(),
             s.points.len(),
@@ -206,10 +205,18 @@ pub fn show(args: JobArgs) -> CliResult {
     let left: f64 = planned.iter().map(|s| s.predicted_s).sum::<f64>()
         + problem.vehicle.turnaround_s * planned.len().saturating_sub(1) as f64;
     say!(
-        "sprayed {sprayed:.2} L, flown {}, predicted time left {} ({} sorties planned)",
+        "sprayed {sprayed:.2} L; flown {} (flight times of the sorties flown); job time left {} ({})",
         fmt_s(flown),
         fmt_s(left),
-        planned.len()
+        match planned.len() {
+            0 => "no sortie planned".to_string(),
+            1 => "the flight time of the 1 sortie planned".to_string(),
+            n => format!(
+                "the flight times of the {n} sorties planned + {} turnarounds of {} s",
+                n - 1,
+                problem.vehicle.turnaround_s
+            ),
+        }
     );
     Ok(())
 }

@@ -597,7 +597,7 @@ fn area_json(c: &Coverage) -> serde_json::Value {
         "transit_m": r3(f.transit_m),
         "turns": f.turns,
         "litres": r3(f.litres),
-        "time_s": r3(f.time_s),
+        "spraying_s": r3(f.spray_s),
         "stretches": stretches,
     })
 }
@@ -1065,7 +1065,7 @@ pub fn run(args: PlanArgs) -> CliResult {
     Ok(())
 }
 
-fn fmt_duration(s: f64) -> String {
+pub(crate) fn fmt_duration(s: f64) -> String {
     let total = s.round().max(0.0) as u64;
     if total >= 3600 {
         format!("{}h{:02}m{:02}s", total / 3600, total / 60 % 60, total % 60)
@@ -1085,21 +1085,20 @@ fn battery_margin(problem: &Problem, predicted_s: f64) -> String {
 /// The tables' last line: the job time with its turnarounds.
 fn job_time_line(p: &Planned) -> String {
     let n = p.sorties.sorties.len();
-    format!(
-        "job time {} ({} sortie{}{})",
-        fmt_duration(p.sorties.job_time_s),
-        n,
-        if n == 1 { "" } else { "s" },
-        if n > 1 {
-            format!(
-                ", {} turnarounds of {} s",
-                n - 1,
-                p.problem.vehicle.turnaround_s
-            )
-        } else {
-            String::new()
-        }
-    )
+    if n == 1 {
+        format!(
+            "job time {}: the flight time of its one sortie",
+            fmt_duration(p.sorties.job_time_s)
+        )
+    } else {
+        format!(
+            "job time {}: the flight times of {} sorties + {} turnarounds of {} s",
+            fmt_duration(p.sorties.job_time_s),
+            n,
+            n - 1,
+            p.problem.vehicle.turnaround_s
+        )
+    }
 }
 
 /// The sorties as a table (the printed summary and `job`).
@@ -1109,13 +1108,13 @@ pub(crate) fn sortie_table(p: &Planned) -> Vec<String> {
     }
     let problem = &p.problem;
     let mut lines = vec![format!(
-        "{:>6}  {:>6}  {:>8}  {:>10}  {:>9}  {:>14}  {:>5}",
-        "sortie", "points", "litres", "distance", "predicted", "battery margin", "items"
+        "{:>6}  {:>6}  {:>8}  {:>10}  {:>11}  {:>14}  {:>5}",
+        "sortie", "points", "litres", "distance", "flight time", "battery margin", "items"
     )];
     for s in &p.sorties.sorties {
         let margin = battery_margin(problem, s.predicted_s);
         lines.push(format!(
-            "{:>6}  {:>6}  {:>8.2}  {:>8.0} m  {:>9}  {:>14}  {:>5}",
+            "{:>6}  {:>6}  {:>8.2}  {:>8.0} m  {:>11}  {:>14}  {:>5}",
             s.index,
             s.points.len(),
             s.litres,
@@ -1133,8 +1132,8 @@ pub(crate) fn sortie_table(p: &Planned) -> Vec<String> {
 fn area_sortie_table(p: &Planned, a: &sortie::AreaSorties) -> Vec<String> {
     let problem = &p.problem;
     let mut lines = vec![format!(
-        "{:>6}  {:>8}  {:>10}  {:>9}  {:>14}  {:>5}  sprays (coverage path m; stretch:m along)",
-        "sortie", "litres", "distance", "predicted", "battery margin", "items"
+        "{:>6}  {:>8}  {:>10}  {:>11}  {:>14}  {:>5}  sprays (coverage path m; stretch:m along)",
+        "sortie", "litres", "distance", "flight time", "battery margin", "items"
     )];
     for s in &p.sorties.sorties {
         let margin = battery_margin(problem, s.predicted_s);
@@ -1151,7 +1150,7 @@ fn area_sortie_table(p: &Planned, a: &sortie::AreaSorties) -> Vec<String> {
             None => format!("spray points {}", point_ids(problem, &s.points).join(" ")),
         };
         lines.push(format!(
-            "{:>6}  {:>8.2}  {:>8.0} m  {:>9}  {:>14}  {:>5}  {sprays}",
+            "{:>6}  {:>8.2}  {:>8.0} m  {:>11}  {:>14}  {:>5}  {sprays}",
             s.index,
             s.litres,
             s.distance_m,
@@ -1215,10 +1214,10 @@ fn print_area_summary(p: &Planned, c: &Coverage, outputs: &[(PathBuf, String)]) 
         f.turns
     );
     say!(
-        "spraying speed {:.3} m/s, {:.1} L, predicted time {:.0} s",
+        "spraying speed {:.3} m/s, {:.1} L, spraying time {} (the pump on)",
         c.spray_speed,
         f.litres,
-        f.time_s
+        fmt_duration(f.spray_s)
     );
     for line in sortie_table(p) {
         say!("{line}");

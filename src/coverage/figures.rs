@@ -28,7 +28,13 @@ pub struct Figures {
     pub transit_m: f64,
     pub turns: usize,
     pub litres: f64,
-    /// Spraying and transit time plus a stop (v / accel) per turn, seconds.
+    /// Spraying time: the sprayed stretches at the spraying speed, seconds
+    /// (the pump's running time; no takeoff, transit or turn in it).
+    pub spray_s: f64,
+    /// The planner's estimate of the coverage path's time, used to compare
+    /// orders and bearings: spraying and transit time plus a stop
+    /// (v / accel) per turn, seconds. Not a flight time: a sortie's flight
+    /// time is `sortie::time::predict` on its built mission.
     pub time_s: f64,
 }
 
@@ -145,6 +151,7 @@ pub fn figures(
         transit_m,
         turns,
         litres,
+        spray_s: spray_m / spray_speed,
         time_s,
     }
 }
