@@ -182,10 +182,13 @@ fn a_tank_cuts_the_area_into_sorties_each_continuing_where_the_last_stopped() {
         svg.matches("class=\"breakpoint\"").count(),
         sorties.len() - 1
     );
-    assert_eq!(
-        svg.matches("class=\"sortie-legend\"").count(),
-        sorties.len()
-    );
+    for k in 1..=sorties.len() {
+        assert_eq!(
+            svg.matches(&format!("data-for=\"s{k}\"")).count(),
+            1,
+            "sortie {k}'s legend entry"
+        );
+    }
     // same input, same bytes
     let o = args("b.waypoints", "b.json", "k.json", "b.svg");
     assert!(o.status.success());

@@ -991,7 +991,13 @@ pub(crate) fn render_outputs(
                 .iter()
                 .flat_map(|a| a.sorties.iter().map(|s| (s.index, &s.coverage)))
                 .collect();
-            formats::svg::area_sorties_svg(&planned.problem, &planned.plan, c, &parts)
+            formats::svg::area_svg(
+                &planned.problem,
+                &planned.plan,
+                c,
+                &parts,
+                planned.sorties.job_time_s,
+            )
         } else if count > 1 {
             let routes: Vec<Vec<_>> = planned
                 .sorties

@@ -127,12 +127,244 @@ fn leg_is_detour(leg: &Leg) -> bool {
     leg.detoured && leg.path.len() >= 2
 }
 
-/// The route map: field, obstacles (blocking filled, overflown hatched),
-/// grown margins (dashed), home, the spray points numbered in visiting order,
-/// the route with its detour legs highlighted, a scale bar, a north arrow and
-/// a legend.
-pub fn route_svg(problem: &Problem, plan: &Plan) -> String {
-    map_svg(problem, plan, &[])
+/// Colours of the sorties on the map, in turn.
+const SORTIE_COLOURS: [&str; 8] = [
+    "#1f5fbf", "#c2185b", "#2e7d32", "#6a1b9a", "#00838f", "#ad5700", "#455a64", "#9e9d24",
+];
+
+fn sortie_colour(k: usize) -> &'static str {
+    SORTIE_COLOURS[k % SORTIE_COLOURS.len()]
+}
+
+/// A duration as the CLI prints it: `XmYYs`, or `HhMMmSSs` from an hour.
+fn hms(s: f64) -> String {
+    let t = if s.is_finite() {
+        s.round().max(0.0)
+    } else {
+        0.0
+    } as u64;
+    if t >= 3600 {
+        format!("{}h{:02}m{:02}s", t / 3600, t / 60 % 60, t % 60)
+    } else {
+        format!("{}m{:02}s", t / 60, t % 60)
+    }
+}
+
+/// One legend entry: the class of the map elements it explains, a glyph
+/// (SVG drawn in a 22 × 12 box at the origin) and its text.
+struct Entry {
+    class: String,
+    glyph: String,
+    text: String,
+}
+
+/// A map picture built in layers. Each layer draws into its own group and
+/// adds a legend entry for a class only when it draws an element of it, so
+/// the legend lists exactly what is on the map. North is up; one pixel is
+/// the same number of metres both ways.
+///
+/// The layers of the route and area pictures are the functions below
+/// (`field_layer`, `obstacle_layer`, `spot_work_layer`, `route_layer`,
+/// `area_work_layer`, `home_layer`); another picture (an application map,
+/// say) draws its own layer with [`Canvas::layer`], [`Canvas::element`] and
+/// [`Canvas::legend`] between them.
+pub struct Canvas {
+    view: View,
+    span: f64,
+    map_w: f64,
+    map_h: f64,
+    defs: Vec<&'static str>,
+    body: String,
+    legend: Vec<Entry>,
+}
+
+impl Canvas {
+    /// A canvas whose map shows the field, home, the spray points, the
+    /// obstacles with their margins and `extra` points.
+    pub fn new(problem: &Problem, plan: &Plan, extra: &[Pt]) -> Canvas {
+        let mut all: Vec<Pt> = problem.field.clone();
+        all.push(problem.home);
+        all.extend(problem.spray_points.iter().map(|s| s.at));
+        all.extend(extra.iter().copied());
+        extend_with_obstacles(&mut all, problem, plan);
+        let (x0, y0, x1, y1) = bounds(all.iter());
+        let span = (x1 - x0).max(y1 - y0).max(1e-6);
+        let scale = MAP_PX / span;
+        Canvas {
+            view: View {
+                x0,
+                y1,
+                scale,
+                left: PAD,
+                top: TITLE_H + PAD,
+            },
+            span,
+            map_w: (x1 - x0) * scale,
+            map_h: ((y1 - y0) * scale).max(200.0),
+            defs: Vec::new(),
+            body: String::new(),
+            legend: Vec::new(),
+        }
+    }
+
+    /// A `<pattern>` or `<marker>` the layer's elements refer to, kept once.
+    pub fn def(&mut self, def: &'static str) {
+        if !self.defs.contains(&def) {
+            self.defs.push(def);
+        }
+    }
+
+    /// Opens a layer's group; every element up to the next `layer` (or the
+    /// end) is in it.
+    pub fn layer(&mut self, name: &str) {
+        if !self.body.is_empty() {
+            self.body.push_str("</g>\n");
+        }
+        let _ = writeln!(self.body, r#"<g class="layer-{}">"#, esc(name));
+    }
+
+    /// One SVG element, as written.
+    pub fn element(&mut self, svg: &str) {
+        self.body.push_str(svg);
+        self.body.push('\n');
+    }
+
+    /// A legend entry for the elements of `class` (a class token they
+    /// carry), once per class, in the order first drawn. Call it when an
+    /// element of the class is drawn.
+    pub fn legend(&mut self, class: &str, glyph: &str, text: &str) {
+        if !self.legend.iter().any(|e| e.class == class) {
+            self.legend.push(Entry {
+                class: class.to_string(),
+                glyph: glyph.to_string(),
+                text: text.to_string(),
+            });
+        }
+    }
+
+    /// `x,y` pixels of a point.
+    pub fn pt(&self, p: Pt) -> String {
+        self.view.pt(p)
+    }
+
+    /// `x,y x,y ...` pixels of a polyline.
+    pub fn points(&self, ps: &[Pt]) -> String {
+        self.view.points(ps)
+    }
+
+    /// Pixels per metre.
+    pub fn scale(&self) -> f64 {
+        self.view.scale
+    }
+
+    /// The whole picture: title, the layers, a scale bar, the legend with
+    /// `lines` of figures under it, and a north arrow.
+    pub fn finish(mut self, title: &str, lines: &[String]) -> String {
+        if !self.body.is_empty() {
+            self.body.push_str("</g>\n");
+        }
+        // the legend's width from its longest text (12 px sans-serif), its
+        // height from its entries and lines
+        let longest = self
+            .legend
+            .iter()
+            .map(|e| e.text.chars().count() + 5)
+            .chain(lines.iter().map(|l| l.chars().count()))
+            .max()
+            .unwrap_or(0);
+        let legend_w = LEGEND_W.max(6.8 * longest as f64 + 20.0);
+        let legend_h =
+            10.0 + 24.0 * self.legend.len() as f64 + 10.0 + 18.0 * lines.len() as f64 + 30.0;
+        let width = PAD + self.map_w.max(200.0) + PAD + legend_w;
+        let height =
+            (TITLE_H + PAD + self.map_h.max(300.0) + FOOT_H).max(TITLE_H + PAD + legend_h + PAD);
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif">"#,
+            w = f2(width),
+            h = f2(height)
+        );
+        s.push_str("<defs>\n");
+        for d in &self.defs {
+            s.push_str(d);
+            s.push('\n');
+        }
+        s.push_str("</defs>\n");
+        let _ = writeln!(
+            s,
+            r##"<rect x="0" y="0" width="{}" height="{}" fill="#ffffff"/>"##,
+            f2(width),
+            f2(height)
+        );
+        let _ = writeln!(
+            s,
+            r##"<text x="{}" y="24" font-size="18" font-weight="bold" fill="#222222">{}</text>"##,
+            f2(PAD),
+            esc(title)
+        );
+        s.push_str(&self.body);
+
+        // Scale bar (bottom left).
+        let bar_m = nice_floor(self.span / 5.0);
+        let bar_px = bar_m * self.view.scale;
+        let by = TITLE_H + PAD + self.map_h.max(300.0) + 25.0;
+        let _ = writeln!(
+            s,
+            r##"<g class="scalebar"><rect x="{}" y="{}" width="{}" height="6" fill="#222222"/><rect x="{}" y="{}" width="{}" height="6" fill="#ffffff" stroke="#222222" stroke-width="1"/><text x="{}" y="{}" font-size="12" fill="#222222">{} m</text></g>"##,
+            f2(PAD),
+            f2(by),
+            f2(bar_px / 2.0),
+            f2(PAD + bar_px / 2.0),
+            f2(by),
+            f2(bar_px / 2.0),
+            f2(PAD + bar_px + 8.0),
+            f2(by + 7.0),
+            tick_label(bar_m, bar_m)
+        );
+
+        // Legend: what the layers drew, then the figures.
+        let lx = PAD + self.map_w.max(200.0) + PAD;
+        let mut ly = TITLE_H + PAD + 10.0;
+        let _ = writeln!(s, r##"<g class="legend" font-size="12" fill="#222222">"##);
+        for e in &self.legend {
+            let _ = writeln!(
+                s,
+                r#"<g class="legend-entry" data-for="{}" transform="translate({},{})">{}<text x="30" y="0">{}</text></g>"#,
+                esc(&e.class),
+                f2(lx),
+                f2(ly),
+                e.glyph,
+                esc(&e.text)
+            );
+            ly += 24.0;
+        }
+        ly += 10.0;
+        for line in lines {
+            let _ = writeln!(
+                s,
+                r#"<text x="{}" y="{}">{}</text>"#,
+                f2(lx),
+                f2(ly),
+                esc(line)
+            );
+            ly += 18.0;
+        }
+        s.push_str("</g>\n");
+        // North arrow (under the legend, off the map).
+        let nx = lx + 11.0;
+        let ny = ly + 4.0;
+        let _ = writeln!(
+            s,
+            r##"<g class="north"><path d="M{},{} l-7,18 l7,-5 l7,5 z" fill="#222222"/><text x="{}" y="{}" font-size="12" text-anchor="middle" fill="#222222">N</text></g>"##,
+            f2(nx),
+            f2(ny + 12.0),
+            f2(nx),
+            f2(ny + 8.0)
+        );
+        s.push_str("</svg>\n");
+        s
+    }
 }
 
 /// Adds the grown and the real obstacles' extents to the map's points.
@@ -157,83 +389,65 @@ fn extend_with_obstacles(all: &mut Vec<Pt>, problem: &Problem, plan: &Plan) {
     }
 }
 
-/// Colours of the sorties on the map, in turn.
-const SORTIE_COLOURS: [&str; 8] = [
-    "#1f5fbf", "#c2185b", "#2e7d32", "#6a1b9a", "#00838f", "#ad5700", "#455a64", "#9e9d24",
-];
+const HATCH: &str = r##"<pattern id="hatch" width="6" height="6" patternUnits="userSpaceOnUse" patternTransform="rotate(45)"><rect width="6" height="6" fill="#f3ead7"/><line x1="0" y1="0" x2="0" y2="6" stroke="#b9a67a" stroke-width="2"/></pattern>"##;
+const NOSPRAY: &str = r##"<pattern id="nospray" width="8" height="8" patternUnits="userSpaceOnUse" patternTransform="rotate(-45)"><rect width="8" height="8" fill="#dcebf7"/><line x1="0" y1="0" x2="0" y2="8" stroke="#2b6ca3" stroke-width="2"/></pattern>"##;
+const ARROW: &str = r##"<marker id="arrow" viewBox="0 0 10 10" refX="5" refY="5" markerWidth="5" markerHeight="5" orient="auto"><path d="M0,0 L10,5 L0,10 z" fill="#1f5fbf"/></marker>"##;
 
-/// [`route_svg`] of a job of several sorties: `plan` is the whole job,
-/// `sorties` each sortie's route (home to home), drawn each in its own
-/// colour with a legend entry.
-pub fn sorties_svg(problem: &Problem, plan: &Plan, sorties: &[Vec<Pt>]) -> String {
-    map_svg(problem, plan, sorties)
+/// The field.
+fn field_layer(c: &mut Canvas, problem: &Problem) {
+    c.layer("field");
+    let el = format!(
+        r##"<polygon class="field" points="{}" fill="#e9f4e1" stroke="#3f7d2c" stroke-width="2"/>"##,
+        c.points(&problem.field)
+    );
+    c.element(&el);
+    c.legend(
+        "field",
+        r##"<rect x="0" y="-9" width="22" height="12" fill="#e9f4e1" stroke="#3f7d2c" stroke-width="2"/>"##,
+        "field",
+    );
 }
 
-fn map_svg(problem: &Problem, plan: &Plan, sorties: &[Vec<Pt>]) -> String {
-    let route = plan.route();
-    let mut all: Vec<Pt> = problem.field.clone();
-    all.push(problem.home);
-    all.extend(problem.spray_points.iter().map(|s| s.at));
-    all.extend(route.iter().copied());
-    extend_with_obstacles(&mut all, problem, plan);
-    let (x0, y0, x1, y1) = bounds(all.iter());
-    let span = (x1 - x0).max(y1 - y0).max(1e-6);
-    let scale = MAP_PX / span;
-    let map_w = (x1 - x0) * scale;
-    let map_h = ((y1 - y0) * scale).max(200.0);
-    let view = View {
-        x0,
-        y1,
-        scale,
-        left: PAD,
-        top: TITLE_H + PAD,
-    };
-    let width = PAD + map_w.max(200.0) + PAD + LEGEND_W;
-    let height = TITLE_H + PAD + map_h.max(300.0) + FOOT_H;
-    let marker_r = 8.0;
-
-    let mut s = String::new();
-    let _ = writeln!(
-        s,
-        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif">"#,
-        w = f2(width),
-        h = f2(height)
-    );
-    s.push_str(concat!(
-        "<defs>\n",
-        r##"<pattern id="hatch" width="6" height="6" patternUnits="userSpaceOnUse" patternTransform="rotate(45)"><rect width="6" height="6" fill="#f3ead7"/><line x1="0" y1="0" x2="0" y2="6" stroke="#b9a67a" stroke-width="2"/></pattern>"##,
-        "\n",
-        r##"<marker id="arrow" viewBox="0 0 10 10" refX="5" refY="5" markerWidth="5" markerHeight="5" orient="auto"><path d="M0,0 L10,5 L0,10 z" fill="#1f5fbf"/></marker>"##,
-        "\n</defs>\n"
-    ));
-    let _ = writeln!(
-        s,
-        r##"<rect x="0" y="0" width="{}" height="{}" fill="#ffffff"/>"##,
-        f2(width),
-        f2(height)
-    );
-    let _ = writeln!(
-        s,
-        r##"<text x="{}" y="24" font-size="18" font-weight="bold" fill="#222222">{} — route {} m, {} spray points</text>"##,
-        f2(PAD),
-        esc(&problem.name),
-        f2(plan.length_m),
-        problem.spray_points.len()
-    );
-
-    // Field.
-    let _ = writeln!(
-        s,
-        r##"<polygon class="field" points="{}" fill="#e9f4e1" stroke="#3f7d2c" stroke-width="2"/>"##,
-        view.points(&problem.field)
-    );
-
-    // Obstacles: blocking filled, overflown hatched.
+/// No-spray zones hatched, obstacles (blocking filled, low ones hatched:
+/// overflown, never sprayed) and the blocking ones' grown margins dashed.
+fn obstacle_layer(c: &mut Canvas, problem: &Problem, plan: &Plan) {
+    c.layer("obstacles");
+    if let Some(a) = &problem.area {
+        for z in &a.no_spray {
+            c.def(NOSPRAY);
+            let el = format!(
+                r##"<polygon class="nospray" points="{}" fill="url(#nospray)" stroke="#2b6ca3" stroke-width="1.5"><title>{} (no spray)</title></polygon>"##,
+                c.points(&z.ring),
+                esc(&z.id)
+            );
+            c.element(&el);
+            c.legend(
+                "nospray",
+                r##"<rect x="0" y="-9" width="22" height="12" fill="url(#nospray)" stroke="#2b6ca3"/>"##,
+                "no-spray zone",
+            );
+        }
+    }
     for o in &problem.obstacles {
         let overflown = plan.overflown.iter().any(|id| id == &o.id);
         let (class, fill, stroke) = if overflown {
+            c.def(HATCH);
+            c.legend(
+                "overflown",
+                r##"<rect x="0" y="-9" width="22" height="12" fill="url(#hatch)" stroke="#b9a67a"/>"##,
+                if problem.area.is_some() {
+                    "low obstacle: overflown, not sprayed"
+                } else {
+                    "overflown obstacle (low)"
+                },
+            );
             ("obstacle overflown", "url(#hatch)", "#b9a67a")
         } else {
+            c.legend(
+                "blocking",
+                r##"<rect x="0" y="-9" width="22" height="12" fill="#9b3b2f"/>"##,
+                "blocking obstacle",
+            );
             ("obstacle blocking", "#9b3b2f", "#5e1f17")
         };
         let title = format!(
@@ -242,99 +456,110 @@ fn map_svg(problem: &Problem, plan: &Plan, sorties: &[Vec<Pt>]) -> String {
             f2(o.height),
             if overflown { ", overflown" } else { "" }
         );
-        match &o.shape {
-            Shape::Polygon(r) => {
-                let _ = writeln!(
-                    s,
-                    r#"<polygon class="{class}" points="{}" fill="{fill}" stroke="{stroke}" stroke-width="1">{title}</polygon>"#,
-                    view.points(r)
-                );
-            }
-            Shape::Circle { center, radius } => {
-                let _ = writeln!(
-                    s,
-                    r#"<circle class="{class}" cx="{}" cy="{}" r="{}" fill="{fill}" stroke="{stroke}" stroke-width="1">{title}</circle>"#,
-                    f2(view.x(center.x)),
-                    f2(view.y(center.y)),
-                    f2((radius * scale).max(2.0))
-                );
-            }
-        }
+        let el = match &o.shape {
+            Shape::Polygon(r) => format!(
+                r#"<polygon class="{class}" points="{}" fill="{fill}" stroke="{stroke}" stroke-width="1">{title}</polygon>"#,
+                c.points(r)
+            ),
+            Shape::Circle { center, radius } => format!(
+                r#"<circle class="{class}" cx="{}" cy="{}" r="{}" fill="{fill}" stroke="{stroke}" stroke-width="1">{title}</circle>"#,
+                f2(c.view.x(center.x)),
+                f2(c.view.y(center.y)),
+                f2((radius * c.scale()).max(2.0))
+            ),
+        };
+        c.element(&el);
     }
-
-    // Grown margins.
     for g in &plan.grown {
-        let _ = writeln!(
-            s,
+        let el = format!(
             r##"<polygon class="margin" points="{}" fill="none" stroke="#d2691e" stroke-width="1.2" stroke-dasharray="5,3"><title>{} + margin</title></polygon>"##,
-            view.points(&g.ring),
+            c.points(&g.ring),
             esc(&g.id)
         );
+        c.element(&el);
+        c.legend(
+            "margin",
+            r##"<rect x="0" y="-9" width="22" height="12" fill="none" stroke="#d2691e" stroke-dasharray="5,3"/>"##,
+            "safety margin",
+        );
     }
+}
 
-    // Route, then detour legs over it.
-    if sorties.is_empty() {
-        let _ = writeln!(
-            s,
+/// The spot route: one line (or one per sortie, each in its colour), the
+/// detour legs over it, and an arrow at the middle of each straight leg.
+fn route_layer(c: &mut Canvas, plan: &Plan, sorties: &[Vec<Pt>]) {
+    c.layer("transits");
+    let route = plan.route();
+    if sorties.is_empty() && route.len() >= 2 {
+        let el = format!(
             r##"<polyline class="route" points="{}" fill="none" stroke="#1f5fbf" stroke-width="2" stroke-linejoin="round"/>"##,
-            view.points(&route)
+            c.points(&route)
+        );
+        c.element(&el);
+        c.legend(
+            "route",
+            r##"<line x1="0" y1="-3" x2="22" y2="-3" stroke="#1f5fbf" stroke-width="2"/>"##,
+            "route",
         );
     }
     for (k, r) in sorties.iter().enumerate() {
-        let _ = writeln!(
-            s,
-            r##"<polyline class="route sortie" points="{}" fill="none" stroke="{}" stroke-width="2" stroke-linejoin="round"><title>sortie {}</title></polyline>"##,
-            view.points(r),
-            SORTIE_COLOURS[k % SORTIE_COLOURS.len()],
+        let colour = sortie_colour(k);
+        let el = format!(
+            r##"<polyline class="route sortie s{}" points="{}" fill="none" stroke="{colour}" stroke-width="2" stroke-linejoin="round"><title>sortie {}</title></polyline>"##,
+            k + 1,
+            c.points(r),
             k + 1
+        );
+        c.element(&el);
+        c.legend(
+            &format!("s{}", k + 1),
+            &format!(
+                r##"<line x1="0" y1="-3" x2="22" y2="-3" stroke="{colour}" stroke-width="2"/>"##
+            ),
+            &format!("sortie {}", k + 1),
         );
     }
     for leg in plan.legs.iter().filter(|l| leg_is_detour(l)) {
-        let _ = writeln!(
-            s,
+        let el = format!(
             r##"<polyline class="detour" points="{}" fill="none" stroke="#ff8c00" stroke-width="3.5" stroke-linejoin="round"/>"##,
-            view.points(&leg.path)
+            c.points(&leg.path)
+        );
+        c.element(&el);
+        c.legend(
+            "detour",
+            r##"<line x1="0" y1="-3" x2="22" y2="-3" stroke="#ff8c00" stroke-width="3.5"/>"##,
+            "detour leg",
         );
     }
-    // Direction arrows at the middle of each leg.
+    let marker_r = 8.0;
     for leg in &plan.legs {
         if let (Some(a), Some(b)) = (leg.path.first(), leg.path.last()) {
             let len = (b.x - a.x).hypot(b.y - a.y);
-            if leg.path.len() == 2 && len * scale > 4.0 * marker_r {
+            if leg.path.len() == 2 && len * c.scale() > 4.0 * marker_r {
                 let m = Pt {
                     x: (a.x + b.x) / 2.0,
                     y: (a.y + b.y) / 2.0,
                 };
                 let e = Pt {
-                    x: m.x + (b.x - a.x) / len * 0.5 / scale,
-                    y: m.y + (b.y - a.y) / len * 0.5 / scale,
+                    x: m.x + (b.x - a.x) / len * 0.5 / c.scale(),
+                    y: m.y + (b.y - a.y) / len * 0.5 / c.scale(),
                 };
-                let _ = writeln!(
-                    s,
+                c.def(ARROW);
+                let el = format!(
                     r#"<polyline class="arrow" points="{} {}" fill="none" stroke="none" marker-end="url(#arrow)"/>"#,
-                    view.pt(m),
-                    view.pt(e)
+                    c.pt(m),
+                    c.pt(e)
                 );
+                c.element(&el);
             }
         }
     }
+}
 
-    // Home.
-    let (hx, hy) = (view.x(problem.home.x), view.y(problem.home.y));
-    let _ = writeln!(
-        s,
-        r##"<rect class="home" x="{}" y="{}" width="16" height="16" fill="#222222"><title>home</title></rect>"##,
-        f2(hx - 8.0),
-        f2(hy - 8.0)
-    );
-    let _ = writeln!(
-        s,
-        r##"<text x="{}" y="{}" font-size="11" font-weight="bold" fill="#ffffff" text-anchor="middle">H</text>"##,
-        f2(hx),
-        f2(hy + 4.0)
-    );
-
-    // Spray points, numbered by visit.
+/// The spray points, numbered in visiting order (blank when not visited).
+fn spot_work_layer(c: &mut Canvas, problem: &Problem, plan: &Plan) {
+    c.layer("work");
+    let marker_r = 8.0;
     let mut visit: Vec<Option<usize>> = vec![None; problem.spray_points.len()];
     for (k, &i) in plan.order.iter().enumerate() {
         if let Some(v) = visit.get_mut(i) {
@@ -342,15 +567,14 @@ fn map_svg(problem: &Problem, plan: &Plan, sorties: &[Vec<Pt>]) -> String {
         }
     }
     for (i, sp) in problem.spray_points.iter().enumerate() {
-        let (cx, cy) = (view.x(sp.at.x), view.y(sp.at.y));
+        let (cx, cy) = (c.view.x(sp.at.x), c.view.y(sp.at.y));
         let label = visit
             .get(i)
             .copied()
             .flatten()
             .map(|k| k.to_string())
             .unwrap_or_else(|| "?".to_string());
-        let _ = writeln!(
-            s,
+        let el = format!(
             r##"<circle class="spray" cx="{}" cy="{}" r="{}" fill="#ffffff" stroke="#1b7f3b" stroke-width="2"><title>{} (visit {}, hover {} s)</title></circle>"##,
             f2(cx),
             f2(cy),
@@ -359,103 +583,76 @@ fn map_svg(problem: &Problem, plan: &Plan, sorties: &[Vec<Pt>]) -> String {
             label,
             f2(sp.hover_s)
         );
-        let _ = writeln!(
-            s,
+        c.element(&el);
+        let el = format!(
             r##"<text class="visit" x="{}" y="{}" font-size="9" font-weight="bold" fill="#1b4f2b" text-anchor="middle">{}</text>"##,
             f2(cx),
             f2(cy + 3.2),
             label
         );
-    }
-
-    // Scale bar (bottom left).
-    let bar_m = nice_floor(span / 5.0);
-    let bar_px = bar_m * scale;
-    let by = TITLE_H + PAD + map_h.max(300.0) + 25.0;
-    let _ = writeln!(
-        s,
-        r##"<g class="scalebar"><rect x="{}" y="{}" width="{}" height="6" fill="#222222"/><rect x="{}" y="{}" width="{}" height="6" fill="#ffffff" stroke="#222222" stroke-width="1"/><text x="{}" y="{}" font-size="12" fill="#222222">{} m</text></g>"##,
-        f2(PAD),
-        f2(by),
-        f2(bar_px / 2.0),
-        f2(PAD + bar_px / 2.0),
-        f2(by),
-        f2(bar_px / 2.0),
-        f2(PAD + bar_px + 8.0),
-        f2(by + 7.0),
-        tick_label(bar_m, bar_m)
-    );
-
-    // Legend.
-    let lx = PAD + map_w.max(200.0) + PAD;
-    let mut ly = TITLE_H + PAD + 10.0;
-    let _ = writeln!(s, r##"<g class="legend" font-size="12" fill="#222222">"##);
-    let sortie_entries: Vec<(String, String)> = sorties
-        .iter()
-        .enumerate()
-        .map(|(k, _)| {
-            (
-                format!(
-                    r##"<line x1="0" y1="-3" x2="22" y2="-3" stroke="{}" stroke-width="2"/>"##,
-                    SORTIE_COLOURS[k % SORTIE_COLOURS.len()]
-                ),
-                format!("sortie {}", k + 1),
-            )
-        })
-        .collect();
-    let base: [(&str, &str); 8] = [
-        (
-            r##"<rect x="0" y="-9" width="22" height="12" fill="#e9f4e1" stroke="#3f7d2c" stroke-width="2"/>"##,
-            "field",
-        ),
-        (
-            r##"<rect x="0" y="-9" width="22" height="12" fill="#9b3b2f"/>"##,
-            "blocking obstacle",
-        ),
-        (
-            r##"<rect x="0" y="-9" width="22" height="12" fill="url(#hatch)" stroke="#b9a67a"/>"##,
-            "overflown obstacle (low)",
-        ),
-        (
-            r##"<rect x="0" y="-9" width="22" height="12" fill="none" stroke="#d2691e" stroke-dasharray="5,3"/>"##,
-            "safety margin",
-        ),
-        (
-            r##"<line x1="0" y1="-3" x2="22" y2="-3" stroke="#1f5fbf" stroke-width="2"/>"##,
-            "route",
-        ),
-        (
-            r##"<line x1="0" y1="-3" x2="22" y2="-3" stroke="#ff8c00" stroke-width="3.5"/>"##,
-            "detour leg",
-        ),
-        (
-            r##"<rect x="3" y="-11" width="16" height="16" fill="#222222"/>"##,
-            "home",
-        ),
-        (
+        c.element(&el);
+        c.legend(
+            "spray",
             r##"<circle cx="11" cy="-3" r="8" fill="#ffffff" stroke="#1b7f3b" stroke-width="2"/>"##,
             "spray point (visit number)",
-        ),
-    ];
-    let mut entries: Vec<(&str, &str)> = base.to_vec();
-    if !sorties.is_empty() {
-        // the sorties' colours replace the one route colour
-        entries.retain(|(_, t)| *t != "route");
-        let at = entries.len().min(4);
-        for (k, (g, t)) in sortie_entries.iter().enumerate() {
-            entries.insert(at + k, (g.as_str(), t.as_str()));
-        }
-    }
-    for (glyph, text) in entries {
-        let _ = writeln!(
-            s,
-            r#"<g transform="translate({},{})">{glyph}<text x="30" y="0">{text}</text></g>"#,
-            f2(lx),
-            f2(ly)
         );
-        ly += 24.0;
     }
-    ly += 10.0;
+}
+
+/// Home, drawn last so that it stays on top.
+fn home_layer(c: &mut Canvas, problem: &Problem) {
+    c.layer("home");
+    let (hx, hy) = (c.view.x(problem.home.x), c.view.y(problem.home.y));
+    let el = format!(
+        r##"<rect class="home" x="{}" y="{}" width="16" height="16" fill="#222222"><title>home</title></rect>"##,
+        f2(hx - 8.0),
+        f2(hy - 8.0)
+    );
+    c.element(&el);
+    let el = format!(
+        r##"<text x="{}" y="{}" font-size="11" font-weight="bold" fill="#ffffff" text-anchor="middle">H</text>"##,
+        f2(hx),
+        f2(hy + 4.0)
+    );
+    c.element(&el);
+    c.legend(
+        "home",
+        r##"<rect x="3" y="-11" width="16" height="16" fill="#222222"/>"##,
+        "home",
+    );
+}
+
+/// The route map: field, obstacles (blocking filled, overflown hatched),
+/// grown margins (dashed), the route with its detour legs highlighted, the
+/// spray points numbered in visiting order, home, a scale bar, a north
+/// arrow and a legend of what is drawn.
+pub fn route_svg(problem: &Problem, plan: &Plan) -> String {
+    spot_svg(problem, plan, &[])
+}
+
+/// [`route_svg`] of a job of several sorties: `plan` is the whole job,
+/// `sorties` each sortie's route (home to home), drawn each in its own
+/// colour with a legend entry.
+pub fn sorties_svg(problem: &Problem, plan: &Plan, sorties: &[Vec<Pt>]) -> String {
+    spot_svg(problem, plan, sorties)
+}
+
+fn spot_svg(problem: &Problem, plan: &Plan, sorties: &[Vec<Pt>]) -> String {
+    let route = plan.route();
+    let mut extra = route.clone();
+    extra.extend(sorties.iter().flatten().copied());
+    let mut c = Canvas::new(problem, plan, &extra);
+    field_layer(&mut c, problem);
+    obstacle_layer(&mut c, problem, plan);
+    route_layer(&mut c, plan, sorties);
+    spot_work_layer(&mut c, problem, plan);
+    home_layer(&mut c, problem);
+    let title = format!(
+        "{} — route {} m, {} spray points",
+        problem.name,
+        f2(plan.length_m),
+        problem.spray_points.len()
+    );
     let detours = plan.legs.iter().filter(|l| leg_is_detour(l)).count();
     let lines = [
         format!("length {} m", f2(plan.length_m)),
@@ -467,31 +664,211 @@ fn map_svg(problem: &Problem, plan: &Plan, sorties: &[Vec<Pt>]) -> String {
             f2(problem.planner.safety_margin)
         ),
     ];
-    for line in lines {
-        let _ = writeln!(
-            s,
-            r#"<text x="{}" y="{}">{}</text>"#,
-            f2(lx),
-            f2(ly),
-            esc(&line)
-        );
-        ly += 18.0;
-    }
-    s.push_str("</g>\n");
-    // North arrow (under the legend, off the map).
-    let nx = lx + 11.0;
-    let ny = ly + 4.0;
-    let _ = writeln!(
-        s,
-        r##"<g class="north"><path d="M{},{} l-7,18 l7,-5 l7,5 z" fill="#222222"/><text x="{}" y="{}" font-size="12" text-anchor="middle" fill="#222222">N</text></g>"##,
-        f2(nx),
-        f2(ny + 12.0),
-        f2(nx),
-        f2(ny + 8.0)
-    );
+    c.finish(&title, &lines)
+}
 
-    s.push_str("</svg>\n");
-    s
+/// What a stretch of a sortie's coverage is, as drawn.
+#[derive(Clone, Copy, PartialEq)]
+enum Flown {
+    Ring,
+    Swath,
+    /// Pump off between two swaths of one boustrophedon cell.
+    Turn,
+    Transit,
+}
+
+fn flown_kind(stretches: &[crate::coverage::Stretch], i: usize) -> Flown {
+    use crate::coverage::StretchKind as K;
+    match stretches[i].kind {
+        K::Headland { .. } => Flown::Ring,
+        K::Swath { .. } => Flown::Swath,
+        K::Transit => {
+            let cell = |j: Option<usize>| match j.and_then(|j| stretches.get(j)).map(|s| s.kind) {
+                Some(K::Swath { cell }) => Some(cell),
+                _ => None,
+            };
+            match (cell(i.checked_sub(1)), cell(Some(i + 1))) {
+                (Some(a), Some(b)) if a == b => Flown::Turn,
+                _ => Flown::Transit,
+            }
+        }
+    }
+}
+
+/// The area's planned strips, the swath wide: headland rings and swaths.
+fn strip_layer(c: &mut Canvas, cov: &crate::coverage::Coverage) {
+    use crate::coverage::StretchKind as K;
+    c.layer("strips");
+    let width = f2((cov.swath_m * c.scale()).max(1.0));
+    for st in &cov.stretches {
+        let el = match st.kind {
+            K::Headland { pass } => {
+                c.legend(
+                    "headland",
+                    r##"<rect x="0" y="-9" width="22" height="12" fill="#7fbf3f" fill-opacity="0.55"/>"##,
+                    "headland ring strip (swath wide)",
+                );
+                format!(
+                    r##"<polyline class="headland" points="{}" fill="none" stroke="#7fbf3f" stroke-opacity="0.55" stroke-width="{width}" stroke-linejoin="round"><title>headland pass {}</title></polyline>"##,
+                    c.points(&st.path),
+                    pass + 1
+                )
+            }
+            K::Swath { cell } => {
+                c.legend(
+                    "swath",
+                    r##"<rect x="0" y="-9" width="22" height="12" fill="#3f9f5f" fill-opacity="0.3"/>"##,
+                    "swath strip (swath wide)",
+                );
+                format!(
+                    r##"<polyline class="swath" points="{}" fill="none" stroke="#3f9f5f" stroke-opacity="0.3" stroke-width="{width}"><title>swath {} (cell {})</title></polyline>"##,
+                    c.points(&st.path),
+                    st.swath.map_or(0, |k| k + 1),
+                    cell + 1
+                )
+            }
+            K::Transit => continue,
+        };
+        c.element(&el);
+    }
+}
+
+/// What each sortie flies, in its colour: headland rings and swath lines
+/// with the pump on (lead-in and lead-out included), the turns between
+/// swaths, the transits (dashed), and a breakpoint where a sortie ends and
+/// the next one starts.
+fn area_work_layer(c: &mut Canvas, sorties: &[(usize, &crate::coverage::Coverage)]) {
+    c.layer("work");
+    let grey = "#555555";
+    let style = |kind: Flown| match kind {
+        Flown::Ring => ("ring-line", "2.4", "", "headland ring flown, pump on"),
+        Flown::Swath => ("swath-line", "1.4", "", "swath flown, pump on"),
+        Flown::Turn => ("turn", "0.8", "", "turn between swaths, pump off"),
+        Flown::Transit => (
+            "transit",
+            "1.3",
+            r#" stroke-dasharray="6,3""#,
+            "transit, pump off",
+        ),
+    };
+    // the kinds of line first (in this order), then the sorties' colours
+    for kind in [Flown::Ring, Flown::Swath, Flown::Turn, Flown::Transit] {
+        let drawn = sorties
+            .iter()
+            .any(|(_, p)| (0..p.stretches.len()).any(|i| flown_kind(&p.stretches, i) == kind));
+        if drawn {
+            let (class, width, dash, text) = style(kind);
+            c.legend(
+                class,
+                &format!(
+                    r##"<line x1="0" y1="-3" x2="22" y2="-3" stroke="{grey}" stroke-width="{width}"{dash}/>"##
+                ),
+                text,
+            );
+        }
+    }
+    let mut breakpoints = false;
+    for (k, (index, part)) in sorties.iter().enumerate() {
+        let colour = sortie_colour(k);
+        let st = &part.stretches;
+        let mut drew = false;
+        for i in 0..st.len() {
+            let (class, width, dash, _) = style(flown_kind(st, i));
+            let pts = c.points(&st[i].flown());
+            let el = format!(
+                r##"<polyline class="{class} s{index}" points="{pts}" fill="none" stroke="{colour}" stroke-width="{width}" stroke-linejoin="round"{dash}><title>sortie {index}</title></polyline>"##
+            );
+            c.element(&el);
+            drew = true;
+        }
+        if drew {
+            c.legend(
+                &format!("s{index}"),
+                &format!(r##"<rect x="0" y="-9" width="22" height="12" fill="{colour}"/>"##),
+                &format!("sortie {index}"),
+            );
+        }
+        if k > 0 {
+            if let Some(first) = st.iter().find(|t| t.spray) {
+                let (x, y) = (c.view.x(first.path[0].x), c.view.y(first.path[0].y));
+                let el = format!(
+                    r##"<circle class="breakpoint" cx="{}" cy="{}" r="5" fill="#ffffff" stroke="{colour}" stroke-width="2.5"><title>breakpoint: sortie {index} starts {:.1} m along the coverage path</title></circle>"##,
+                    f2(x),
+                    f2(y),
+                    first.start_m
+                );
+                c.element(&el);
+                breakpoints = true;
+            }
+        }
+    }
+    if breakpoints {
+        c.legend(
+            "breakpoint",
+            &format!(
+                r##"<circle cx="11" cy="-3" r="5" fill="#ffffff" stroke="{grey}" stroke-width="2.5"/>"##
+            ),
+            "breakpoint: one sortie ends, the next starts",
+        );
+    }
+}
+
+/// The picture of an area job: the field, no-spray zones hatched, low
+/// obstacles hatched, blocking obstacles with their margin, the planned
+/// strips (headland rings, swaths), what each sortie flies in its colour
+/// (`sorties`: index and its part of the coverage; empty: the whole
+/// coverage as sortie 1) with a breakpoint where each one after the first
+/// starts, the spray points of a mixed job, home, and a title with the
+/// field, hectares, % covered, litres, sorties and `job_time_s`.
+pub fn area_svg(
+    problem: &Problem,
+    plan: &Plan,
+    cov: &crate::coverage::Coverage,
+    sorties: &[(usize, &crate::coverage::Coverage)],
+    job_time_s: f64,
+) -> String {
+    let whole = [(1, cov)];
+    let parts: &[(usize, &crate::coverage::Coverage)] =
+        if sorties.is_empty() { &whole } else { sorties };
+    let extra: Vec<Pt> = parts
+        .iter()
+        .flat_map(|(_, p)| p.stretches.iter().flat_map(|s| s.flown()))
+        .collect();
+    let mut c = Canvas::new(problem, plan, &extra);
+    field_layer(&mut c, problem);
+    obstacle_layer(&mut c, problem, plan);
+    strip_layer(&mut c, cov);
+    area_work_layer(&mut c, parts);
+    if !problem.spray_points.is_empty() {
+        spot_work_layer(&mut c, problem, plan);
+    }
+    home_layer(&mut c, problem);
+    let f = &cov.figures;
+    let n = parts.len();
+    let title = format!(
+        "{} — {:.2} ha, {:.1} % covered, {:.1} L, {} sortie{}, job time {}",
+        problem.name,
+        f.sprayable_ha,
+        f.covered_pct,
+        f.litres,
+        n,
+        if n == 1 { "" } else { "s" },
+        hms(job_time_s)
+    );
+    let lines = [
+        format!(
+            "swath {} m at bearing {:.1}°",
+            f2(cov.swath_m),
+            cov.bearing_deg
+        ),
+        format!("spraying speed {} m/s", f2(cov.spray_speed)),
+        format!(
+            "path {:.0} m, spraying {:.0} m, {} turns",
+            f.path_m, f.spray_m, f.turns
+        ),
+        format!("altitude {} m", f2(problem.vehicle.altitude)),
+    ];
+    c.finish(&title, &lines)
 }
 
 /// Best fitness per iteration, with axes, ticks and labels (the paper's
@@ -643,123 +1020,6 @@ pub fn convergence_svg(convergence: &[f64], title: &str) -> String {
     }
     s.push_str("</svg>\n");
     s
-}
-
-/// The map of an area job: [`route_svg`]'s field and obstacles, with the
-/// no-spray zones hatched, the headland passes and swaths drawn as strips
-/// the swath wide, and the transits as thin dashed lines.
-pub fn area_svg(problem: &Problem, plan: &Plan, cov: &crate::coverage::Coverage) -> String {
-    area_sorties_svg(problem, plan, cov, &[])
-}
-
-/// [`area_svg`] with an area job's sorties (index, its part of the
-/// coverage) drawn in their colours, and a breakpoint where each sortie
-/// after the first starts; one sortie or none draws as [`area_svg`].
-pub fn area_sorties_svg(
-    problem: &Problem,
-    plan: &Plan,
-    cov: &crate::coverage::Coverage,
-    sorties: &[(usize, &crate::coverage::Coverage)],
-) -> String {
-    let base = route_svg(problem, plan);
-    // the same view as route_svg (an area plan has no route of its own)
-    let mut all: Vec<Pt> = problem.field.clone();
-    all.push(problem.home);
-    all.extend(problem.spray_points.iter().map(|s| s.at));
-    extend_with_obstacles(&mut all, problem, plan);
-    let (x0, y0, x1, y1) = bounds(all.iter());
-    let span = (x1 - x0).max(y1 - y0).max(1e-6);
-    let scale = MAP_PX / span;
-    let view = View {
-        x0,
-        y1,
-        scale,
-        left: PAD,
-        top: TITLE_H + PAD,
-    };
-    let mut g = String::new();
-    g.push_str("<g class=\"area\">\n");
-    g.push_str(r##"<pattern id="nospray" width="8" height="8" patternUnits="userSpaceOnUse" patternTransform="rotate(-45)"><rect width="8" height="8" fill="#dcebf7"/><line x1="0" y1="0" x2="0" y2="8" stroke="#2b6ca3" stroke-width="2"/></pattern>"##);
-    g.push('\n');
-    if let Some(a) = &problem.area {
-        for z in &a.no_spray {
-            let _ = writeln!(
-                g,
-                r##"<polygon class="nospray" points="{}" fill="url(#nospray)" stroke="#2b6ca3" stroke-width="1.5"><title>{} (no spray)</title></polygon>"##,
-                view.points(&z.ring),
-                esc(&z.id)
-            );
-        }
-    }
-    let width = f2((cov.swath_m * scale).max(1.0));
-    for st in &cov.stretches {
-        let pts = view.points(&st.flown());
-        match st.kind {
-            crate::coverage::StretchKind::Headland { pass } => {
-                let _ = writeln!(
-                    g,
-                    r##"<polyline class="headland" points="{pts}" fill="none" stroke="#7fbf3f" stroke-opacity="0.55" stroke-width="{width}" stroke-linejoin="round"><title>headland pass {}</title></polyline>"##,
-                    pass + 1
-                );
-            }
-            crate::coverage::StretchKind::Swath { cell } => {
-                let _ = writeln!(
-                    g,
-                    r##"<polyline class="swath" points="{pts}" fill="none" stroke="#3f9f5f" stroke-opacity="0.45" stroke-width="{width}"><title>swath {} (cell {})</title></polyline>"##,
-                    st.swath.map_or(0, |k| k + 1),
-                    cell + 1
-                );
-            }
-            crate::coverage::StretchKind::Transit => {
-                let _ = writeln!(
-                    g,
-                    r##"<polyline class="transit" points="{pts}" fill="none" stroke="#1f5fbf" stroke-width="1" stroke-dasharray="4,3"/>"##
-                );
-            }
-        }
-    }
-    g.push_str("</g>\n");
-    if sorties.len() > 1 {
-        g.push_str("<g class=\"sorties\">\n");
-        for (k, (index, c)) in sorties.iter().enumerate() {
-            let colour = SORTIE_COLOURS[k % SORTIE_COLOURS.len()];
-            for st in &c.stretches {
-                let pts = view.points(&st.flown());
-                let (w, dash) = if st.spray {
-                    ("2.5", "")
-                } else {
-                    ("1.5", r#" stroke-dasharray="6,3""#)
-                };
-                let _ = writeln!(
-                    g,
-                    r##"<polyline class="sortie" points="{pts}" fill="none" stroke="{colour}" stroke-width="{w}"{dash}><title>sortie {index}</title></polyline>"##
-                );
-            }
-            if k > 0 {
-                if let Some(st) = c.stretches.iter().find(|t| t.spray) {
-                    let (x, y) = (view.x(st.path[0].x), view.y(st.path[0].y));
-                    let _ = writeln!(
-                        g,
-                        r##"<circle class="breakpoint" cx="{}" cy="{}" r="5" fill="#ffffff" stroke="{colour}" stroke-width="2.5"><title>breakpoint: sortie {index} starts {:.1} m along the coverage path</title></circle>"##,
-                        f2(x),
-                        f2(y),
-                        st.start_m
-                    );
-                }
-            }
-            let _ = writeln!(
-                g,
-                r##"<text class="sortie-legend" x="{}" y="{}" font-size="12" fill="{colour}">sortie {index}</text>"##,
-                f2(PAD + 4.0),
-                f2(TITLE_H + PAD + 14.0 * (k as f64 + 1.0))
-            );
-        }
-        g.push_str("</g>\n");
-    }
-    match base.find("<rect class=\"home\"") {
-        Some(i) => format!("{}{}{}", &base[..i], g, &base[i..]),
-        None => base,
-    }
 }
 
 #[cfg(test)]
