@@ -9,11 +9,13 @@
 //! - [`scurve`]: jerk-limited moves as the autopilots fly them (time model, mission speed changes). Pure.
 //! - [`plan`]: obstacles, leg costs (visibility graph, grid A*), order (improved PSO + local search),
 //!   fitness, smoothing. Pure.
+//! - [`dose`]: the flown-spray model: the predicted track, the pump output along it, the application map. Pure.
 //! - [`mission`]: plan -> MAVLink mission items with per-autopilot pump commands, checks. Pure.
 //! - [`formats`]: `.waypoints`, `.plan`, GeoJSON, SVG: text in, text out. Pure.
 //! - [`link`]: the mission-transfer protocol engine (pure, simulated time) and its tokio driver.
 
 pub mod coverage;
+pub mod dose;
 pub mod formats;
 pub mod geodesy;
 pub mod geom;

@@ -15,6 +15,7 @@ const PURE: &[&str] = &[
     "src/sortie",
     "src/job",
     "src/coverage",
+    "src/dose",
     // the link layer's protocol engine and its helpers: only
     // `src/link/driver.rs` knows tokio, sockets and the clock
     "src/link/engine.rs",

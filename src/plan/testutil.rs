@@ -48,6 +48,7 @@ pub(crate) fn test_problem(
             endurance_s: None,
             turnaround_s: 180.0,
             kinematics: Kinematics::defaults(Autopilot::ArduPilot),
+            sprayer: Default::default(),
         },
         planner: PlannerConfig::default(),
         area: None,

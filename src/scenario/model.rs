@@ -86,6 +86,21 @@ pub struct Vehicle {
     pub turnaround_s: f64,
     /// The flight-time model's vehicle figures.
     pub kinematics: Kinematics,
+    /// ArduPilot's sprayer parameters as the vehicle has them (`sprayer`
+    /// pump method); `None` keys: the values sprayplan advises.
+    pub sprayer: SprayerParams,
+}
+
+/// ArduPilot `AC_Sprayer` parameters (`vehicle.spray_pump_rate`,
+/// `vehicle.spray_pump_min`, `vehicle.spray_speed_min`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct SprayerParams {
+    /// `SPRAY_PUMP_RATE`: pump output per m/s of ground speed, % of full.
+    pub pump_rate: Option<f64>,
+    /// `SPRAY_PUMP_MIN`: the least output while spraying, % of full.
+    pub pump_min: Option<f64>,
+    /// `SPRAY_SPEED_MIN`: below this ground speed the pump stops, cm/s.
+    pub speed_min_cms: Option<f64>,
 }
 
 /// What the flight-time model needs to know of the vehicle (SI units).

@@ -184,6 +184,12 @@ pub struct RawVehicle {
     pub turnaround_s: Option<f64>,
     #[serde(default)]
     pub kinematics: Option<RawKinematics>,
+    #[serde(default)]
+    pub spray_pump_rate: Option<f64>,
+    #[serde(default)]
+    pub spray_pump_min: Option<f64>,
+    #[serde(default)]
+    pub spray_speed_min: Option<f64>,
 }
 
 /// `vehicle.kinematics`: every key optional, defaults per autopilot.

@@ -358,6 +358,17 @@ fn vehicle(raw: &RawVehicle, o: &Overrides) -> Result<Vehicle, ScenarioError> {
         MAX_ENDURANCE_S,
     )?;
     let kinematics = kinematics(raw.kinematics.as_ref(), autopilot)?;
+    // ArduPilot's ranges: SPRAY_PUMP_RATE and SPRAY_PUMP_MIN 0..100 %,
+    // SPRAY_SPEED_MIN 0..1000 cm/s
+    let ranged = |key: &str, v: Option<f64>, hi: f64| {
+        v.map(|v| at_most(key, non_negative(key, v)?, hi))
+            .transpose()
+    };
+    let sprayer = SprayerParams {
+        pump_rate: ranged("vehicle.spray_pump_rate", raw.spray_pump_rate, 100.0)?,
+        pump_min: ranged("vehicle.spray_pump_min", raw.spray_pump_min, 100.0)?,
+        speed_min_cms: ranged("vehicle.spray_speed_min", raw.spray_speed_min, 1000.0)?,
+    };
     let pump = match &o.pump {
         Some(p) => check_pump_model(p)?,
         None => pump(raw.pump.as_ref().ok_or_else(|| missing("vehicle.pump"))?)?,
@@ -399,6 +410,7 @@ fn vehicle(raw: &RawVehicle, o: &Overrides) -> Result<Vehicle, ScenarioError> {
         endurance_s,
         turnaround_s,
         kinematics,
+        sprayer,
     })
 }
 

@@ -605,6 +605,205 @@ pub fn predict(model: &TimeModel, items: &[MissionItem], enu: &[Option<Pt>]) -> 
     }
 }
 
+/// One straight move of the flown track: the target leaves `from` at
+/// `start_s` and moves toward `to` along its S-curve ([`Move`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FlownLeg {
+    /// The NAV item the move flies to.
+    pub seq: usize,
+    pub start_s: f64,
+    pub from: Pt,
+    pub to: Pt,
+    mv: Move,
+}
+
+impl FlownLeg {
+    fn end_s(&self) -> f64 {
+        self.start_s + self.mv.duration()
+    }
+
+    /// (metres from `from`, speed) `dt` seconds after the start.
+    fn at(&self, dt: f64) -> (f64, f64) {
+        let r = &self.mv.ramp;
+        let (rd, d) = (r.duration(), self.mv.duration());
+        let len = 2.0 * r.distance() + r.peak * self.mv.cruise;
+        if dt <= 0.0 {
+            (0.0, 0.0)
+        } else if dt >= d {
+            (len, 0.0)
+        } else if dt <= rd {
+            let (x, v, _) = r.at(dt);
+            (x, v)
+        } else if dt <= rd + self.mv.cruise {
+            (r.distance() + r.peak * (dt - rd), r.peak)
+        } else {
+            let (x, v, _) = r.at(d - dt);
+            (len - x, v)
+        }
+    }
+
+    fn dir(&self) -> Pt {
+        let l = dist(self.from, self.to);
+        if l > 0.0 && l.is_finite() {
+            Pt {
+                x: (self.to.x - self.from.x) / l,
+                y: (self.to.y - self.from.y) / l,
+            }
+        } else {
+            Pt { x: 0.0, y: 0.0 }
+        }
+    }
+}
+
+/// The horizontal track the flight-time model flies a mission along: the
+/// same legs, corner overlaps and stops as [`predict`], with each leg
+/// started when the firmware starts it (a pass-through corner: the next
+/// leg starts `τ` before this one stops, ArduPilot's blend; its waypoint is
+/// complete then).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Flown {
+    pub legs: Vec<FlownLeg>,
+    /// Per item: when the autopilot moves on from it, s from the mission
+    /// start (a DO item acts at the completion of the NAV item before it).
+    pub done_s: Vec<f64>,
+    /// Where the horizontal flight ends (the return or landing starts), s.
+    pub end_s: f64,
+    /// Where the vehicle is before the first leg.
+    pub start: Pt,
+}
+
+impl Flown {
+    /// The target's position and ground speed at `t` s.
+    pub fn at(&self, t: f64) -> (Pt, f64) {
+        let mut p = self.start;
+        let (mut vx, mut vy) = (0.0, 0.0);
+        for l in &self.legs {
+            if l.start_s > t {
+                break;
+            }
+            let (x, v) = l.at(t - l.start_s);
+            let u = l.dir();
+            p.x += u.x * x;
+            p.y += u.y * x;
+            vx += u.x * v;
+            vy += u.y * v;
+        }
+        (p, vx.hypot(vy))
+    }
+
+    /// Samples every `dt` s from 0 to the end: (t, position, speed); a
+    /// moving window over the legs (those ended are summed once).
+    pub fn samples(&self, dt: f64) -> Vec<(f64, Pt, f64)> {
+        let mut out = Vec::new();
+        if !(dt > 0.0) || !self.end_s.is_finite() {
+            return out;
+        }
+        let n = (self.end_s / dt).ceil().max(0.0) as usize;
+        let mut lo = 0;
+        let mut base = self.start;
+        for k in 0..=n {
+            let t = (k as f64 * dt).min(self.end_s);
+            while lo < self.legs.len() && self.legs[lo].end_s() <= t {
+                base = self.legs[lo].to;
+                lo += 1;
+            }
+            let mut p = base;
+            let (mut vx, mut vy) = (0.0, 0.0);
+            for l in &self.legs[lo..] {
+                if l.start_s > t {
+                    break;
+                }
+                let (x, v) = l.at(t - l.start_s);
+                let u = l.dir();
+                p.x += u.x * x;
+                p.y += u.y * x;
+                vx += u.x * v;
+                vy += u.y * v;
+            }
+            out.push((t, p, vx.hypot(vy)));
+        }
+        out
+    }
+}
+
+/// The track [`predict`] times (see [`Flown`]); the total to the end of the
+/// horizontal flight equals `predict`'s time there.
+pub fn flown(model: &TimeModel, items: &[MissionItem], enu: &[Option<Pt>]) -> Flown {
+    let at = |i: usize| enu.get(i).copied().flatten();
+    let home = at(0).unwrap_or(Pt { x: 0.0, y: 0.0 });
+    let mut pos = at(0);
+    let mut speed = model.speed;
+    // when the next leg starts (the last NAV item done)
+    let mut t = 0.0;
+    let mut legs = Vec::new();
+    let mut done = Vec::with_capacity(items.len());
+    let mut end = None;
+    for (i, it) in items.iter().enumerate() {
+        if i > 0 && end.is_none() {
+            match it.command {
+                cmd::NAV_TAKEOFF => {
+                    t += model.takeoff_s();
+                    pos = at(i).or(pos);
+                }
+                cmd::NAV_WAYPOINT => {
+                    if let (Some(from), Some(to)) = (pos, at(i)) {
+                        let leg = model.leg(from, to, speed);
+                        let hold = model.loiter_item_s(it.param1);
+                        let next = next_nav(items, i, speed, model).and_then(|(k, v)| {
+                            let pass = hold == 0.0
+                                && items[k].command == cmd::NAV_WAYPOINT
+                                && at(k).is_some_and(|p| dist(p, to) > SAME_PLACE_M);
+                            pass.then(|| at(k).map(|p| model.leg(to, p, v))).flatten()
+                        });
+                        let d = leg.mv.duration();
+                        if d > 0.0 {
+                            legs.push(FlownLeg {
+                                seq: i,
+                                start_s: t,
+                                from,
+                                to,
+                                mv: leg.mv,
+                            });
+                        }
+                        t += match &next {
+                            Some(n) => d - model.corner(&leg, n),
+                            None => model.leg_share(&leg, 0.0, 0.0, true) + hold,
+                        };
+                        pos = Some(to);
+                    }
+                }
+                cmd::NAV_LOITER_TIME => {
+                    if let (Some(from), Some(to)) = (pos, at(i)) {
+                        let leg = model.leg(from, to, speed);
+                        if leg.mv.duration() > 0.0 {
+                            legs.push(FlownLeg {
+                                seq: i,
+                                start_s: t,
+                                from,
+                                to,
+                                mv: leg.mv,
+                            });
+                        }
+                        t += model.leg_share(&leg, 0.0, 0.0, true);
+                        pos = Some(to);
+                    }
+                    t += model.loiter_item_s(it.param1);
+                }
+                cmd::NAV_RETURN_TO_LAUNCH | cmd::NAV_LAND => end = Some(t),
+                cmd::DO_CHANGE_SPEED => speed = model.speed_of(it, speed),
+                _ => {}
+            }
+        }
+        done.push(t);
+    }
+    Flown {
+        start: legs.first().map_or(home, |l| l.from),
+        legs,
+        done_s: done,
+        end_s: end.unwrap_or(t),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

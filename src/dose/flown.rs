@@ -1,0 +1,207 @@
+//! The flown-spray model: a built mission flown by the flight-time model
+//! ([`crate::sortie::time::flown`]: its S-curves, corner blends and
+//! waypoint completion), and the pump output along it, when each pump item
+//! acts, by pump method:
+//! - `servo`, `relay`, `actuator`: full flow from the ON item to the OFF
+//!   item (a constant-flow pump);
+//! - `sprayer`: ArduPilot's `AC_Sprayer` at 10 Hz: once `DO_SPRAYER` runs
+//!   it, the output is `SPRAY_PUMP_RATE` % per m/s of ground speed (at
+//!   least `SPRAY_PUMP_MIN` %, at most full), from 0.1 s above
+//!   `SPRAY_SPEED_MIN` to 1 s below it.
+//!
+//! On ArduPilot a DO item acts when the NAV item before it is complete: a
+//! pass-through waypoint when the next leg starts, a stop when the vehicle
+//! has settled there. On PX4 it acts when the vehicle is within the
+//! waypoint's acceptance radius (param2, else `vehicle.waypoint_radius`).
+
+use super::Sample;
+use crate::mission::item::{cmd, MissionItem};
+use crate::mission::pump::{PumpEffect, PumpModel};
+use crate::mission::BuiltMission;
+use crate::scenario::model::{Autopilot, Problem, Pump, SprayerParams};
+use crate::sortie::time::{flown, Flown, TimeModel};
+
+/// The sample period of the predicted track (and ArduPilot's sprayer
+/// update), s.
+pub const DT_S: f64 = 0.1;
+/// `AC_Sprayer`: above `SPRAY_SPEED_MIN` this long before the pump starts, s.
+pub const SPRAYER_ON_DELAY_S: f64 = 0.1;
+/// `AC_Sprayer`: below `SPRAY_SPEED_MIN` this long before the pump stops, s.
+pub const SPRAYER_OFF_DELAY_S: f64 = 1.0;
+
+/// The predicted track of `built` with the pump output along it, sampled
+/// every [`DT_S`] from the mission start to the return (or landing).
+pub fn predict(problem: &Problem, built: &BuiltMission, spray_speed: f64) -> Vec<Sample> {
+    let v = &problem.vehicle;
+    let model = TimeModel::new(v);
+    let items = &built.set.mission;
+    let track = flown(&model, items, &built.enu);
+    let events = pump_events(problem, items, &built.enu, &track);
+    let sprayer = sprayer_params(&v.sprayer, spray_speed);
+    let mut out = Vec::new();
+    let mut k = 0;
+    let mut on = false;
+    // AC_Sprayer's state
+    let (mut spraying, mut over_since, mut under_since) = (false, None::<f64>, None::<f64>);
+    for (t, p, speed) in track.samples(DT_S) {
+        while k < events.len() && events[k].0 <= t + 1e-9 {
+            on = events[k].1;
+            k += 1;
+        }
+        let level = match v.pump {
+            Pump::Sprayer if on => {
+                let s = sprayer_level(
+                    &sprayer,
+                    speed,
+                    t,
+                    &mut spraying,
+                    &mut over_since,
+                    &mut under_since,
+                );
+                s
+            }
+            Pump::Sprayer => {
+                (spraying, over_since, under_since) = (false, None, None);
+                0.0
+            }
+            _ if on => 1.0,
+            _ => 0.0,
+        };
+        out.push(Sample { t, at: p, level });
+    }
+    out
+}
+
+/// The sprayer's parameters as the vehicle has them: the scenario's, else
+/// what sprayplan advises for `spray_speed` ([`advised_sprayer`]).
+pub fn sprayer_params(given: &SprayerParams, spray_speed: f64) -> SprayerParams {
+    let a = advised_sprayer(spray_speed);
+    SprayerParams {
+        pump_rate: given.pump_rate.or(a.pump_rate),
+        pump_min: given.pump_min.or(a.pump_min),
+        speed_min_cms: given.speed_min_cms.or(a.speed_min_cms),
+    }
+}
+
+/// The `DO_SPRAYER` parameters sprayplan advises for an area job sprayed at
+/// `spray_speed` m/s: full output at that speed (`SPRAY_PUMP_RATE` = 100 /
+/// speed, rounded to 0.1), no floor (`SPRAY_PUMP_MIN` 0: a slower vehicle
+/// lays less, so the dose per square metre stays the plan's), and
+/// `SPRAY_SPEED_MIN` 50 cm/s (hovering sprays nothing).
+pub fn advised_sprayer(spray_speed: f64) -> SprayerParams {
+    let rate = if spray_speed > 0.0 && spray_speed.is_finite() {
+        ((1000.0 / spray_speed).round() / 10.0).clamp(0.0, 100.0)
+    } else {
+        100.0
+    };
+    SprayerParams {
+        pump_rate: Some(rate),
+        pump_min: Some(0.0),
+        speed_min_cms: Some(50.0),
+    }
+}
+
+/// One 10 Hz update of ArduPilot's `AC_Sprayer` while it runs: the pump
+/// output (share of full) at ground speed `speed` m/s.
+fn sprayer_level(
+    p: &SprayerParams,
+    speed: f64,
+    t: f64,
+    spraying: &mut bool,
+    over_since: &mut Option<f64>,
+    under_since: &mut Option<f64>,
+) -> f64 {
+    let speed_min = p.speed_min_cms.unwrap_or(100.0) / 100.0;
+    if speed >= speed_min {
+        if !*spraying {
+            match over_since {
+                None => *over_since = Some(t),
+                Some(s) if t - *s > SPRAYER_ON_DELAY_S - 1e-9 => {
+                    *spraying = true;
+                    *over_since = None;
+                }
+                Some(_) => {}
+            }
+        }
+        *under_since = None;
+    } else {
+        if *spraying {
+            match under_since {
+                None => *under_since = Some(t),
+                Some(s) if t - *s > SPRAYER_OFF_DELAY_S - 1e-9 => {
+                    *spraying = false;
+                    *under_since = None;
+                }
+                Some(_) => {}
+            }
+        }
+        *over_since = None;
+    }
+    if !*spraying {
+        return 0.0;
+    }
+    let rate = p.pump_rate.unwrap_or(10.0);
+    let min = p.pump_min.unwrap_or(0.0);
+    ((speed * rate).max(min) / 100.0).clamp(0.0, 1.0)
+}
+
+/// When the pump items act: (s from the mission start, on).
+fn pump_events(
+    problem: &Problem,
+    items: &[MissionItem],
+    enu: &[Option<crate::scenario::model::Pt>],
+    track: &Flown,
+) -> Vec<(f64, bool)> {
+    let v = &problem.vehicle;
+    let model = PumpModel::Known(v.pump.clone());
+    let mut out = Vec::new();
+    let mut last_nav: Option<usize> = None;
+    for (i, it) in items.iter().enumerate() {
+        if crate::mission::check::is_nav(it.command) {
+            last_nav = Some(i);
+            continue;
+        }
+        let on = match model.effect(it) {
+            PumpEffect::On => true,
+            PumpEffect::Off => false,
+            _ => continue,
+        };
+        let t = match (v.autopilot, last_nav) {
+            (Autopilot::Px4, Some(n)) if items[n].command == cmd::NAV_WAYPOINT => {
+                let r = if items[n].param2 > 0.0 {
+                    f64::from(items[n].param2)
+                } else {
+                    v.waypoint_radius
+                };
+                px4_accept_s(track, n, enu.get(n).copied().flatten(), r)
+                    .unwrap_or(track.done_s[n])
+            }
+            (_, Some(n)) => track.done_s[n],
+            (_, None) => 0.0,
+        };
+        out.push((t, on));
+    }
+    out.sort_by(|a, b| a.0.total_cmp(&b.0));
+    out
+}
+
+/// PX4: when the vehicle flying to NAV item `n` first comes within `r` m
+/// of it (searched on [`DT_S`] steps over its leg), s.
+fn px4_accept_s(
+    track: &Flown,
+    n: usize,
+    at: Option<crate::scenario::model::Pt>,
+    r: f64,
+) -> Option<f64> {
+    let at = at?;
+    let leg = track.legs.iter().find(|l| l.seq == n)?;
+    let end = track.done_s[n].max(leg.start_s);
+    let mut t = leg.start_s;
+    while t <= end + 1e-9 {
+        if crate::geom::dist(track.at(t).0, at) <= r {
+            return Some(t);
+        }
+        t += DT_S / 4.0;
+    }
+    Some(end)
+}

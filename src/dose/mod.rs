@@ -1,0 +1,319 @@
+//! The dose (issue 19): what the pump lays on the ground along the track
+//! the vehicle flies. Pure: no I/O, no clock.
+//!
+//! - [`Sample`]: one position of a track and the pump output from then to
+//!   the next sample (a share of `vehicle.flow_lpm`: 1 for a constant-flow
+//!   pump that is on, ArduPilot's sprayer its speed-scaled level, 0 off).
+//!   A track comes from a flight record or from [`flown::predict`], the
+//!   flight-time model's track of a built mission.
+//! - [`lay`]: every pair of consecutive samples with the pump on sweeps a
+//!   flat-ended strip of the swath width along the segment between them,
+//!   and the litres of that interval (flow × output × time) are spread
+//!   evenly over that strip; the [`DoseMap`] holds the litres per square
+//!   metre at the centre of every cell of a grid over the field (a point
+//!   lies in exactly one of the strips of a straight run, so a point's dose
+//!   is the local rate, flow over speed × swath).
+//! - [`DoseMap::figures`]: the shares of the sprayable area dosed within
+//!   ±10 % of the planned rate, above 1.5×, or not at all, and the
+//!   quantiles of the dose over the plan on the sprayed part.
+
+pub mod flown;
+
+use crate::coverage::region::Region;
+use crate::geom;
+use crate::scenario::model::Pt;
+use geo::{Contains, Coord, MultiPolygon, Point};
+use serde::Serialize;
+
+/// Grid cell side, m.
+pub const CELL_M: f64 = 0.25;
+/// "Within" share: the dose within this fraction of the planned rate.
+pub const WITHIN: f64 = 0.10;
+/// "Above" share: the dose above this times the planned rate.
+pub const OVER: f64 = 1.5;
+
+/// One position of a track and the pump output until the next sample.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Sample {
+    /// Seconds (any origin; only differences count).
+    pub t: f64,
+    /// ENU metres.
+    pub at: Pt,
+    /// Pump output from `t` to the next sample, share of full flow (0..=1).
+    pub level: f64,
+}
+
+/// Litres per square metre at the centre of every cell of a grid.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DoseMap {
+    /// Centre of cell (0, 0), ENU m.
+    pub x0: f64,
+    pub y0: f64,
+    pub cell_m: f64,
+    pub nx: usize,
+    pub ny: usize,
+    /// L/m², row-major (`iy * nx + ix`).
+    pub l_m2: Vec<f64>,
+    /// The cell's centre lies in the sprayable region.
+    pub sprayable: Vec<bool>,
+    /// The planned rate, L/m².
+    pub planned_l_m2: f64,
+}
+
+/// What a [`DoseMap`] says of a job (shares of the sprayable area, 0..=1).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct DoseFigures {
+    pub sprayable_m2: f64,
+    /// Sprayable area reached by the pump at all, %.
+    pub covered_pct: f64,
+    pub within_10pct_share: f64,
+    pub over_1_5x_share: f64,
+    pub none_share: f64,
+    /// Area dosed outside the sprayable region (within the grid), m².
+    pub forbidden_m2: f64,
+    /// Dose over the planned rate at the 5th, 50th and 95th percentiles of
+    /// the sprayed sprayable area.
+    pub ratio_p5_p50_p95: [f64; 3],
+}
+
+/// Pump and track figures of a track.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct TrackFigures {
+    /// Seconds with the pump on.
+    pub pump_on_s: f64,
+    /// Metres flown with the pump on.
+    pub sprayed_m: f64,
+    /// Litres laid.
+    pub litres: f64,
+    /// Share of the sprayed track flown within 10 % of `spray_speed`.
+    pub within_10pct_speed_share: f64,
+}
+
+/// The pump and speed figures of `track` (`flow_lpm` at full output).
+pub fn track_figures(track: &[Sample], flow_lpm: f64, spray_speed: f64) -> TrackFigures {
+    let (mut on_s, mut on_m, mut litres, mut at_speed) = (0.0, 0.0, 0.0, 0.0);
+    for w in track.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let dt = b.t - a.t;
+        if a.level <= 0.0 || dt.is_nan() || dt <= 0.0 {
+            continue;
+        }
+        let d = geom::dist(a.at, b.at);
+        on_s += dt;
+        on_m += d;
+        litres += flow_lpm / 60.0 * a.level * dt;
+        if ((d / dt) / spray_speed - 1.0).abs() <= WITHIN {
+            at_speed += d;
+        }
+    }
+    TrackFigures {
+        pump_on_s: on_s,
+        sprayed_m: on_m,
+        litres,
+        within_10pct_speed_share: if on_m > 0.0 { at_speed / on_m } else { 0.0 },
+    }
+}
+
+/// Lays `track` on a grid over the field: see the module docs. `swath_m`
+/// wide strips, `flow_lpm` at full output, `planned_l_ha` the plan's rate.
+pub fn lay(
+    track: &[Sample],
+    region: &Region,
+    swath_m: f64,
+    flow_lpm: f64,
+    planned_l_ha: f64,
+) -> DoseMap {
+    let cell = CELL_M;
+    // the grid: the field's box and the swath beyond it (spray outside the
+    // field counts as forbidden)
+    let ring = region.field.exterior();
+    let (mut lo, mut hi) = (
+        Pt {
+            x: f64::INFINITY,
+            y: f64::INFINITY,
+        },
+        Pt {
+            x: f64::NEG_INFINITY,
+            y: f64::NEG_INFINITY,
+        },
+    );
+    for c in ring.coords() {
+        lo = Pt {
+            x: lo.x.min(c.x),
+            y: lo.y.min(c.y),
+        };
+        hi = Pt {
+            x: hi.x.max(c.x),
+            y: hi.y.max(c.y),
+        };
+    }
+    let pad = if swath_m.is_finite() { swath_m } else { 0.0 };
+    let (x0, y0) = (lo.x - pad + cell / 2.0, lo.y - pad + cell / 2.0);
+    let span = |a: f64, b: f64| {
+        let n = ((b - a + 2.0 * pad) / cell).ceil();
+        if n.is_finite() && n > 0.0 {
+            (n as usize).min(20_000)
+        } else {
+            0
+        }
+    };
+    let (nx, ny) = (span(lo.x, hi.x), span(lo.y, hi.y));
+    let sprayable = mask(&region.sprayable, x0, y0, cell, nx, ny);
+    let mut l_m2 = vec![0.0; nx * ny];
+    let half = swath_m / 2.0;
+    for w in track.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let dt = b.t - a.t;
+        let len = geom::dist(a.at, b.at);
+        if a.level.is_nan() || a.level <= 0.0 || dt.is_nan() || dt <= 0.0 || len < 1e-9 {
+            continue;
+        }
+        let litres = flow_lpm / 60.0 * a.level * dt;
+        let per_m2 = litres / (len * swath_m);
+        let u = geom::scale(geom::sub(b.at, a.at), 1.0 / len);
+        let n = Pt { x: -u.y, y: u.x };
+        // the strip's box, in cells
+        let corners = [
+            geom::add(a.at, geom::scale(n, half)),
+            geom::sub(a.at, geom::scale(n, half)),
+            geom::add(b.at, geom::scale(n, half)),
+            geom::sub(b.at, geom::scale(n, half)),
+        ];
+        let bx = corners.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |m, c| {
+            (m.0.min(c.x), m.1.max(c.x))
+        });
+        let by = corners.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |m, c| {
+            (m.0.min(c.y), m.1.max(c.y))
+        });
+        let idx = |v: f64, o: f64, n: usize| -> usize {
+            let i = ((v - o) / cell).floor();
+            if i.is_nan() || i < 0.0 {
+                0
+            } else {
+                (i as usize).min(n)
+            }
+        };
+        let (ix0, ix1) = (idx(bx.0, x0, nx), idx(bx.1, x0, nx.saturating_sub(1)) + 1);
+        let (iy0, iy1) = (idx(by.0, y0, ny), idx(by.1, y0, ny.saturating_sub(1)) + 1);
+        for iy in iy0..iy1.min(ny) {
+            let y = y0 + iy as f64 * cell;
+            for ix in ix0..ix1.min(nx) {
+                let x = x0 + ix as f64 * cell;
+                let d = Pt {
+                    x: x - a.at.x,
+                    y: y - a.at.y,
+                };
+                let along = geom::dot(d, u);
+                // half-open along the track: a point on the boundary of two
+                // consecutive strips is in one of them
+                if along >= 0.0 && along < len && geom::dot(d, n).abs() <= half {
+                    l_m2[iy * nx + ix] += per_m2;
+                }
+            }
+        }
+    }
+    DoseMap {
+        x0,
+        y0,
+        cell_m: cell,
+        nx,
+        ny,
+        l_m2,
+        sprayable,
+        planned_l_m2: planned_l_ha / 10_000.0,
+    }
+}
+
+/// Which cell centres lie in `mp`.
+fn mask(mp: &MultiPolygon<f64>, x0: f64, y0: f64, cell: f64, nx: usize, ny: usize) -> Vec<bool> {
+    let mut out = vec![false; nx * ny];
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let p = Point::from(Coord {
+                x: x0 + ix as f64 * cell,
+                y: y0 + iy as f64 * cell,
+            });
+            out[iy * nx + ix] = mp.contains(&p);
+        }
+    }
+    out
+}
+
+impl DoseMap {
+    /// Litres per square metre over the planned rate at cell `i`.
+    pub fn ratio(&self, i: usize) -> f64 {
+        if self.planned_l_m2 > 0.0 {
+            self.l_m2[i] / self.planned_l_m2
+        } else {
+            0.0
+        }
+    }
+
+    /// The centre of cell `i`, ENU m.
+    pub fn centre(&self, i: usize) -> Pt {
+        Pt {
+            x: self.x0 + (i % self.nx.max(1)) as f64 * self.cell_m,
+            y: self.y0 + (i / self.nx.max(1)) as f64 * self.cell_m,
+        }
+    }
+
+    /// The shares (see [`DoseFigures`]).
+    pub fn figures(&self) -> DoseFigures {
+        let a = self.cell_m * self.cell_m;
+        let (mut n, mut within, mut over, mut none, mut forbidden) = (0usize, 0, 0, 0, 0usize);
+        let mut ratios: Vec<f64> = Vec::new();
+        for i in 0..self.l_m2.len() {
+            let r = self.ratio(i);
+            if !self.sprayable[i] {
+                if self.l_m2[i] > 0.0 {
+                    forbidden += 1;
+                }
+                continue;
+            }
+            n += 1;
+            if self.l_m2[i] <= 0.0 {
+                none += 1;
+                continue;
+            }
+            ratios.push(r);
+            if (r - 1.0).abs() <= WITHIN {
+                within += 1;
+            } else if r > OVER {
+                over += 1;
+            }
+        }
+        ratios.sort_by(f64::total_cmp);
+        let q = |p: f64| -> f64 {
+            if ratios.is_empty() {
+                return 0.0;
+            }
+            let k = ((ratios.len() - 1) as f64 * p).round() as usize;
+            ratios[k.min(ratios.len() - 1)]
+        };
+        let share = |k: usize| if n > 0 { k as f64 / n as f64 } else { 0.0 };
+        DoseFigures {
+            sprayable_m2: n as f64 * a,
+            covered_pct: 100.0 * share(n - none),
+            within_10pct_share: share(within),
+            over_1_5x_share: share(over),
+            none_share: share(none),
+            forbidden_m2: forbidden as f64 * a,
+            ratio_p5_p50_p95: [q(0.05), q(0.5), q(0.95)],
+        }
+    }
+}
+
+impl DoseFigures {
+    /// The one line `plan` prints.
+    pub fn line(&self) -> String {
+        format!(
+            "dosed within ±10 %: {:.1} %, above 1.5×: {:.1} %, not sprayed: {:.1} %",
+            100.0 * self.within_10pct_share,
+            100.0 * self.over_1_5x_share,
+            100.0 * self.none_share
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests;
