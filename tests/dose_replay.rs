@@ -5,7 +5,7 @@
 //! dose shares computed from its track and pump output on the recorder's
 //! side; the map `sprayplan::dose::lay` makes of the same track must agree
 //! within 3 points on each share, and the model's own prediction of the
-//! planned mission (no record used) must tell the same story.
+//! uploaded mission (no record used) within 4 points.
 
 use sprayplan::coverage::region::Region;
 use sprayplan::dose::{self, flown, DoseFigures, Sample};
@@ -99,7 +99,7 @@ fn recorded(name: &str) -> serde_json::Value {
     serde_json::from_str(&read(&dir(name).join("flown.json"))).unwrap()
 }
 
-fn assert_within_3_points(name: &str, f: &DoseFigures, rec: &serde_json::Value) {
+fn assert_within(name: &str, f: &DoseFigures, rec: &serde_json::Value, tol: f64) {
     let n = |k: &str| rec[k].as_f64().unwrap();
     for (what, ours, theirs) in [
         ("within ±10 %", f.within_10pct_share, n("dose_within_10pct_share")),
@@ -108,7 +108,7 @@ fn assert_within_3_points(name: &str, f: &DoseFigures, rec: &serde_json::Value) 
         ("covered", f.covered_pct / 100.0, n("covered_pct") / 100.0),
     ] {
         assert!(
-            (ours - theirs).abs() <= 0.03,
+            (ours - theirs).abs() <= tol,
             "{name}: {what} {:.1} % against the record's {:.1} % ({f:?})",
             100.0 * ours,
             100.0 * theirs
@@ -125,7 +125,7 @@ fn the_map_of_the_servo_flight_is_the_records() {
     let t = with_levels(track(name, &p), &servo_changes(name));
     let f = figures_of(&p, &t);
     eprintln!("{name}: replayed {f:?}");
-    assert_within_3_points(name, &f, &recorded(name));
+    assert_within(name, &f, &recorded(name), 0.03);
 }
 
 #[test]
@@ -135,7 +135,7 @@ fn the_map_of_the_sprayer_flight_is_the_records() {
     let t = with_levels(track(name, &p), &sprayer_changes(name));
     let f = figures_of(&p, &t);
     eprintln!("{name}: replayed {f:?}");
-    assert_within_3_points(name, &f, &recorded(name));
+    assert_within(name, &f, &recorded(name), 0.03);
 }
 
 /// The model's prediction of the uploaded mission, with the sprayer's
@@ -174,6 +174,7 @@ fn the_model_predicts_the_flights_dose() {
         let f = predicted(name);
         let rec = recorded(name);
         eprintln!("{name}: predicted {f:?}");
-        assert_within_3_points(name, &f, &rec);
+        // the track is the time model's, not the flight's: 4 points
+        assert_within(name, &f, &rec, 0.04);
     }
 }

@@ -28,6 +28,11 @@ pub const DT_S: f64 = 0.1;
 pub const SPRAYER_ON_DELAY_S: f64 = 0.1;
 /// `AC_Sprayer`: below `SPRAY_SPEED_MIN` this long before the pump stops, s.
 pub const SPRAYER_OFF_DELAY_S: f64 = 1.0;
+/// The sprayer's output follows the ground speed this late, s (measured on
+/// the L-field sprayer flight: the output fits `SPRAY_PUMP_RATE` × the
+/// track's speed 0.2 s before best, RMS 2 % of full output; the EKF's
+/// velocity, the 10 Hz update and the servo output).
+pub const SPRAYER_LAG_S: f64 = 0.2;
 
 /// The predicted track of `built` with the pump output along it, sampled
 /// every [`DT_S`] from the mission start to the return (or landing).
@@ -43,23 +48,24 @@ pub fn predict(problem: &Problem, built: &BuiltMission, spray_speed: f64) -> Vec
     let mut on = false;
     // AC_Sprayer's state
     let (mut spraying, mut over_since, mut under_since) = (false, None::<f64>, None::<f64>);
-    for (t, p, speed) in track.samples(DT_S) {
+    let samples = track.samples(DT_S);
+    let lag = (SPRAYER_LAG_S / DT_S).round() as usize;
+    for (i, &(t, p, _)) in samples.iter().enumerate() {
+        // the speed the sprayer acts on
+        let speed = samples[i.saturating_sub(lag)].2;
         while k < events.len() && events[k].0 <= t + 1e-9 {
             on = events[k].1;
             k += 1;
         }
         let level = match v.pump {
-            Pump::Sprayer if on => {
-                let s = sprayer_level(
-                    &sprayer,
-                    speed,
-                    t,
-                    &mut spraying,
-                    &mut over_since,
-                    &mut under_since,
-                );
-                s
-            }
+            Pump::Sprayer if on => sprayer_level(
+                &sprayer,
+                speed,
+                t,
+                &mut spraying,
+                &mut over_since,
+                &mut under_since,
+            ),
             Pump::Sprayer => {
                 (spraying, over_since, under_since) = (false, None, None);
                 0.0
