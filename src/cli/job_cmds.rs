@@ -413,6 +413,7 @@ fn write_replanned(
             report: args.report.as_deref(),
             svg: None,
             convergence: None,
+            dose_svg: None,
             always_suffix: true,
         },
     )?;

@@ -6,6 +6,7 @@ use anyhow::anyhow;
 use clap::{Args, ValueEnum};
 use serde_json::json;
 use sprayplan::coverage::{self, Coverage};
+use sprayplan::dose;
 use sprayplan::formats::{self, MissionFormat};
 use sprayplan::job;
 use sprayplan::mission::{self, BuiltMission, MissionSet};
@@ -86,6 +87,10 @@ pub struct PlanArgs {
     /// Write an SVG map of the route.
     #[arg(long, value_name = "FILE")]
     pub svg: Option<PathBuf>,
+    /// Write an SVG of an area job's predicted application map (the dose
+    /// as flown, cell by cell).
+    #[arg(long, value_name = "FILE")]
+    pub dose_svg: Option<PathBuf>,
     /// Write an SVG of the best fitness per iteration.
     #[arg(long, value_name = "FILE")]
     pub convergence: Option<PathBuf>,
@@ -293,6 +298,9 @@ pub(crate) struct Planned {
     pub(crate) coverage: Option<Coverage>,
     /// An area job's sorties: each one's part of the coverage path.
     pub(crate) area: Option<sortie::AreaSorties>,
+    /// An area job's predicted application map (the flown-spray model on
+    /// its built missions) and its figures.
+    pub(crate) dose: Option<(dose::DoseMap, dose::DoseFigures)>,
 }
 
 /// Reads, validates, plans, builds and checks; writes nothing.
@@ -370,6 +378,7 @@ pub(crate) fn plan_problem(
         built.push(b);
     }
     Ok(Planned {
+        dose: None,
         problem,
         plan: sorties.whole.clone(),
         sorties,
@@ -517,7 +526,10 @@ pub(crate) fn plan_area_from(
         whole: plan.clone(),
         item_limit: area.item_limit,
     };
+    let area_built = &built[..area.sorties.len().min(built.len())];
+    let dose = dose::predict_job(&area_problem, area_built, cov.spray_speed);
     Ok(AreaRest::Planned(Box::new(Planned {
+        dose,
         problem,
         plan,
         sorties,
@@ -599,6 +611,20 @@ fn area_json(c: &Coverage) -> serde_json::Value {
         "litres": r3(f.litres),
         "time_s": r3(f.time_s),
         "stretches": stretches,
+    })
+}
+
+/// The predicted dose figures for the report (shares 0..1).
+fn dose_json(f: &dose::DoseFigures) -> serde_json::Value {
+    json!({
+        "model": "flown-spray model: the flight-time model's track of each built mission, the pump output along it",
+        "sprayable_m2": r3(f.sprayable_m2),
+        "covered_pct": r3(f.covered_pct),
+        "dose_within_10pct_share": r3(f.within_10pct_share),
+        "dose_over_1_5x_share": r3(f.over_1_5x_share),
+        "dose_none_share": r3(f.none_share),
+        "forbidden_m2": r3(f.forbidden_m2),
+        "rate_ratio_p5_p50_p95": f.ratio_p5_p50_p95.iter().map(|&v| r3(v)).collect::<Vec<_>>(),
     })
 }
 
@@ -758,6 +784,9 @@ fn report_json(p: &Planned, files: &SortieFiles) -> String {
     let mut report = report;
     if let (Some(c), Some(obj)) = (&p.coverage, report.as_object_mut()) {
         obj.insert("area".to_string(), area_json(c));
+        if let Some((_, f)) = &p.dose {
+            obj.insert("dose".to_string(), dose_json(f));
+        }
     }
     let mut s = serde_json::to_string_pretty(&report).unwrap_or_default();
     s.push('\n');
@@ -924,6 +953,7 @@ pub(crate) struct OutputArgs<'a> {
     pub(crate) report: Option<&'a Path>,
     pub(crate) svg: Option<&'a Path>,
     pub(crate) convergence: Option<&'a Path>,
+    pub(crate) dose_svg: Option<&'a Path>,
     /// Name sortie files `-sK` even when there is one (resume continues a job).
     pub(crate) always_suffix: bool,
 }
@@ -1005,6 +1035,18 @@ pub(crate) fn render_outputs(
         };
         outputs.push((path.to_path_buf(), text));
     }
+    if let Some(path) = o.dose_svg {
+        let Some((map, f)) = &planned.dose else {
+            return Err(bad_input(anyhow!(
+                "{}: --dose-svg draws an area job's dose: the scenario has no area (or no vehicle.flow_lpm)",
+                path.display()
+            )));
+        };
+        outputs.push((
+            path.to_path_buf(),
+            formats::dose_svg::dose_svg(&planned.problem, map, f),
+        ));
+    }
     if let Some(path) = o.convergence {
         let title = format!("{}: best fitness per iteration", planned.problem.name);
         outputs.push((
@@ -1040,6 +1082,7 @@ pub fn run(args: PlanArgs) -> CliResult {
             report: args.report.as_deref(),
             svg: args.svg.as_deref(),
             convergence: args.convergence.as_deref(),
+            dose_svg: args.dose_svg.as_deref(),
             always_suffix: false,
         },
     )?;
@@ -1220,6 +1263,9 @@ fn print_area_summary(p: &Planned, c: &Coverage, outputs: &[(PathBuf, String)]) 
         f.litres,
         f.time_s
     );
+    if let Some((_, d)) = &p.dose {
+        say!("as flown (predicted): {}", d.line());
+    }
     for line in sortie_table(p) {
         say!("{line}");
     }
@@ -1270,10 +1316,26 @@ fn print_summary(p: &Planned, outputs: &[(PathBuf, String)]) {
     for line in sortie_table(p) {
         say!("{line}");
     }
+    if let Some(line) = spot_litres_line(p) {
+        say!("{line}");
+    }
     if !plan.overflown.is_empty() {
         say!("overflown (low) obstacles: {}", plan.overflown.join(", "));
     }
     print_notes_params_files(p, outputs);
+}
+
+/// A spot job's litres per point as flown (the flown-spray model on each
+/// sortie's mission), when the flow is known.
+fn spot_litres_line(p: &Planned) -> Option<String> {
+    p.problem.vehicle.flow_lpm?;
+    let mut per: Vec<String> = Vec::new();
+    for (s, b) in p.sorties.sorties.iter().zip(&p.built) {
+        for (i, l) in dose::spot_litres(&s.problem, b) {
+            per.push(format!("{} {l:.3} L", stop_id(&s.problem, Stop::Spray(i))));
+        }
+    }
+    (!per.is_empty()).then(|| format!("litres per point as flown (predicted): {}", per.join(", ")))
 }
 
 /// The summary's last lines: notes, the vehicle parameters relied on, the files written.

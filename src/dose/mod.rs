@@ -123,6 +123,104 @@ pub fn lay(
     flow_lpm: f64,
     planned_l_ha: f64,
 ) -> DoseMap {
+    lay_all(&[track], region, swath_m, flow_lpm, planned_l_ha)
+}
+
+/// The predicted application map and figures of an area job's sorties
+/// (each built mission flown by [`flown::predict`], laid on one map);
+/// `None` without an area or a known flow.
+pub fn predict_job(
+    problem: &crate::scenario::model::Problem,
+    built: &[crate::mission::BuiltMission],
+    spray_speed: f64,
+) -> Option<(DoseMap, DoseFigures)> {
+    let a = problem.area.as_ref()?;
+    let flow = problem.vehicle.flow_lpm?;
+    let world = crate::plan::world::World::new(problem).ok()?;
+    let region = Region::new(problem, &world);
+    let tracks: Vec<Vec<Sample>> = built
+        .iter()
+        .map(|b| flown::predict(problem, b, spray_speed))
+        .collect();
+    let refs: Vec<&[Sample]> = tracks.iter().map(Vec::as_slice).collect();
+    let map = lay_all(&refs, &region, a.swath_m, flow, a.rate_l_ha);
+    let f = map.figures();
+    Some((map, f))
+}
+
+/// A spot mission's litres per spray point as flown: the pump runs from
+/// the completion of the waypoint that turns it on to the completion of
+/// the item that turns it off (the flight-time model's times: ArduPilot
+/// keeps whole seconds), at full flow for a constant-flow pump and at
+/// `SPRAY_PUMP_MIN` for the sprayer at a hover (none when
+/// `SPRAY_SPEED_MIN` is above 0). `(index in problem.spray_points, litres)`,
+/// in the mission's order.
+pub fn spot_litres(
+    problem: &crate::scenario::model::Problem,
+    built: &crate::mission::BuiltMission,
+) -> Vec<(usize, f64)> {
+    use crate::mission::pump::{PumpEffect, PumpModel};
+    let v = &problem.vehicle;
+    let Some(flow) = v.flow_lpm else {
+        return Vec::new();
+    };
+    let level = match v.pump {
+        crate::scenario::model::Pump::Sprayer => {
+            let s = v.sprayer;
+            if s.speed_min_cms.unwrap_or(100.0) > 0.0 {
+                0.0
+            } else {
+                s.pump_min.unwrap_or(0.0) / 100.0
+            }
+        }
+        _ => 1.0,
+    };
+    let items = &built.set.mission;
+    let track = crate::sortie::time::flown(
+        &crate::sortie::time::TimeModel::new(v),
+        items,
+        &built.enu,
+    );
+    let model = PumpModel::Known(v.pump.clone());
+    let mut out = Vec::new();
+    let (mut last_nav, mut on_at): (Option<usize>, Option<f64>) = (None, None);
+    for (i, it) in items.iter().enumerate() {
+        if crate::mission::check::is_nav(it.command) {
+            last_nav = Some(i);
+            continue;
+        }
+        let t = last_nav.map_or(0.0, |n| track.done_s[n]);
+        match model.effect(it) {
+            PumpEffect::On => on_at = Some(t),
+            PumpEffect::Off => {
+                let (Some(t0), Some(n)) = (on_at.take(), last_nav) else {
+                    continue;
+                };
+                let at = built.enu.get(n).copied().flatten();
+                let point = at.and_then(|a| {
+                    problem
+                        .spray_points
+                        .iter()
+                        .position(|s| geom::dist(s.at, a) < 0.05)
+                });
+                if let Some(k) = point {
+                    out.push((k, flow / 60.0 * level * (t - t0).max(0.0)));
+                }
+            }
+            _ => {}
+        }
+    }
+    out
+}
+
+/// [`lay`] for several tracks (the sorties of a job) on one map.
+pub fn lay_all(
+    tracks: &[&[Sample]],
+    region: &Region,
+    swath_m: f64,
+    flow_lpm: f64,
+    planned_l_ha: f64,
+) -> DoseMap {
     let cell = CELL_M;
     // the grid: the field's box and the swath beyond it (spray outside the
     // field counts as forbidden)
@@ -161,7 +259,7 @@ pub fn lay(
     let sprayable = mask(&region.sprayable, x0, y0, cell, nx, ny);
     let mut l_m2 = vec![0.0; nx * ny];
     let half = swath_m / 2.0;
-    for w in track.windows(2) {
+    for w in tracks.iter().flat_map(|t| t.windows(2)) {
         let (a, b) = (w[0], w[1]);
         let dt = b.t - a.t;
         let len = geom::dist(a.at, b.at);

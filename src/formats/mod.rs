@@ -17,6 +17,7 @@
 //! geofence, no mission items and the first fence vertex as planned home,
 //! and that `.plan` becomes the same fence rows again.
 
+pub mod dose_svg;
 pub mod geojson;
 pub mod num;
 pub mod qgc_plan;
