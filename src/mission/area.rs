@@ -37,14 +37,14 @@
 
 use super::build::{assemble, speed_item, Builder, BuiltMission, Parts};
 use super::error::MissionError;
-use super::item::{cmd, MissionItem};
+use super::item::{cmd, MissionItem, ParamRequirement, ParamRule};
 use super::pump::{self, PumpEffect, PumpModel};
 use crate::coverage::figures::strip;
 use crate::coverage::region::Region;
 use crate::coverage::Coverage;
 use crate::geom;
 use crate::plan::world::World;
-use crate::scenario::model::{Autopilot, Problem, Pt, Pump};
+use crate::scenario::model::{Autopilot, Problem, Pt, Pump, SprayerParams};
 use crate::scurve;
 use geo::{Area as _, BooleanOps, MultiPolygon};
 
@@ -99,15 +99,6 @@ impl B<'_> {
     }
 }
 
-/// The ArduPilot `DO_SPRAYER` parameters that make its speed-proportional
-/// pump give `flow_lpm` (taken as the flow at full pump output) at the
-/// spraying speed: `SPRAY_PUMP_RATE` = 100 / speed (% of full output per
-/// m/s), `SPRAY_SPEED_MIN` = 50 cm/s (the slowest spraying speed
-/// sprayplan plans; below it the pump stops).
-pub fn sprayer_settings(spray_speed: f64) -> (f64, f64) {
-    (100.0 / spray_speed, 50.0)
-}
-
 /// The mission items of an area sortie (a whole coverage, or a sortie's
 /// part of it: see [`crate::sortie::area`]) and their positions, before
 /// fence, rally, capacity and checks: what [`build_area`] writes.
@@ -129,14 +120,7 @@ pub fn build_area(
     let v = &problem.vehicle;
     let (b, (hx, hy)) = items_of(problem, cov)?;
     let world = World::new(problem).map_err(|e| fail(0, e.to_string()))?;
-    let mut notes = Vec::new();
-    if v.pump == Pump::Sprayer {
-        let (rate, min) = sprayer_settings(cov.spray_speed);
-        notes.push(format!(
-            "ardupilot sprayer: set SPRAY_PUMP_RATE = {rate:.1} (% of full pump output per m/s) and SPRAY_SPEED_MIN = {min:.0} (cm/s): at {:.2} m/s the pump then runs at full output, taken as vehicle.flow_lpm",
-            cov.spray_speed
-        ));
-    }
+    let notes = Vec::new();
     let built = assemble(
         problem,
         Parts {
@@ -149,8 +133,62 @@ pub fn build_area(
         },
         max_items,
     )?;
+    let mut built = built;
+    if v.pump == Pump::Sprayer {
+        built.params = area_sprayer_params(&built.params, &v.sprayer, cov.spray_speed);
+    }
     check_area(problem, &built, Some(cov))?;
     Ok(built)
+}
+
+/// The parameters an area mission with ArduPilot's sprayer relies on: the
+/// pump method's own (`SPRAY_ENABLE`, the pump output), and instead of the
+/// spot jobs' hover settings the speed scaling that gives the planned rate
+/// ([`crate::dose::flown::sprayer_params`]: the scenario's keys, else the
+/// advised ones): `SPRAY_PUMP_RATE`, `SPRAY_PUMP_MIN`, `SPRAY_SPEED_MIN`.
+/// One set: the same values the dose is predicted with.
+pub fn area_sprayer_params(
+    base: &[ParamRequirement],
+    given: &SprayerParams,
+    spray_speed: f64,
+) -> Vec<ParamRequirement> {
+    let s = crate::dose::flown::sprayer_params(given, spray_speed);
+    let (rate, min, speed_min) = (
+        s.pump_rate.unwrap_or(0.0),
+        s.pump_min.unwrap_or(0.0),
+        s.speed_min_cms.unwrap_or(0.0),
+    );
+    let mut out: Vec<ParamRequirement> = base
+        .iter()
+        .filter(|r| {
+            !r.names
+                .iter()
+                .any(|n| n == "SPRAY_SPEED_MIN" || n == "SPRAY_PUMP_MIN" || n == "SPRAY_PUMP_RATE")
+        })
+        .cloned()
+        .collect();
+    let eq = |name: &str, v: f64, text: String| ParamRequirement {
+        names: vec![name.to_string()],
+        rule: ParamRule::Eq(v as f32),
+        text,
+    };
+    let full = if rate > 0.0 { 100.0 / rate } else { f64::INFINITY };
+    out.push(eq(
+        "SPRAY_PUMP_RATE",
+        rate,
+        format!("SPRAY_PUMP_RATE = {rate:.1} (% of full output per m/s: full output, vehicle.flow_lpm, at {full:.2} m/s; the spraying speed is {spray_speed:.2} m/s)"),
+    ));
+    out.push(eq(
+        "SPRAY_PUMP_MIN",
+        min,
+        format!("SPRAY_PUMP_MIN = {min:.0} (% of full output: slower flight lays less, the same litres per m²)"),
+    ));
+    out.push(eq(
+        "SPRAY_SPEED_MIN",
+        speed_min,
+        format!("SPRAY_SPEED_MIN = {speed_min:.0} (cm/s: slower, the pump stops)"),
+    ));
+    out
 }
 
 /// The area mission's items and home's degrees × 1e7.
@@ -732,10 +770,38 @@ pub(crate) mod tests {
     }
 
     #[test]
-    fn the_sprayer_settings_give_full_output_at_the_spraying_speed() {
-        let (rate, min) = sprayer_settings(4.0);
-        // AC_Sprayer: output % = SPRAY_PUMP_RATE * ground speed (m/s)
-        assert!((rate * 4.0 - 100.0).abs() < 1e-9);
-        assert!(min <= 400.0);
+    fn an_area_sprayer_mission_relies_on_one_set_of_sprayer_parameters() {
+        let mut p = problem(Autopilot::ArduPilot);
+        p.vehicle.pump = Pump::Sprayer;
+        let cov = plan_area(&p).unwrap();
+        let built = build_area(&p, &cov, Some(5000)).unwrap();
+        let texts: Vec<&str> = built.params.iter().map(|r| r.text.as_str()).collect();
+        let named = |n: &str| {
+            built
+                .params
+                .iter()
+                .filter(|r| r.names.iter().any(|x| x == n))
+                .collect::<Vec<_>>()
+        };
+        // each sprayer parameter once, the speed-scaled set
+        for n in ["SPRAY_PUMP_RATE", "SPRAY_PUMP_MIN", "SPRAY_SPEED_MIN", "SPRAY_ENABLE"] {
+            assert_eq!(named(n).len(), 1, "{n}: {texts:?}");
+        }
+        // AC_Sprayer: output % = SPRAY_PUMP_RATE × m/s: full at the spraying speed
+        let rate = match named("SPRAY_PUMP_RATE")[0].rule {
+            ParamRule::Eq(v) => f64::from(v),
+            r => panic!("{r:?}"),
+        };
+        assert!((rate * cov.spray_speed - 100.0).abs() < 0.5, "{rate}");
+        assert_eq!(named("SPRAY_SPEED_MIN")[0].rule, ParamRule::Eq(50.0));
+        assert!(!texts.iter().any(|t| t.contains("hover")), "{texts:?}");
+        assert!(built.notes.iter().all(|n| !n.contains("SPRAY_")), "{:?}", built.notes);
+        // the scenario's own values are the ones relied on
+        p.vehicle.sprayer.pump_rate = Some(25.0);
+        p.vehicle.sprayer.speed_min_cms = Some(80.0);
+        let built = build_area(&p, &cov, Some(5000)).unwrap();
+        let t: Vec<&str> = built.params.iter().map(|r| r.text.as_str()).collect();
+        assert!(t.iter().any(|x| x.starts_with("SPRAY_PUMP_RATE = 25.0")), "{t:?}");
+        assert!(t.iter().any(|x| x.starts_with("SPRAY_SPEED_MIN = 80")), "{t:?}");
     }
 }
