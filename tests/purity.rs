@@ -16,6 +16,7 @@ const PURE: &[&str] = &[
     "src/job",
     "src/coverage",
     "src/terrain",
+    "src/dose",
     // the link layer's protocol engine and its helpers: only
     // `src/link/driver.rs` knows tokio, sockets and the clock
     "src/link/engine.rs",
