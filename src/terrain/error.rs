@@ -32,4 +32,61 @@ pub enum TerrainError {
         "{file}: an SRTM tile is located by its name, like `N45E006.hgt` (its south-west corner)"
     )]
     HgtName { file: String },
+    /// A place the job needs that the DEM does not cover.
+    #[error("{file}: the DEM does not cover {what}: it is {by_m:.1} m outside the DEM's cells")]
+    NotCovered { file: String, what: String, by_m: f64 },
+    /// A place the job needs where the DEM has no data.
+    #[error("{file}: the DEM has no data under {what}")]
+    NoData { file: String, what: String },
+    /// `origin.alt` disagrees with the DEM: the wrong DEM or datum.
+    #[error(
+        "origin.alt {origin_alt:.1} m is {:.1} m from the DEM's {dem_alt:.1} m at the origin \
+         ({file}); the most allowed is 10 m: the wrong DEM or a different vertical datum",
+        (origin_alt - dem_alt).abs()
+    )]
+    OriginAlt {
+        file: String,
+        origin_alt: f64,
+        dem_alt: f64,
+    },
+    #[error(
+        "--alt-frame terrain (terrain.frame) is ArduPilot only: PX4 missions have no terrain \
+         frame (MAV_FRAME_GLOBAL_TERRAIN_ALT); with a DEM, PX4 flies AMSL (the default)"
+    )]
+    TerrainFrameOnPx4,
+    #[error("--alt-frame terrain (terrain.frame) needs a DEM: give terrain.dem or --dem")]
+    TerrainFrameWithoutDem,
+    #[error(
+        "with its interstitial waypoints over the terrain the sortie needs {needed} mission items, \
+         more than the {limit} the vehicle keeps: give more sorties room (a smaller tank or \
+         endurance) or raise --max-items"
+    )]
+    TooManyItems { needed: usize, limit: usize },
+    #[error("item {seq}: an interstitial waypoint does not convert to a latitude/longitude")]
+    Position { seq: usize },
+    /// The 3D walk found the vehicle out of its band over the ground.
+    #[error(
+        "{leg} flies {above_ground:.2} m above the ground at ({:.1}, {:.1}) m: {}",
+        at.x,
+        at.y,
+        if *spraying {
+            format!("spraying must hold {want:.2} m within {tol:.2} m")
+        } else {
+            format!("never lower than {:.2} m (altitude - terrain_tolerance)", want - tol)
+        }
+    )]
+    Unsafe {
+        leg: String,
+        at: crate::scenario::model::Pt,
+        above_ground: f64,
+        want: f64,
+        tol: f64,
+        spraying: bool,
+    },
+    #[error("{leg} passes {clearance:.2} m over obstacle {obstacle}; at least 1 m is needed")]
+    ObstacleTooClose {
+        leg: String,
+        obstacle: String,
+        clearance: f64,
+    },
 }

@@ -9,6 +9,8 @@
 mod error;
 mod geotiff;
 mod hgt;
+pub mod lift;
+pub mod profile;
 #[cfg(test)]
 mod tests;
 

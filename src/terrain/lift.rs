@@ -1,0 +1,554 @@
+//! The terrain stage of the flow: a built mission (positions in the local
+//! frame, heights above home) lifted over a DEM, so that the spray height is
+//! held above the ground under the vehicle (pure).
+//!
+//! - AMSL (the default with a DEM, both autopilots): every navigation item
+//!   in `MAV_FRAME_GLOBAL` at ground + `altitude`, with interstitial
+//!   waypoints only where the straight 3D line would leave the band
+//!   ([`super::profile`]): within the tolerance while the pump is on, never
+//!   lower than `altitude - tolerance` otherwise.
+//! - Terrain frame (ArduPilot only): every navigation item in
+//!   `MAV_FRAME_GLOBAL_TERRAIN_ALT` at `altitude`; the vehicle follows its
+//!   own terrain data or rangefinder between them, so no interstitials.
+//!
+//! Then the 3D walk ([`walk`]) proves the written mission safe over the DEM:
+//! every leg and every rounded corner (the chord across the waypoint radius)
+//! within the band, overflown obstacles cleared by 1 m, and the end of the
+//! sortie: an RTL is kept only when its straight line home at
+//! max(current, home ground + `rtl_alt`) clears the ground, otherwise the
+//! sortie returns by terrain-following waypoints and lands.
+
+use super::profile::{fewest_waypoints, Band};
+use super::{Dem, TerrainError};
+use crate::geodesy::LocalFrame;
+use crate::geom::{dist, lerp, point_in_ring};
+use crate::mission::pump::{PumpEffect, PumpModel};
+use crate::mission::{cmd, frame, BuiltMission, MissionItem};
+use crate::scenario::model::{Autopilot, Problem, Pt, Shape};
+
+/// `MAV_FRAME_GLOBAL_TERRAIN_ALT`: altitude above the terrain under the vehicle.
+pub const GLOBAL_TERRAIN_ALT: u8 = 10;
+
+/// An origin altitude further than this from the DEM is a wrong DEM or datum.
+pub const MAX_ORIGIN_OFFSET_M: f64 = 10.0;
+
+/// Obstacles flown over are cleared by at least this, metres.
+pub const OBSTACLE_CLEARANCE_M: f64 = 1.0;
+
+/// The altitude frame of a mission flown over a DEM.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum AltFrame {
+    /// `MAV_FRAME_GLOBAL`: heights above mean sea level from the DEM.
+    Amsl,
+    /// `MAV_FRAME_GLOBAL_TERRAIN_ALT` (ArduPilot).
+    Terrain,
+}
+
+/// How a mission is lifted.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settings {
+    pub frame: AltFrame,
+    /// `vehicle.terrain_tolerance`, metres.
+    pub tolerance: f64,
+    /// The mission item capacity the sortie must fit.
+    pub item_limit: usize,
+}
+
+/// The share of the tolerance the interstitials use; the rest covers the
+/// ground between samples and the corner chords the walk checks.
+const PLAN_SHARE: f64 = 0.8;
+
+struct Ground<'a> {
+    dem: &'a Dem,
+    frame: LocalFrame,
+}
+
+impl Ground<'_> {
+    fn at(&self, p: Pt, what: &str) -> Result<f64, TerrainError> {
+        let (lat, lon) = self.frame.pt_to_latlon(p);
+        if let Some(z) = self.dem.elevation(lat, lon) {
+            return Ok(z);
+        }
+        let file = self.dem.name().to_string();
+        Err(match self.dem.outside_by_m(lat, lon) {
+            Some(by_m) => TerrainError::NotCovered {
+                file,
+                what: format!("{what} ({lat:.7}, {lon:.7})"),
+                by_m,
+            },
+            None => TerrainError::NoData {
+                file,
+                what: format!("{what} ({lat:.7}, {lon:.7})"),
+            },
+        })
+    }
+}
+
+/// Refuses an `origin.alt` that the DEM contradicts, and a terrain frame
+/// on PX4.
+pub fn check_problem(problem: &Problem, dem: &Dem, s: &Settings) -> Result<(), TerrainError> {
+    if s.frame == AltFrame::Terrain && problem.vehicle.autopilot == Autopilot::Px4 {
+        return Err(TerrainError::TerrainFrameOnPx4);
+    }
+    let o = problem.origin;
+    let g = Ground {
+        dem,
+        frame: LocalFrame::new(o),
+    };
+    let at_origin = g.at(Pt { x: 0.0, y: 0.0 }, "the origin")?;
+    if (o.alt - at_origin).abs() > MAX_ORIGIN_OFFSET_M {
+        return Err(TerrainError::OriginAlt {
+            file: dem.name().to_string(),
+            origin_alt: o.alt,
+            dem_alt: at_origin,
+        });
+    }
+    for (i, p) in problem.field.iter().enumerate() {
+        g.at(*p, &format!("field vertex {}", i + 1))?;
+    }
+    g.at(problem.home, "home")?;
+    for sp in &problem.spray_points {
+        g.at(sp.at, &format!("spray point {}", sp.id))?;
+    }
+    Ok(())
+}
+
+/// One navigation point of the lifted mission, for the walk.
+#[derive(Clone, Copy, Debug)]
+struct Node {
+    seq: usize,
+    at: Pt,
+    /// AMSL height flown there.
+    z: f64,
+    /// The pump runs on the leg into this point.
+    spraying_in: bool,
+    /// A pass-through corner (0 s hold, the next item a waypoint elsewhere).
+    corner: bool,
+}
+
+/// Lifts a built sortie over the DEM (see the module docs).
+pub fn lift(
+    problem: &Problem,
+    built: &BuiltMission,
+    dem: &Dem,
+    s: &Settings,
+) -> Result<BuiltMission, TerrainError> {
+    let g = Ground {
+        dem,
+        frame: LocalFrame::new(problem.origin),
+    };
+    let v = &problem.vehicle;
+    let alt = v.altitude;
+    let home = problem.home;
+    let home_ground = g.at(home, "home")?;
+    let pump = PumpModel::Known(v.pump.clone());
+    let step = (dem.resolution_m(problem.origin.lat) / 4.0).clamp(0.05, 1.0);
+    let yaw = match v.autopilot {
+        Autopilot::Px4 => f32::NAN,
+        Autopilot::ArduPilot => 0.0,
+    };
+    let terrain = s.frame == AltFrame::Terrain;
+    let nav_frame = if terrain {
+        GLOBAL_TERRAIN_ALT
+    } else {
+        frame::GLOBAL
+    };
+
+    let mut items: Vec<MissionItem> = Vec::with_capacity(built.set.mission.len());
+    let mut enu: Vec<Option<Pt>> = Vec::with_capacity(built.enu.len());
+    let mut notes = built.notes.clone();
+    let mut push = |items: &mut Vec<MissionItem>, mut it: MissionItem, at: Option<Pt>| {
+        it.seq = items.len() as u16;
+        items.push(it);
+        enu.push(at);
+    };
+    let mut here: Option<Pt> = None;
+    let mut on = false;
+    let mut interstitials = 0usize;
+    let src = &built.set.mission;
+    for (i, it) in src.iter().enumerate() {
+        let at = built.enu.get(i).copied().flatten();
+        if i == 0 {
+            push(
+                &mut items,
+                MissionItem {
+                    z: home_ground as f32,
+                    ..*it
+                },
+                at,
+            );
+            continue;
+        }
+        match it.command {
+            cmd::NAV_TAKEOFF => {
+                let z = if terrain { alt } else { home_ground + alt };
+                push(
+                    &mut items,
+                    MissionItem {
+                        frame: nav_frame,
+                        z: z as f32,
+                        ..*it
+                    },
+                    at,
+                );
+                here = at.or(Some(home));
+            }
+            cmd::NAV_WAYPOINT | cmd::NAV_LOITER_TIME | cmd::NAV_LAND => {
+                let Some(p) = at else {
+                    push(&mut items, *it, at);
+                    continue;
+                };
+                let landing = it.command == cmd::NAV_LAND;
+                if let (Some(q), false) = (here, terrain) {
+                    let band = if on { Band::Spray } else { Band::Transit };
+                    for (w, zw) in leg_waypoints(&g, q, p, alt, s.tolerance, band, step, i)? {
+                        interstitials += 1;
+                        push(
+                            &mut items,
+                            nav_item(w, zw, &g.frame, i)?,
+                            Some(w),
+                        );
+                    }
+                    if landing && dist(q, p) > 0.01 {
+                        // NAV_LAND flies there level: arrive above home first
+                        let zh = g.at(p, "the landing point")? + alt;
+                        push(&mut items, nav_item(p, zh, &g.frame, i)?, Some(p));
+                    }
+                }
+                let z = if landing {
+                    if terrain {
+                        0.0
+                    } else {
+                        g.at(p, "the landing point")?
+                    }
+                } else if terrain {
+                    alt
+                } else {
+                    g.at(p, &format!("item {i}"))? + alt
+                };
+                push(
+                    &mut items,
+                    MissionItem {
+                        frame: nav_frame,
+                        z: z as f32,
+                        ..*it
+                    },
+                    at,
+                );
+                here = Some(p);
+            }
+            cmd::NAV_RETURN_TO_LAUNCH => {
+                let from = here.unwrap_or(home);
+                let z_from = if terrain {
+                    g.at(from, "the last waypoint")? + alt
+                } else {
+                    items
+                        .iter()
+                        .rev()
+                        .find(|x| x.frame == frame::GLOBAL && x.command != cmd::DO_CHANGE_SPEED)
+                        .map_or(home_ground + alt, |x| f64::from(x.z))
+                };
+                let rtl_z = z_from.max(home_ground + v.kinematics.rtl_alt);
+                match rtl_clearance(&g, from, home, rtl_z, alt, s.tolerance, step)? {
+                    None => {
+                        notes.push(format!(
+                            "the sortie ends with RTL: its straight line home at {rtl_z:.1} m AMSL \
+                             (RTL_ALT {:.0} m above home, kinematics.rtl_alt) clears the ground by \
+                             at least the spray height",
+                            v.kinematics.rtl_alt
+                        ));
+                        push(&mut items, *it, at);
+                    }
+                    Some((low, by)) => {
+                        notes.push(format!(
+                            "RTL's straight line home at {rtl_z:.1} m AMSL (RTL_ALT {:.0} m) would \
+                             pass {by:.1} m under the spray height at ({:.1}, {:.1}) m: the sortie \
+                             returns by terrain-following waypoints and lands",
+                            v.kinematics.rtl_alt, low.x, low.y
+                        ));
+                        if !terrain {
+                            for (w, zw) in
+                                leg_waypoints(&g, from, home, alt, s.tolerance, Band::Transit, step, i)?
+                            {
+                                interstitials += 1;
+                                push(&mut items, nav_item(w, zw, &g.frame, i)?, Some(w));
+                            }
+                        }
+                        let (x, y) = (src[0].x, src[0].y);
+                        if dist(from, home) > 0.01 {
+                            let z = if terrain { alt } else { home_ground + alt };
+                            push(
+                                &mut items,
+                                MissionItem {
+                                    frame: nav_frame,
+                                    x,
+                                    y,
+                                    z: z as f32,
+                                    param4: yaw,
+                                    ..MissionItem::new(nav_frame, cmd::NAV_WAYPOINT)
+                                },
+                                Some(home),
+                            );
+                        }
+                        push(
+                            &mut items,
+                            MissionItem {
+                                x,
+                                y,
+                                z: if terrain { 0.0 } else { home_ground as f32 },
+                                param4: yaw,
+                                ..MissionItem::new(nav_frame, cmd::NAV_LAND)
+                            },
+                            Some(home),
+                        );
+                    }
+                }
+                here = Some(home);
+            }
+            _ => {
+                match pump.effect(it) {
+                    PumpEffect::On => on = true,
+                    PumpEffect::Off => on = false,
+                    _ => {}
+                }
+                push(&mut items, *it, at);
+            }
+        }
+    }
+    if items.len() > s.item_limit {
+        return Err(TerrainError::TooManyItems {
+            needed: items.len(),
+            limit: s.item_limit,
+        });
+    }
+    if interstitials > 0 {
+        notes.push(format!(
+            "{interstitials} interstitial waypoint(s) hold the spray height over the ground \
+             (terrain tolerance {:.2} m)",
+            s.tolerance
+        ));
+    }
+    let lifted = BuiltMission {
+        set: crate::mission::MissionSet {
+            mission: items,
+            ..built.set.clone()
+        },
+        notes,
+        params: built.params.clone(),
+        enu,
+    };
+    walk(problem, &lifted, dem, s)?;
+    Ok(lifted)
+}
+
+fn nav_item(p: Pt, z: f64, f: &LocalFrame, seq: usize) -> Result<MissionItem, TerrainError> {
+    let (x, y) = crate::mission::build::latlon_e7(f, p).ok_or(TerrainError::Position { seq })?;
+    Ok(MissionItem {
+        x,
+        y,
+        z: z as f32,
+        ..MissionItem::new(frame::GLOBAL, cmd::NAV_WAYPOINT)
+    })
+}
+
+/// The ground profile of the leg `q → p` every `step` metres.
+fn profile(
+    g: &Ground,
+    q: Pt,
+    p: Pt,
+    step: f64,
+    seq: usize,
+) -> Result<(Vec<f64>, Vec<f64>, Vec<Pt>), TerrainError> {
+    let len = dist(q, p);
+    let n = ((len / step).ceil() as usize).max(1) + 1;
+    let mut d = Vec::with_capacity(n);
+    let mut gz = Vec::with_capacity(n);
+    let mut pts = Vec::with_capacity(n);
+    for k in 0..n {
+        let t = k as f64 / (n - 1) as f64;
+        let w = lerp(q, p, t);
+        d.push(len * t);
+        gz.push(g.at(w, &format!("the leg into item {seq}"))?);
+        pts.push(w);
+    }
+    Ok((d, gz, pts))
+}
+
+/// Interstitial waypoints (position, AMSL height) of the leg `q → p`.
+#[allow(clippy::too_many_arguments)]
+fn leg_waypoints(
+    g: &Ground,
+    q: Pt,
+    p: Pt,
+    alt: f64,
+    tol: f64,
+    band: Band,
+    step: f64,
+    seq: usize,
+) -> Result<Vec<(Pt, f64)>, TerrainError> {
+    if dist(q, p) < 0.01 {
+        return Ok(Vec::new());
+    }
+    let (d, gz, pts) = profile(g, q, p, step, seq)?;
+    let h: Vec<f64> = gz.iter().map(|z| z + alt).collect();
+    Ok(fewest_waypoints(&d, &h, tol * PLAN_SHARE, band)
+        .into_iter()
+        .map(|k| (pts[k], h[k]))
+        .collect())
+}
+
+/// Where RTL's level line home at `z` passes lowest under ground + `alt -
+/// tol`: None when it clears everywhere.
+fn rtl_clearance(
+    g: &Ground,
+    from: Pt,
+    home: Pt,
+    z: f64,
+    alt: f64,
+    tol: f64,
+    step: f64,
+) -> Result<Option<(Pt, f64)>, TerrainError> {
+    let (_, gz, pts) = profile(g, from, home, step, 0)?;
+    let mut worst: Option<(Pt, f64)> = None;
+    for (w, ground) in pts.iter().zip(&gz) {
+        let by = ground + alt - tol - z;
+        if by > 0.0 && worst.is_none_or(|(_, b)| by > b) {
+            worst = Some((*w, by + tol));
+        }
+    }
+    Ok(worst)
+}
+
+/// The 3D walk of a lifted mission over the DEM (see the module docs):
+/// the first place out of the band is the error, naming the leg.
+pub fn walk(
+    problem: &Problem,
+    m: &BuiltMission,
+    dem: &Dem,
+    s: &Settings,
+) -> Result<(), TerrainError> {
+    if s.frame == AltFrame::Terrain {
+        // the vehicle holds `altitude` over its own terrain data; the
+        // checks above placed every item over data
+        return Ok(());
+    }
+    let g = Ground {
+        dem,
+        frame: LocalFrame::new(problem.origin),
+    };
+    let v = &problem.vehicle;
+    let alt = v.altitude;
+    let tol = s.tolerance;
+    let step = (dem.resolution_m(problem.origin.lat) / 8.0).clamp(0.05, 0.5);
+    let pump = PumpModel::Known(v.pump.clone());
+    let items = &m.set.mission;
+    // the navigation points after take-off
+    let mut nodes: Vec<Node> = Vec::new();
+    let mut on = false;
+    for (i, it) in items.iter().enumerate().skip(1) {
+        match it.command {
+            cmd::NAV_TAKEOFF | cmd::NAV_WAYPOINT | cmd::NAV_LOITER_TIME => {
+                let Some(p) = m.enu.get(i).copied().flatten() else {
+                    continue;
+                };
+                let next_wp = items[i + 1..]
+                    .iter()
+                    .enumerate()
+                    .find(|(_, x)| crate::mission::check::is_nav(x.command))
+                    .map(|(k, x)| (i + 1 + k, x));
+                let corner = it.command == cmd::NAV_WAYPOINT
+                    && it.param1 == 0.0
+                    && next_wp.is_some_and(|(k, x)| {
+                        x.command == cmd::NAV_WAYPOINT
+                            && m.enu
+                                .get(k)
+                                .copied()
+                                .flatten()
+                                .is_some_and(|q| dist(q, p) > 0.1)
+                    });
+                nodes.push(Node {
+                    seq: i,
+                    at: p,
+                    z: f64::from(it.z),
+                    spraying_in: on,
+                    corner,
+                });
+            }
+            cmd::NAV_LAND | cmd::NAV_RETURN_TO_LAUNCH => break,
+            _ => match pump.effect(it) {
+                PumpEffect::On => on = true,
+                PumpEffect::Off => on = false,
+                _ => {}
+            },
+        }
+    }
+    let check = |a: Pt, za: f64, b: Pt, zb: f64, spraying: bool, leg: &str| {
+        let len = dist(a, b);
+        let n = ((len / step).ceil() as usize).max(1);
+        for k in 0..=n {
+            let t = k as f64 / n as f64;
+            let w = lerp(a, b, t);
+            let z = za + (zb - za) * t;
+            let ground = g.at(w, leg)?;
+            let above = z - ground;
+            let off = above - alt;
+            let bad = if spraying {
+                off.abs() > tol + 1e-6
+            } else {
+                off < -tol - 1e-6
+            };
+            if bad {
+                return Err(TerrainError::Unsafe {
+                    leg: leg.to_string(),
+                    at: w,
+                    above_ground: above,
+                    want: alt,
+                    tol,
+                    spraying,
+                });
+            }
+            for o in &problem.obstacles {
+                let inside = match &o.shape {
+                    Shape::Circle { center, radius } => dist(w, *center) <= *radius,
+                    Shape::Polygon(ring) => point_in_ring(w, ring),
+                };
+                if inside && above - o.height < OBSTACLE_CLEARANCE_M {
+                    return Err(TerrainError::ObstacleTooClose {
+                        leg: leg.to_string(),
+                        obstacle: o.id.clone(),
+                        clearance: above - o.height,
+                    });
+                }
+            }
+        }
+        Ok(())
+    };
+    for w in nodes.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let leg = format!("the leg from item {} to item {}", a.seq, b.seq);
+        check(a.at, a.z, b.at, b.z, b.spraying_in, &leg)?;
+    }
+    // rounded corners: the chord across the waypoint radius
+    let r = v.waypoint_radius;
+    if r > 0.0 {
+        for w in nodes.windows(3) {
+            let (a, b, c) = (w[0], w[1], w[2]);
+            if !b.corner {
+                continue;
+            }
+            let (lin, lout) = (dist(a.at, b.at), dist(b.at, c.at));
+            if lin < 1e-6 || lout < 1e-6 {
+                continue;
+            }
+            let ti = 1.0 - (r / lin).min(0.5);
+            let to = (r / lout).min(0.5);
+            let pin = lerp(a.at, b.at, ti);
+            let zin = a.z + (b.z - a.z) * ti;
+            let pout = lerp(b.at, c.at, to);
+            let zout = b.z + (c.z - b.z) * to;
+            let leg = format!("the rounded corner at item {}", b.seq);
+            check(pin, zin, pout, zout, b.spraying_in && c.spraying_in, &leg)?;
+        }
+    }
+    Ok(())
+}
