@@ -160,6 +160,14 @@ fn generate() -> Vec<(String, String)> {
             let built = build(&p, &plan, None)
                 .unwrap_or_else(|e| panic!("{stem} {} {method}: {e}", ap_name(autopilot)));
             let base = format!("{stem}.{}.{method}", ap_name(autopilot));
+            // a scenario with a DEM (issue 17): lifted over it, AMSL
+            let (built, terrain_notes) = match lifted(&path, &p, &built) {
+                Some(l) => {
+                    let extra = l.notes.len() - built.notes.len();
+                    (l, extra)
+                }
+                None => (built, 0),
+            };
             // ardupilot rounds fractional hovers up, and says so for each point
             let fractional = p
                 .spray_points
@@ -171,7 +179,12 @@ fn generate() -> Vec<(String, String)> {
             } else {
                 0
             };
-            assert_eq!(built.notes.len(), expect_notes, "{base}: {:?}", built.notes);
+            assert_eq!(
+                built.notes.len(),
+                expect_notes + terrain_notes,
+                "{base}: {:?}",
+                built.notes
+            );
             assert!(
                 !built.params.is_empty(),
                 "{base}: no vehicle parameters listed"
@@ -188,6 +201,27 @@ fn generate() -> Vec<(String, String)> {
         }
     }
     out
+}
+
+/// The mission lifted over the scenario's DEM (`terrain.dem`, relative to
+/// it) in the AMSL frame, or None without one.
+fn lifted(
+    path: &Path,
+    p: &Problem,
+    built: &sprayplan::mission::BuiltMission,
+) -> Option<sprayplan::mission::BuiltMission> {
+    use sprayplan::terrain::{lift, Dem};
+    let rel = p.terrain.dem.as_ref()?;
+    let dem_path = path.parent().expect("missions/").join(rel);
+    let bytes = std::fs::read(&dem_path).expect("read the DEM");
+    let dem = Dem::from_bytes(rel, &bytes).expect("a DEM");
+    let s = lift::Settings {
+        frame: sprayplan::scenario::AltFrame::Amsl,
+        tolerance: p.terrain.tolerance,
+        item_limit: sprayplan::mission::item_limit(p.vehicle.autopilot, None).0,
+    };
+    lift::check_problem(p, &dem, &s).expect("the DEM fits the scenario");
+    Some(lift::lift(p, built, &dem, &s).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
 }
 
 /// An area scenario (issue 10): planned per autopilot (the acceptance

@@ -17,6 +17,7 @@ pub mod fsio;
 pub mod job_cmds;
 pub mod link_cmds;
 pub mod plan_cmd;
+pub mod terrain_cmd;
 pub mod watch_cmd;
 
 use clap::{Parser, Subcommand};

@@ -100,6 +100,15 @@ pub struct PlanArgs {
     #[arg(short, long)]
     pub quiet: bool,
 
+    /// DEM of the field (GeoTIFF or SRTM .hgt): hold the spray height over
+    /// the ground (wins over the scenario's terrain.dem).
+    #[arg(long, value_name = "FILE", help_heading = "Terrain")]
+    pub dem: Option<PathBuf>,
+    /// Altitude frame with a DEM: amsl (default, both autopilots) or
+    /// terrain (ArduPilot MAV_FRAME_GLOBAL_TERRAIN_ALT).
+    #[arg(long, value_enum, help_heading = "Terrain")]
+    pub alt_frame: Option<super::terrain_cmd::AltFrameArg>,
+
     // Planner settings (override the scenario's `planner` section).
     #[arg(long, help_heading = "Planner")]
     pub seed: Option<u64>,
@@ -1017,7 +1026,14 @@ pub(crate) fn render_outputs(
 
 pub fn run(args: PlanArgs) -> CliResult {
     let overrides = args.overrides();
-    let planned = plan_scenario(&args.scenario, &overrides, args.max_items, !args.quiet)?;
+    let mut planned = plan_scenario(&args.scenario, &overrides, args.max_items, !args.quiet)?;
+    super::terrain_cmd::apply(
+        &args.scenario,
+        &mut planned,
+        args.dem.as_deref(),
+        args.alt_frame,
+        args.max_items,
+    )?;
 
     // Render every output first, so a failure writes nothing.
     let mut mission_out = args.output.clone();

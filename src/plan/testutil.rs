@@ -51,6 +51,7 @@ pub(crate) fn test_problem(
         },
         planner: PlannerConfig::default(),
         area: None,
+        terrain: Default::default(),
     }
 }
 

@@ -212,6 +212,7 @@ pub fn draft(text: &str) -> Result<Draft, ScenarioError> {
         vehicle: geojson_vehicle_defaults(),
         planner: RawPlanner::default(),
         area: None,
+        terrain: None,
     })
 }
 

@@ -176,6 +176,7 @@ fn draft_from_raw(r: RawScenario) -> Result<Draft, ScenarioError> {
         obstacles,
         vehicle: r.vehicle,
         planner: r.planner,
+        terrain: r.terrain,
         area: r.area.map(|a| DraftArea {
             swath_m: a.swath_m,
             rate_l_ha: a.rate_l_ha,

@@ -292,6 +292,49 @@ pub struct Problem {
     pub planner: PlannerConfig,
     /// Whole-field spraying (issue 10); flown before the spray points.
     pub area: Option<Area>,
+    /// Heights over real ground (issue 17): the DEM and the altitude frame.
+    #[serde(skip_serializing_if = "Terrain::is_default")]
+    pub terrain: Terrain,
+}
+
+/// The altitude frame of a mission flown over a DEM.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum AltFrame {
+    /// `MAV_FRAME_GLOBAL`: heights above mean sea level from the DEM (the default).
+    Amsl,
+    /// `MAV_FRAME_GLOBAL_TERRAIN_ALT` (ArduPilot only).
+    Terrain,
+}
+
+/// The scenario's `terrain` object and `vehicle.terrain_tolerance`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Terrain {
+    /// `terrain.dem` as written (a path relative to the scenario file).
+    pub dem: Option<String>,
+    /// `terrain.frame`; None: AMSL when a DEM is given.
+    pub frame: Option<AltFrame>,
+    /// `vehicle.terrain_tolerance`, metres (default 0.3).
+    pub tolerance: f64,
+}
+
+/// The default `vehicle.terrain_tolerance`, metres.
+pub const DEFAULT_TERRAIN_TOLERANCE: f64 = 0.3;
+
+impl Default for Terrain {
+    fn default() -> Terrain {
+        Terrain {
+            dem: None,
+            frame: None,
+            tolerance: DEFAULT_TERRAIN_TOLERANCE,
+        }
+    }
+}
+
+impl Terrain {
+    pub fn is_default(&self) -> bool {
+        *self == Terrain::default()
+    }
 }
 
 /// A no-spray zone of an area job: overflown with the pump off.

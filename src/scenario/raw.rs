@@ -43,6 +43,18 @@ pub struct RawScenario {
     pub planner: RawPlanner,
     #[serde(default)]
     pub area: Option<RawArea>,
+    #[serde(default)]
+    pub terrain: Option<RawTerrain>,
+}
+
+/// The `terrain` object (issue 17).
+#[derive(Clone, Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawTerrain {
+    #[serde(default)]
+    pub dem: Option<String>,
+    #[serde(default)]
+    pub frame: Option<super::model::AltFrame>,
 }
 
 /// The `area` object (issue 10).
@@ -182,6 +194,8 @@ pub struct RawVehicle {
     pub endurance_s: Option<f64>,
     #[serde(default)]
     pub turnaround_s: Option<f64>,
+    #[serde(default)]
+    pub terrain_tolerance: Option<f64>,
     #[serde(default)]
     pub kinematics: Option<RawKinematics>,
 }

@@ -116,6 +116,7 @@ pub struct Draft {
     pub vehicle: RawVehicle,
     pub planner: RawPlanner,
     pub area: Option<DraftArea>,
+    pub terrain: Option<super::raw::RawTerrain>,
 }
 
 fn fmt_xy(v: Xy) -> String {
@@ -781,7 +782,9 @@ pub fn validate(draft: Draft, o: &Overrides) -> Result<Problem, ScenarioError> {
         None => None,
     };
 
+    let terrain = terrain(&draft, &vehicle)?;
     Ok(Problem {
+        terrain,
         area,
         name: draft.name,
         origin,
@@ -791,6 +794,40 @@ pub fn validate(draft: Draft, o: &Overrides) -> Result<Problem, ScenarioError> {
         obstacles,
         vehicle,
         planner,
+    })
+}
+
+/// The `terrain` object and `vehicle.terrain_tolerance`.
+fn terrain(draft: &Draft, vehicle: &Vehicle) -> Result<Terrain, ScenarioError> {
+    let raw = draft.terrain.clone().unwrap_or_default();
+    let tolerance = match draft.vehicle.terrain_tolerance {
+        None => DEFAULT_TERRAIN_TOLERANCE,
+        Some(t) => {
+            let t = positive("vehicle.terrain_tolerance", t)?;
+            if t >= vehicle.altitude {
+                return Err(ScenarioError::Invalid {
+                    key: "vehicle.terrain_tolerance".to_string(),
+                    message: format!(
+                        "must be below vehicle.altitude ({} m), got {t}",
+                        vehicle.altitude
+                    ),
+                });
+            }
+            t
+        }
+    };
+    if let Some(d) = &raw.dem {
+        if d.trim().is_empty() {
+            return Err(ScenarioError::Invalid {
+                key: "terrain.dem".to_string(),
+                message: "is empty (a DEM file relative to the scenario)".to_string(),
+            });
+        }
+    }
+    Ok(Terrain {
+        dem: raw.dem,
+        frame: raw.frame,
+        tolerance,
     })
 }
 

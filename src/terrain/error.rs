@@ -34,7 +34,11 @@ pub enum TerrainError {
     HgtName { file: String },
     /// A place the job needs that the DEM does not cover.
     #[error("{file}: the DEM does not cover {what}: it is {by_m:.1} m outside the DEM's cells")]
-    NotCovered { file: String, what: String, by_m: f64 },
+    NotCovered {
+        file: String,
+        what: String,
+        by_m: f64,
+    },
     /// A place the job needs where the DEM has no data.
     #[error("{file}: the DEM has no data under {what}")]
     NoData { file: String, what: String },

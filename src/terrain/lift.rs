@@ -35,14 +35,7 @@ pub const MAX_ORIGIN_OFFSET_M: f64 = 10.0;
 /// Obstacles flown over are cleared by at least this, metres.
 pub const OBSTACLE_CLEARANCE_M: f64 = 1.0;
 
-/// The altitude frame of a mission flown over a DEM.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum AltFrame {
-    /// `MAV_FRAME_GLOBAL`: heights above mean sea level from the DEM.
-    Amsl,
-    /// `MAV_FRAME_GLOBAL_TERRAIN_ALT` (ArduPilot).
-    Terrain,
-}
+pub use crate::scenario::model::AltFrame;
 
 /// How a mission is lifted.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -203,16 +196,12 @@ pub fn lift(
                     let band = if on { Band::Spray } else { Band::Transit };
                     for (w, zw) in leg_waypoints(&g, q, p, alt, s.tolerance, band, step, i)? {
                         interstitials += 1;
-                        push(
-                            &mut items,
-                            nav_item(w, zw, &g.frame, i)?,
-                            Some(w),
-                        );
+                        push(&mut items, nav_item(w, zw, &g.frame, i, yaw)?, Some(w));
                     }
                     if landing && dist(q, p) > 0.01 {
                         // NAV_LAND flies there level: arrive above home first
                         let zh = g.at(p, "the landing point")? + alt;
-                        push(&mut items, nav_item(p, zh, &g.frame, i)?, Some(p));
+                        push(&mut items, nav_item(p, zh, &g.frame, i, yaw)?, Some(p));
                     }
                 }
                 let z = if landing {
@@ -267,11 +256,18 @@ pub fn lift(
                             v.kinematics.rtl_alt, low.x, low.y
                         ));
                         if !terrain {
-                            for (w, zw) in
-                                leg_waypoints(&g, from, home, alt, s.tolerance, Band::Transit, step, i)?
-                            {
+                            for (w, zw) in leg_waypoints(
+                                &g,
+                                from,
+                                home,
+                                alt,
+                                s.tolerance,
+                                Band::Transit,
+                                step,
+                                i,
+                            )? {
                                 interstitials += 1;
-                                push(&mut items, nav_item(w, zw, &g.frame, i)?, Some(w));
+                                push(&mut items, nav_item(w, zw, &g.frame, i, yaw)?, Some(w));
                             }
                         }
                         let (x, y) = (src[0].x, src[0].y);
@@ -341,12 +337,21 @@ pub fn lift(
     Ok(lifted)
 }
 
-fn nav_item(p: Pt, z: f64, f: &LocalFrame, seq: usize) -> Result<MissionItem, TerrainError> {
+/// A pass-through waypoint (hold 0, the autopilot's acceptance radius) in
+/// `MAV_FRAME_GLOBAL`.
+fn nav_item(
+    p: Pt,
+    z: f64,
+    f: &LocalFrame,
+    seq: usize,
+    yaw: f32,
+) -> Result<MissionItem, TerrainError> {
     let (x, y) = crate::mission::build::latlon_e7(f, p).ok_or(TerrainError::Position { seq })?;
     Ok(MissionItem {
         x,
         y,
         z: z as f32,
+        param4: yaw,
         ..MissionItem::new(frame::GLOBAL, cmd::NAV_WAYPOINT)
     })
 }

@@ -10,6 +10,8 @@ mod error;
 mod geotiff;
 mod hgt;
 pub mod lift;
+#[cfg(test)]
+mod lift_tests;
 pub mod profile;
 #[cfg(test)]
 mod tests;
