@@ -1,0 +1,216 @@
+//! `sprayplan plan` over the bundled hilly field's DEM (issue 17): the
+//! written missions hold the spray height over the ground, the terrain
+//! frame, and every bad input of the issue's list (exit 2, one line naming
+//! the file, nothing written).
+
+use sprayplan::formats::{read_mission, MissionFormat};
+use sprayplan::mission::cmd;
+use sprayplan::terrain::Dem;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn repo(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sprayplan"))
+        .args(args)
+        .output()
+        .expect("sprayplan runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn hilly_dem() -> Dem {
+    let path = repo("missions/hilly-field.dem.tif");
+    Dem::from_bytes("hilly-field.dem.tif", &std::fs::read(path).unwrap()).unwrap()
+}
+
+fn scenario_json() -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(repo("missions/hilly-field.json")).unwrap())
+        .unwrap()
+}
+
+/// Writes an edited copy of the hilly scenario beside a copy of its DEM.
+fn edited(dir: &Path, edit: impl FnOnce(&mut serde_json::Value)) -> PathBuf {
+    let mut v = scenario_json();
+    edit(&mut v);
+    std::fs::copy(
+        repo("missions/hilly-field.dem.tif"),
+        dir.join("hilly-field.dem.tif"),
+    )
+    .unwrap();
+    let p = dir.join("s.json");
+    std::fs::write(&p, serde_json::to_string(&v).unwrap()).unwrap();
+    p
+}
+
+fn refused(o: &Output, out: &Path, want: &str) {
+    let err = stderr(o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains(want), "wanted `{want}` in: {err}");
+    assert!(!out.exists(), "{} was written", out.display());
+}
+
+#[test]
+fn hilly_missions_hold_the_spray_height_over_the_dem_on_both_autopilots() {
+    let dir = tempfile::tempdir().unwrap();
+    let dem = hilly_dem();
+    for ap in ["ardupilot", "px4"] {
+        let out = dir.path().join(format!("{ap}.waypoints"));
+        let scenario = repo("missions/hilly-field.json");
+        let mut args = vec![
+            "plan",
+            scenario.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--autopilot",
+            ap,
+        ];
+        if ap == "px4" {
+            args.extend(["--pump", "actuator"]);
+        }
+        let o = run(&args);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let set = read_mission(
+            &std::fs::read_to_string(&out).unwrap(),
+            MissionFormat::Waypoints,
+        )
+        .unwrap();
+        let mut loiters = 0;
+        for it in &set.mission[1..] {
+            if !matches!(
+                it.command,
+                cmd::NAV_WAYPOINT | cmd::NAV_LOITER_TIME | cmd::NAV_TAKEOFF
+            ) {
+                continue;
+            }
+            assert_eq!(it.frame, 0, "{ap}: {it:?}");
+            let g = dem
+                .elevation(f64::from(it.x) / 1e7, f64::from(it.y) / 1e7)
+                .unwrap();
+            let above = f64::from(it.z) - g;
+            // every vertex at the spray height over its ground (6 m)
+            assert!((above - 6.0).abs() < 0.01, "{ap}: {above} m at {it:?}");
+            loiters += usize::from(it.command == cmd::NAV_LOITER_TIME);
+        }
+        assert_eq!(loiters, 10, "{ap}");
+    }
+}
+
+#[test]
+fn the_terrain_frame_on_ardupilot_and_its_refusals() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("t.waypoints");
+    let scenario = repo("missions/hilly-field.json");
+    let s = scenario.to_str().unwrap();
+    let o = run(&[
+        "plan",
+        s,
+        "-o",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--alt-frame",
+        "terrain",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let set = read_mission(
+        &std::fs::read_to_string(&out).unwrap(),
+        MissionFormat::Waypoints,
+    )
+    .unwrap();
+    let navs: Vec<_> = set.mission[1..]
+        .iter()
+        .filter(|it| {
+            matches!(
+                it.command,
+                cmd::NAV_WAYPOINT | cmd::NAV_LOITER_TIME | cmd::NAV_TAKEOFF
+            )
+        })
+        .collect();
+    assert!(
+        navs.iter().all(|it| it.frame == 10 && it.z == 6.0),
+        "{navs:?}"
+    );
+
+    let px4 = dir.path().join("px4.waypoints");
+    let o = run(&[
+        "plan",
+        s,
+        "-o",
+        px4.to_str().unwrap(),
+        "--autopilot",
+        "px4",
+        "--pump",
+        "actuator",
+        "--alt-frame",
+        "terrain",
+    ]);
+    refused(&o, &px4, "PX4 missions have no terrain frame");
+
+    let flat = dir.path().join("flat.waypoints");
+    let o = run(&[
+        "plan",
+        repo("missions/sprayer-field.json").to_str().unwrap(),
+        "-o",
+        flat.to_str().unwrap(),
+        "--alt-frame",
+        "terrain",
+    ]);
+    refused(&o, &flat, "needs a DEM");
+}
+
+#[test]
+fn bad_dems_and_scenarios_are_refused_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("m.waypoints");
+    let o_arg = out.to_str().unwrap().to_string();
+    let scenario = repo("missions/hilly-field.json");
+    let s = scenario.to_str().unwrap().to_string();
+
+    // a truncated GeoTIFF
+    let bytes = std::fs::read(repo("missions/hilly-field.dem.tif")).unwrap();
+    let cut = dir.path().join("cut.tif");
+    std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+    let o = run(&["plan", &s, "-o", &o_arg, "--dem", cut.to_str().unwrap()]);
+    refused(&o, &out, "cut.tif: corrupt or truncated GeoTIFF");
+
+    // an .hgt of the wrong size
+    let hgt = dir.path().join("N51E005.hgt");
+    std::fs::write(&hgt, vec![0u8; 1000]).unwrap();
+    let o = run(&["plan", &s, "-o", &o_arg, "--dem", hgt.to_str().unwrap()]);
+    refused(&o, &out, "1000 bytes is not an SRTM tile");
+
+    // a DEM that misses the field: an SRTM tile one degree south
+    let far = dir.path().join("N50E005.hgt");
+    std::fs::write(&far, vec![0u8; 2 * 1201 * 1201]).unwrap();
+    let o = run(&["plan", &s, "-o", &o_arg, "--dem", far.to_str().unwrap()]);
+    refused(&o, &out, "the DEM does not cover the origin");
+
+    // origin.alt 30 m off the DEM
+    let sub = tempfile::tempdir().unwrap();
+    let p = edited(sub.path(), |v| v["origin"]["alt"] = serde_json::json!(40.0));
+    let o = run(&["plan", p.to_str().unwrap(), "-o", &o_arg]);
+    refused(&o, &out, "origin.alt 40.0 m is");
+
+    // a field reaching past the DEM's east edge
+    let sub = tempfile::tempdir().unwrap();
+    let p = edited(sub.path(), |v| {
+        v["field"]["boundary"] = serde_json::json!([[0, 0], [460, 0], [460, 200], [0, 200]])
+    });
+    let o = run(&["plan", p.to_str().unwrap(), "-o", &o_arg]);
+    refused(&o, &out, "the DEM does not cover field vertex 2");
+
+    // an unknown key in the terrain object
+    let sub = tempfile::tempdir().unwrap();
+    let p = edited(sub.path(), |v| {
+        v["terrain"]["datum"] = serde_json::json!("egm96")
+    });
+    let o = run(&["plan", p.to_str().unwrap(), "-o", &o_arg]);
+    refused(&o, &out, "datum");
+}
