@@ -8,9 +8,9 @@ use sprayplan::formats::{waypoints::is_fence_file, write_mission_noted, MissionF
 use sprayplan::link::driver::{Link, LinkError, LinkOptions, PositionSource};
 use sprayplan::link::engine::{Flavour, Operation, Summary, Timing, TransferError};
 use sprayplan::link::{items, terrain, verify};
-use sprayplan::terrain::Dem;
 use sprayplan::mission::{required_params_for_items, MissionItem, MissionSet, MissionType};
 use sprayplan::scenario::model::Autopilot;
+use sprayplan::terrain::Dem;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Duration;

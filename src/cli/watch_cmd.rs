@@ -417,7 +417,11 @@ pub fn watch(
         )));
     }
     let Sortie { rows, ids, what } = sortie;
-    let dem = args.dem.as_deref().map(super::link_cmds::read_dem).transpose()?;
+    let dem = args
+        .dem
+        .as_deref()
+        .map(super::link_cmds::read_dem)
+        .transpose()?;
     let quiet = args.link.quiet;
     let json = args.link.json;
     let rt = runtime()?;

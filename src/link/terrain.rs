@@ -55,9 +55,9 @@ pub const BLOCK_SIZE_Y: u32 = MAVLINK_SIZE * BLOCK_MUL_Y;
 pub const BITMAP_MASK: u64 = (1u64 << (BLOCK_MUL_X * BLOCK_MUL_Y)) - 1;
 
 /// Metres per 1e-7 degree of latitude (ArduPilot's `LOCATION_SCALING_FACTOR`).
-pub const LOCATION_SCALING_FACTOR: f32 = 0.011_131_884_502_145_034;
+pub const LOCATION_SCALING_FACTOR: f32 = 0.011_131_885; // 0.011131884502145034 as a float
 /// 1e-7 degrees per metre (`LOCATION_SCALING_FACTOR_INV`).
-pub const LOCATION_SCALING_FACTOR_INV: f32 = 89.832_049_533_689_22;
+pub const LOCATION_SCALING_FACTOR_INV: f32 = 89.832_05; // 89.83204953368922 as a float
 
 /// `Location::longitude_scale`: cos(latitude), at least 0.01.
 pub fn longitude_scale(lat_e7: i32) -> f32 {
@@ -730,10 +730,11 @@ impl<'a> Load<'a> {
     fn push_check(&mut self, i: usize) {
         let c = self.places[i].check;
         self.checks_sent = self.checks_sent.saturating_add(1);
-        self.out.push_back(MavMessage::TERRAIN_CHECK(TERRAIN_CHECK_DATA {
-            lat: c.lat_e7,
-            lon: c.lon_e7,
-        }));
+        self.out
+            .push_back(MavMessage::TERRAIN_CHECK(TERRAIN_CHECK_DATA {
+                lat: c.lat_e7,
+                lon: c.lon_e7,
+            }));
     }
 
     fn fail_uncovered(&mut self, key: (i32, i32, u16)) {

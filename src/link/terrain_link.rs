@@ -4,7 +4,9 @@
 
 use super::{micros_since, record, Link, LinkError};
 use crate::link::engine::Peer;
-use crate::link::terrain::{Check, Load, LoadSummary, LoadTiming, Server, ServeStats, TerrainSource};
+use crate::link::terrain::{
+    Check, Load, LoadSummary, LoadTiming, ServeStats, Server, TerrainSource,
+};
 use mavlink::dialects::ardupilotmega::MavMessage;
 use std::collections::VecDeque;
 use std::time::Duration;

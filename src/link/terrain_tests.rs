@@ -34,7 +34,10 @@ fn grid_info_matches_ap_terrain_worked_values() {
     assert!((g.grid_lat - 519_831_219).abs() <= 1 && (g.grid_lon - 56_544_468).abs() <= 1);
 
     let g = grid_info(519_873_000, 56_637_000, 100);
-    assert_eq!((g.grid_idx_x, g.grid_idx_y, g.idx_x, g.idx_y), (45, 16, 19, 11));
+    assert_eq!(
+        (g.grid_idx_x, g.grid_idx_y, g.idx_x, g.idx_y),
+        (45, 16, 19, 11)
+    );
     assert!((g.grid_lat - 519_701_861).abs() <= 1 && (g.grid_lon - 56_462_755).abs() <= 1);
     // block origins step by 24 points north and 28 east (one sub-block row of overlap)
     assert_eq!(
@@ -105,7 +108,10 @@ fn offset_and_distance_are_inverse_to_a_centimetre() {
     let at = (519_873_000, 56_637_000);
     let to = offset(at, 1234.5, -987.25);
     let (n, e) = distance_ne(at, to);
-    assert!((n - 1234.5).abs() < 0.02 && (e + 987.25).abs() < 0.03, "{n} {e}");
+    assert!(
+        (n - 1234.5).abs() < 0.02 && (e + 987.25).abs() < 0.03,
+        "{n} {e}"
+    );
 }
 
 // ---------------------------------------------------------------- DEMs
@@ -179,7 +185,10 @@ fn terrain_frame_params_need_terrain_or_a_downward_rangefinder() {
         ("RNGFND1_ORIENT", 0.0),
     ];
     let e = terrain_params_hold(&table(&fwd)).unwrap_err();
-    assert!(e.contains("TERRAIN_ENABLE = 0") && e.contains("RNGFND1_ORIENT = 0"), "{e}");
+    assert!(
+        e.contains("TERRAIN_ENABLE = 0") && e.contains("RNGFND1_ORIENT = 0"),
+        "{e}"
+    );
     let e = terrain_params_hold(&table(&[("TERRAIN_ENABLE", 0.0), ("WPNAV_RFND_USE", 1.0)]))
         .unwrap_err();
     assert!(e.contains("no RNGFND1_TYPE"), "{e}");
@@ -193,6 +202,9 @@ enum CacheState {
     Valid,
     Dirty,
 }
+
+/// A block on the SD card: its bitmap and heights.
+type Stored = (u64, Box<[[i16; 32]; 28]>);
 
 #[derive(Clone, Debug)]
 struct Grid {
@@ -218,7 +230,7 @@ struct SimTerrain {
     home: (i32, i32),
     position: (i32, i32),
     cache: Vec<Grid>,
-    disk: BTreeMap<(i32, i32, u16), (u64, Box<[[i16; 32]; 28]>)>,
+    disk: BTreeMap<(i32, i32, u16), Stored>,
     mission: Vec<(i32, i32)>,
     next_mission: usize,
     next_pos: u8,
@@ -622,12 +634,18 @@ fn a_mission_loads_on_a_lossy_link_and_the_vehicle_holds_the_dem() {
         assert_eq!(v.statistics().0, 0);
         for &p in &places {
             let h = v.height_amsl(end, p).expect("loaded");
-            let want = hills.elevation(f64::from(p.0) * 1e-7, f64::from(p.1) * 1e-7).unwrap();
+            let want = hills
+                .elevation(f64::from(p.0) * 1e-7, f64::from(p.1) * 1e-7)
+                .unwrap();
             assert!((f64::from(h) - want).abs() < 1.0, "{h} vs {want}");
         }
         // the vehicle's own schedule: one block per 2 s at best
         let blocks = u64::from(s.stats.blocks);
-        assert!(s.elapsed >= Duration::from_secs(2 * (blocks - 1)), "{:?}", s.elapsed);
+        assert!(
+            s.elapsed >= Duration::from_secs(2 * (blocks - 1)),
+            "{:?}",
+            s.elapsed
+        );
         assert!(s.elapsed < Duration::from_secs(300), "{:?}", s.elapsed);
     }
 }
@@ -696,7 +714,10 @@ fn a_dem_short_of_the_blocks_around_the_vehicle_fails_naming_the_block() {
     };
     assert!(*bits > 0 && *spacing == 30);
     let text = e.to_string();
-    assert!(text.contains("TERRAIN_SPACING 30 m") && text.contains("will not arm"), "{text}");
+    assert!(
+        text.contains("TERRAIN_SPACING 30 m") && text.contains("will not arm"),
+        "{text}"
+    );
     // it gave up after three fruitless asks, not at the stall timeout
     assert!(end < Duration::from_secs(20), "{end:?}");
 }
@@ -751,8 +772,14 @@ fn a_server_answers_only_the_vehicle_and_not_twice_for_a_duplicate() {
         system: 9,
         component: 1,
     };
-    assert_eq!(s.handle(Duration::ZERO, other, &req, &hills, &mut out), None);
-    assert_eq!(s.handle(Duration::ZERO, target, &req, &hills, &mut out), Some(0));
+    assert_eq!(
+        s.handle(Duration::ZERO, other, &req, &hills, &mut out),
+        None
+    );
+    assert_eq!(
+        s.handle(Duration::ZERO, target, &req, &hills, &mut out),
+        Some(0)
+    );
     let bits: Vec<u8> = out
         .iter()
         .map(|m| match m {
@@ -766,7 +793,10 @@ fn a_server_answers_only_the_vehicle_and_not_twice_for_a_duplicate() {
     assert_eq!(bits, vec![0, 1, 3]);
     out.clear();
     s.handle(Duration::from_millis(100), target, &req, &hills, &mut out);
-    assert!(out.is_empty(), "a duplicate within 0.5 s is not answered again");
+    assert!(
+        out.is_empty(),
+        "a duplicate within 0.5 s is not answered again"
+    );
     s.handle(Duration::from_millis(2100), target, &req, &hills, &mut out);
     assert_eq!(out.len(), 3, "the vehicle's re-request 2 s later is");
 }
