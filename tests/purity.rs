@@ -26,6 +26,8 @@ const PURE: &[&str] = &[
     "src/link/items.rs",
     "src/link/wire.rs",
     "src/link/sim.rs",
+    "src/link/terrain.rs",
+    "src/link/terrain_tests.rs",
 ];
 
 const FORBIDDEN: &[&str] = &[
