@@ -203,9 +203,11 @@ fn area_goldens(path: &Path, stem: &str, own: &Problem) -> Vec<(String, String)>
         let built = sprayplan::mission::area::build_area(&p, &cov, None)
             .unwrap_or_else(|e| panic!("{base}: {e}"));
         every_speed_item_changes_the_speed_of_a_leg(&base, &built.set.mission);
-        // the sprayer method says how to set its speed-proportional pump
-        let expect_notes = usize::from(method == "sprayer");
-        assert_eq!(built.notes.len(), expect_notes, "{base}: {:?}", built.notes);
+        // the sprayer method says how to set its speed-proportional pump,
+        // once, in the parameters relied on (no note beside them)
+        assert!(built.notes.is_empty(), "{base}: {:?}", built.notes);
+        let rate = built.params.iter().filter(|r| r.text.starts_with("SPRAY_PUMP_RATE = ")).count();
+        assert_eq!(rate, usize::from(method == "sprayer"), "{base}: {:?}", built.params);
         let wpl = write_mission(&built.set, MissionFormat::Waypoints).expect("waypoints");
         let plan_text = write_plan_file(&p, &built);
         let back = read_mission(&wpl, MissionFormat::Waypoints).expect("read waypoints");

@@ -15,7 +15,9 @@ pub const TURN_DEG: f64 = 10.0;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Figures {
     pub sprayable_ha: f64,
-    /// Union of the planned strips over the sprayable area, %.
+    /// Union of the strips the pump sprays as the mission runs it (from each
+    /// strip's start to its lead-out, one flat-ended strip per leg) over
+    /// the sprayable area, %.
     pub covered_pct: f64,
     /// Strip area sprayed twice or more, % of the covered area.
     pub overlap_pct: f64,
@@ -89,7 +91,21 @@ pub fn figures(
     spray_speed: f64,
 ) -> Figures {
     let sprayed: Vec<&Stretch> = stretches.iter().filter(|s| s.spray).collect();
-    let planned: Vec<MultiPolygon<f64>> = sprayed.iter().map(|s| strip(&s.path, w)).collect();
+    // each leg of a strip's centre line a flat-ended strip of its own, as
+    // the mission's walk (and the vehicle, cutting its corners) sprays it:
+    // a buffer of the whole polyline would also count the outer corner of
+    // every headland turn, which no pass sprays
+    // every square metre it counts: from the strip's start (where the
+    // pump ON acts) to its lead-out (where the OFF does)
+    let planned: Vec<MultiPolygon<f64>> = sprayed
+        .iter()
+        .flat_map(|s| {
+            let mut line = s.path.clone();
+            line.push(s.lead_out);
+            line.dedup_by(|a, b| geom::dist(*a, *b) < 1e-9);
+            line.windows(2).map(|l| strip(l, w)).collect::<Vec<_>>()
+        })
+        .collect();
     // where the pump may run: the lead before the start (along the line the
     // vehicle comes in on, which need not be the strip's), the strip, and
     // the lead-out past its end
