@@ -85,3 +85,21 @@ fn spray_beyond_the_field_is_forbidden_and_a_pump_off_lays_nothing() {
     assert_eq!(f.none_share, 1.0);
     assert_eq!(f.forbidden_m2, 0.0);
 }
+
+#[test]
+fn the_dose_svg_draws_every_class_it_counts() {
+    let p = field();
+    let r = region(&p);
+    let rate = 4.0 / 60.0 / (4.0 * 2.5) * 10_000.0;
+    let mut track = run(pt(0.0, 6.0), pt(40.0, 6.0), 2.5, 1.0, 0.0);
+    track.extend(run(pt(0.0, 14.0), pt(40.0, 14.0), 1.0, 1.0, 100.0));
+    let m = lay(&track, &r, 4.0, 4.0, rate);
+    let f = m.figures();
+    let svg = crate::formats::dose_svg::dose_svg(&p, &m, &f);
+    assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
+    // right (green), over 1.5× (red) and unsprayed (grey) ground all drawn
+    for fill in ["#31a354", "#de2d26", "#d9d9d9"] {
+        assert!(svg.contains(&format!("fill=\"{fill}\"/>")), "{fill}");
+    }
+    assert!(svg.contains(&f.line()));
+}

@@ -12,7 +12,7 @@ use std::fmt::Write as _;
 const STEP: usize = 2;
 const PX: f64 = 760.0;
 const PAD: f64 = 20.0;
-const LEGEND_H: f64 = 70.0;
+const LEGEND_H: f64 = 80.0;
 
 /// The dose classes: (fill, label).
 const CLASSES: [(&str, &str); 6] = [
@@ -69,12 +69,12 @@ pub fn dose_svg(problem: &Problem, map: &DoseMap, f: &DoseFigures) -> String {
     );
     let _ = writeln!(
         s,
-        r#"<text x="{PAD}" y="18" font-size="14">{}: predicted dose as flown ({})</text>"#,
+        r#"<text x="{PAD}" y="18" font-size="14">{}: predicted dose as flown</text><text x="{PAD}" y="62">{}</text>"#,
         esc(&problem.name),
         esc(&f.line())
     );
     for (k, (fill, label)) in CLASSES.iter().enumerate().skip(1) {
-        let x = PAD + (k - 1) as f64 * 150.0;
+        let x = PAD + (k - 1) as f64 * 140.0;
         let _ = writeln!(
             s,
             r##"<rect x="{x:.0}" y="30" width="14" height="14" fill="{fill}" stroke="#555"/><text x="{:.0}" y="42">{label}</text>"##,
