@@ -11,7 +11,12 @@ use std::path::PathBuf;
 fn load(rel: &str) -> Problem {
     let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join(rel);
     let text = std::fs::read_to_string(&path).unwrap();
-    scenario::parse(&text, SourceKind::from_path(&path, &text), &Overrides::default()).unwrap()
+    scenario::parse(
+        &text,
+        SourceKind::from_path(&path, &text),
+        &Overrides::default(),
+    )
+    .unwrap()
 }
 
 /// The sprayable share the strips of the mission's pump-on legs cover (each
@@ -45,9 +50,15 @@ fn walked_pct(p: &Problem) -> (f64, f64) {
 
 #[test]
 fn plan_and_walk_agree() {
-    for f in ["missions/area-field.json", "tests/data/flights/arducopter-area-lfield/scenario.json"] {
+    for f in [
+        "missions/area-field.json",
+        "tests/data/flights/arducopter-area-lfield/scenario.json",
+    ] {
         let (plan, walk) = walked_pct(&load(f));
         eprintln!("{f}: plan {plan:.3} % walk {walk:.3} %");
-        assert!((plan - walk).abs() < 0.05, "{f}: plan {plan:.3} % walk {walk:.3} %");
+        assert!(
+            (plan - walk).abs() < 0.05,
+            "{f}: plan {plan:.3} % walk {walk:.3} %"
+        );
     }
 }

@@ -65,7 +65,8 @@ fn with_levels(mut track: Vec<Sample>, changes: &[(f64, f64)]) -> Vec<Sample> {
 
 /// The servo flight: `pump_events.json`, PWM above 1500 is on.
 fn servo_changes(name: &str) -> Vec<(f64, f64)> {
-    let ev: serde_json::Value = serde_json::from_str(&read(&dir(name).join("pump_events.json"))).unwrap();
+    let ev: serde_json::Value =
+        serde_json::from_str(&read(&dir(name).join("pump_events.json"))).unwrap();
     ev.as_array()
         .unwrap()
         .iter()
@@ -92,7 +93,14 @@ fn figures_of(p: &Problem, track: &[Sample]) -> DoseFigures {
     let world = World::new(p).unwrap();
     let region = Region::new(p, &world);
     let a = p.area.as_ref().unwrap();
-    dose::lay(track, &region, a.swath_m, p.vehicle.flow_lpm.unwrap(), a.rate_l_ha).figures()
+    dose::lay(
+        track,
+        &region,
+        a.swath_m,
+        p.vehicle.flow_lpm.unwrap(),
+        a.rate_l_ha,
+    )
+    .figures()
 }
 
 fn recorded(name: &str) -> serde_json::Value {
@@ -102,7 +110,11 @@ fn recorded(name: &str) -> serde_json::Value {
 fn assert_within(name: &str, f: &DoseFigures, rec: &serde_json::Value, tol: f64) {
     let n = |k: &str| rec[k].as_f64().unwrap();
     for (what, ours, theirs) in [
-        ("within ±10 %", f.within_10pct_share, n("dose_within_10pct_share")),
+        (
+            "within ±10 %",
+            f.within_10pct_share,
+            n("dose_within_10pct_share"),
+        ),
         ("above 1.5×", f.over_1_5x_share, n("dose_over_1_5x_share")),
         ("not sprayed", f.none_share, n("dose_none_share")),
         ("covered", f.covered_pct / 100.0, n("covered_pct") / 100.0),
@@ -115,7 +127,10 @@ fn assert_within(name: &str, f: &DoseFigures, rec: &serde_json::Value, tol: f64)
         );
     }
     let sprayable = n("sprayable_m2");
-    assert!((f.sprayable_m2 - sprayable).abs() < 0.01 * sprayable, "{f:?}");
+    assert!(
+        (f.sprayable_m2 - sprayable).abs() < 0.01 * sprayable,
+        "{f:?}"
+    );
 }
 
 #[test]
@@ -147,7 +162,11 @@ fn predicted(name: &str) -> DoseFigures {
         p.vehicle.sprayer.speed_min_cms = Some(50.0);
         p.vehicle.sprayer.pump_min = Some(0.0);
     }
-    let set = read_mission(&read(&dir(name).join("mission.waypoints")), MissionFormat::Waypoints).unwrap();
+    let set = read_mission(
+        &read(&dir(name).join("mission.waypoints")),
+        MissionFormat::Waypoints,
+    )
+    .unwrap();
     let frame = LocalFrame::new(p.origin);
     let enu: Vec<Option<Pt>> = set
         .mission

@@ -207,8 +207,17 @@ fn area_goldens(path: &Path, stem: &str, own: &Problem) -> Vec<(String, String)>
         // the sprayer method says how to set its speed-proportional pump,
         // once, in the parameters relied on (no note beside them)
         assert!(built.notes.is_empty(), "{base}: {:?}", built.notes);
-        let rate = built.params.iter().filter(|r| r.text.starts_with("SPRAY_PUMP_RATE = ")).count();
-        assert_eq!(rate, usize::from(method == "sprayer"), "{base}: {:?}", built.params);
+        let rate = built
+            .params
+            .iter()
+            .filter(|r| r.text.starts_with("SPRAY_PUMP_RATE = "))
+            .count();
+        assert_eq!(
+            rate,
+            usize::from(method == "sprayer"),
+            "{base}: {:?}",
+            built.params
+        );
         let wpl = write_mission(&built.set, MissionFormat::Waypoints).expect("waypoints");
         let plan_text = write_plan_file(&p, &built);
         let back = read_mission(&wpl, MissionFormat::Waypoints).expect("read waypoints");

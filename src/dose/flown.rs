@@ -179,8 +179,7 @@ fn pump_events(
                 } else {
                     v.waypoint_radius
                 };
-                px4_accept_s(track, n, enu.get(n).copied().flatten(), r)
-                    .unwrap_or(track.done_s[n])
+                px4_accept_s(track, n, enu.get(n).copied().flatten(), r).unwrap_or(track.done_s[n])
             }
             (_, Some(n)) => track.done_s[n],
             (_, None) => 0.0,

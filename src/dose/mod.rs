@@ -176,11 +176,8 @@ pub fn spot_litres(
         _ => 1.0,
     };
     let items = &built.set.mission;
-    let track = crate::sortie::time::flown(
-        &crate::sortie::time::TimeModel::new(v),
-        items,
-        &built.enu,
-    );
+    let track =
+        crate::sortie::time::flown(&crate::sortie::time::TimeModel::new(v), items, &built.enu);
     let model = PumpModel::Known(v.pump.clone());
     let mut out = Vec::new();
     let (mut last_nav, mut on_at): (Option<usize>, Option<f64>) = (None, None);
@@ -277,12 +274,16 @@ pub fn lay_all(
             geom::add(b.at, geom::scale(n, half)),
             geom::sub(b.at, geom::scale(n, half)),
         ];
-        let bx = corners.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |m, c| {
-            (m.0.min(c.x), m.1.max(c.x))
-        });
-        let by = corners.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |m, c| {
-            (m.0.min(c.y), m.1.max(c.y))
-        });
+        let bx = corners
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |m, c| {
+                (m.0.min(c.x), m.1.max(c.x))
+            });
+        let by = corners
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |m, c| {
+                (m.0.min(c.y), m.1.max(c.y))
+            });
         let idx = |v: f64, o: f64, n: usize| -> usize {
             let i = ((v - o) / cell).floor();
             if i.is_nan() || i < 0.0 {

@@ -172,7 +172,11 @@ pub fn area_sprayer_params(
         rule: ParamRule::Eq(v as f32),
         text,
     };
-    let full = if rate > 0.0 { 100.0 / rate } else { f64::INFINITY };
+    let full = if rate > 0.0 {
+        100.0 / rate
+    } else {
+        f64::INFINITY
+    };
     out.push(eq(
         "SPRAY_PUMP_RATE",
         rate,
@@ -784,7 +788,12 @@ pub(crate) mod tests {
                 .collect::<Vec<_>>()
         };
         // each sprayer parameter once, the speed-scaled set
-        for n in ["SPRAY_PUMP_RATE", "SPRAY_PUMP_MIN", "SPRAY_SPEED_MIN", "SPRAY_ENABLE"] {
+        for n in [
+            "SPRAY_PUMP_RATE",
+            "SPRAY_PUMP_MIN",
+            "SPRAY_SPEED_MIN",
+            "SPRAY_ENABLE",
+        ] {
             assert_eq!(named(n).len(), 1, "{n}: {texts:?}");
         }
         // AC_Sprayer: output % = SPRAY_PUMP_RATE × m/s: full at the spraying speed
@@ -795,13 +804,23 @@ pub(crate) mod tests {
         assert!((rate * cov.spray_speed - 100.0).abs() < 0.5, "{rate}");
         assert_eq!(named("SPRAY_SPEED_MIN")[0].rule, ParamRule::Eq(50.0));
         assert!(!texts.iter().any(|t| t.contains("hover")), "{texts:?}");
-        assert!(built.notes.iter().all(|n| !n.contains("SPRAY_")), "{:?}", built.notes);
+        assert!(
+            built.notes.iter().all(|n| !n.contains("SPRAY_")),
+            "{:?}",
+            built.notes
+        );
         // the scenario's own values are the ones relied on
         p.vehicle.sprayer.pump_rate = Some(25.0);
         p.vehicle.sprayer.speed_min_cms = Some(80.0);
         let built = build_area(&p, &cov, Some(5000)).unwrap();
         let t: Vec<&str> = built.params.iter().map(|r| r.text.as_str()).collect();
-        assert!(t.iter().any(|x| x.starts_with("SPRAY_PUMP_RATE = 25.0")), "{t:?}");
-        assert!(t.iter().any(|x| x.starts_with("SPRAY_SPEED_MIN = 80")), "{t:?}");
+        assert!(
+            t.iter().any(|x| x.starts_with("SPRAY_PUMP_RATE = 25.0")),
+            "{t:?}"
+        );
+        assert!(
+            t.iter().any(|x| x.starts_with("SPRAY_SPEED_MIN = 80")),
+            "{t:?}"
+        );
     }
 }
