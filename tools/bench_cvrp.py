@@ -37,17 +37,31 @@ import tempfile
 import time
 
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-CVRP = {  # name: (optimum, PyVRP 1 s / 10 s in the issue)
+CVRP = {  # name: optimum (best known total distance)
     "A-n32-k5": 784,
     "E-n51-k5": 521,
     "X-n101-k25": 27591,
     "X-n120-k6": 13332,
+    "X-n157-k13": 16876,
+    "X-n209-k16": 30656,
+    "X-n261-k13": 26558,
 }
 SCALE = 1000  # float durations to PyVRP's integers (ms for seconds)
 
 
+def vrp_path(name):
+    """tools/data/cvrp/NAME.vrp, else the shared benchmark folder."""
+    local = os.path.join(REPO, "tools", "data", "cvrp", f"{name}.vrp")
+    if os.path.exists(local):
+        return local
+    return os.path.join(REPO, "..", "shared", "benchmarks", "cvrp", f"{name}.vrp")
+
+
 def read_vrp(path):
-    """A VRPLIB EUC_2D file: the rounded distance matrix, demands, capacity."""
+    """A VRPLIB EUC_2D file: the rounded distance matrix, demands, capacity.
+
+    Takes CVRPLIB's own header layout (``KEY : \tvalue\t``, section names
+    followed by tabs) as well as plain spaces."""
     coords, demand, capacity, section = [], [], None, ""
     with open(path) as f:
         for raw in f:
@@ -265,7 +279,7 @@ def main():
             instances[os.path.splitext(os.path.basename(p))[0]] = read_json(p)
     else:
         for name in CVRP:
-            p = os.path.join(REPO, "tools", "data", "cvrp", f"{name}.vrp")
+            p = vrp_path(name)
             rust_args += ["--vrp", p]
             instances[name] = read_vrp(p)
     ours = run_rust(rust_args)
@@ -292,10 +306,12 @@ def main():
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for name, inst, mine, others in rows:
         best = min(mine, key=lambda r: r["cost"])
+        r0 = mine[0]
         mean = sum(r["cost"] for r in mine) / len(mine)
         worst_s = max(r["ms"] for r in mine) / 1000
         opt = CVRP.get(name)
-        label = f"{name} (optimum {opt})" if opt else name
+        gap = f", {(r0['cost'] / opt - 1) * 100:+.2f} %" if opt else ""
+        label = f"{name} (optimum {opt}{gap})" if opt else name
         seeds = f", seeds 1-{len(mine)}: best {fmt(best['cost'])}, mean {mean:.1f}" if len(mine) > 1 else ""
         r0 = mine[0]
         print(f"| {label} | {len(inst['cost'])} | sprayplan seed 1{seeds} | {fmt(r0['cost'])} | "

@@ -32,6 +32,11 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use swapstar::{polar_angle, Best3, Sector};
 
+/// SWAP* is tried up to this many nodes: on the bundled 1000-point job
+/// (19 sorties of about 53 points whose sectors around home overlap) its
+/// passes took the solver from 2 s to about 10 s of CPU.
+const STAR_MAX_N: usize = 500;
+
 /// Weights of the excess over each limit.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Penalty {
@@ -186,9 +191,13 @@ impl<'a> LocalSearch<'a> {
             last_test: vec![0; inst.n],
             clock: 1,
             order: (1..inst.n).collect(),
-            angle: inst.coords.as_ref().map_or_else(Vec::new, |xy| {
-                xy.iter().map(|&p| polar_angle(xy[0], p)).collect()
-            }),
+            angle: inst
+                .coords
+                .as_ref()
+                .filter(|_| inst.n <= STAR_MAX_N)
+                .map_or_else(Vec::new, |xy| {
+                    xy.iter().map(|&p| polar_angle(xy[0], p)).collect()
+                }),
             ins: Vec::new(),
             last_star: Vec::new(),
             route_order: Vec::new(),
