@@ -19,8 +19,11 @@
 //! - improved solutions are written back into the particles' keys (the
 //!   routes concatenated into a giant tour, keys by rank), as the memetic
 //!   PSO does for one tour;
-//! - 80 % of the particle moves are an order crossover of two personal
-//!   bests instead of eq. 14 (beyond the paper: the swarm alone stagnates).
+//! - 80 % of the particle moves are a crossover of two personal bests
+//!   instead of eq. 14 (beyond the paper: the swarm alone stagnates), half
+//!   of them an order crossover of the giant tours, half keeping whole
+//!   routes of one parent (those in a random polar arc around the depot)
+//!   and the other customers in the other's order.
 //!
 //! Every move is evaluated exactly on the given costs (asymmetric depot
 //! arcs, the reversed direction of a reversed path). Work is counted in

@@ -6,9 +6,10 @@
 //! objective. Personal and global bests are feasible solutions. The swarm
 //! moves by the paper's eq. 14-15 and the Cauchy mutation
 //! ([`crate::plan::order::pso::move_particle`]), initialised from K-means
-//! clusters as the order optimiser is; 80 % of the moves are instead an
-//! order crossover of two personal bests (binary tournament), written into
-//! the particle's keys. The number of educations (split + local search)
+//! clusters as the order optimiser is; 80 % of the moves are instead a
+//! crossover of two personal bests (binary tournament), written into the
+//! particle's keys: half an order crossover of their giant tours, half a
+//! crossover that keeps whole routes of the first ([`route_crossover`]). The number of educations (split + local search)
 //! is a budget scaled by n, spread over the iterations, particles in turn.
 
 use super::ls::{LocalSearch, Penalty};

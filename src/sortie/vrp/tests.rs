@@ -451,10 +451,42 @@ fn a_cvrplib_instance_reaches_its_optimum() {
                 .collect()
         })
         .collect();
-    let inst = Instance::cvrp(cost, demand, 100.0);
+    let mut inst = Instance::cvrp(cost, demand, 100.0);
     let got = solve(&inst, &PlannerConfig::default(), &mut |_, _| {}).expect("solvable");
     assert_valid(&inst, &got);
     assert_eq!(got.cost, 784.0);
+    // With the coordinates (SWAP* and the polar route crossover): the
+    // optimum too, and the same seed gives the same routes.
+    inst.coords = Some(coords);
+    let a = solve(&inst, &PlannerConfig::default(), &mut |_, _| {}).expect("solvable");
+    let b = solve(&inst, &PlannerConfig::default(), &mut |_, _| {}).expect("solvable");
+    assert_valid(&inst, &a);
+    assert_eq!(a.cost, 784.0);
+    assert_eq!(a, b);
+}
+
+#[test]
+fn coordinates_of_the_wrong_size_or_not_finite_are_refused() {
+    let mut inst = random_instance(5, 1);
+    inst.coords = Some(vec![[0.0, 0.0]; 4]);
+    let e = solve(&inst, &cfg(1), &mut |_, _| {}).unwrap_err();
+    assert_eq!(
+        e,
+        VrpError::Instance("coords has 4 entries, expected n = 6".into())
+    );
+    inst.coords = Some(vec![
+        [0.0, 0.0],
+        [1.0, f64::NAN],
+        [0.0, 0.0],
+        [0.0, 0.0],
+        [0.0, 0.0],
+        [0.0, 0.0],
+    ]);
+    let e = solve(&inst, &cfg(1), &mut |_, _| {}).unwrap_err();
+    assert_eq!(
+        e,
+        VrpError::Instance("coords of node 1 are not finite".into())
+    );
 }
 
 proptest! {
