@@ -4,9 +4,9 @@
 //! started and was reached), plus the model's sanity properties and the
 //! agreement of its primitives with `predict` on a built mission.
 //!
-//! The README's leg-by-leg table is this file's output: print it with
-//! `cargo test --release --test flight_time readme -- --nocapture`; the
-//! `readme_table_is_current` test fails when README.md differs.
+//! The leg-by-leg table of docs/sorties.md is this file's output: print it
+//! with `cargo test --release --test flight_time docs_table -- --nocapture`;
+//! the `docs_table_is_current` test fails when docs/sorties.md differs.
 
 use sprayplan::formats::{read_mission, MissionFormat};
 use sprayplan::geodesy::LocalFrame;
@@ -337,14 +337,14 @@ fn the_constants_are_the_fit_on_the_flights() {
 }
 
 #[test]
-fn readme_table_is_current() {
+fn docs_table_is_current() {
     let table = comparison_table();
     println!("{table}");
-    let readme = read(&root().join("README.md"));
+    let page = read(&root().join("docs/sorties.md"));
     assert!(
-        readme.contains(&table),
-        "README.md's flight-time comparison is stale: paste the table printed by \
-         `cargo test --release --test flight_time readme -- --nocapture`"
+        page.contains(&table),
+        "docs/sorties.md's flight-time comparison is stale: paste the table printed by \
+         `cargo test --release --test flight_time docs_table -- --nocapture`"
     );
 }
 

@@ -97,9 +97,10 @@ fn job_time_line(job_time_s: f64, n: usize, turnaround_s: f64) -> String {
         )
     } else {
         format!(
-            "job time {}: the flight times of {n} sorties + {} turnarounds of {turnaround_s} s",
+            "job time {}: the flight times of {n} sorties + {} turnaround{} of {turnaround_s} s",
             hms(job_time_s),
-            n - 1
+            n - 1,
+            if n == 2 { "" } else { "s" }
         )
     }
 }
@@ -225,9 +226,10 @@ fn plan_job_and_resume_print_the_report_and_job_figures_each_named() {
     assert_eq!(
         line(&out, "sprayed"),
         format!(
-            "sprayed 0.00 L; flown 0m00s (flight times of the sorties flown); job time left {} (the flight times of the {n} sorties planned + {} turnarounds of 120 s)",
+            "sprayed 0.00 L; flown 0m00s (flight times of the sorties flown); job time left {} (the flight times of the {n} sorties planned + {} turnaround{} of 120 s)",
             hms(num(&j, "job_time_s")),
-            n - 1
+            n - 1,
+            if n == 2 { "" } else { "s" }
         )
     );
 

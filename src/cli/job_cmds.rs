@@ -212,8 +212,9 @@ pub fn show(args: JobArgs) -> CliResult {
             0 => "no sortie planned".to_string(),
             1 => "the flight time of the 1 sortie planned".to_string(),
             n => format!(
-                "the flight times of the {n} sorties planned + {} turnarounds of {} s",
+                "the flight times of the {n} sorties planned + {} turnaround{} of {} s",
                 n - 1,
+                if n == 2 { "" } else { "s" },
                 problem.vehicle.turnaround_s
             ),
         }

@@ -1098,10 +1098,11 @@ fn job_time_line(p: &Planned) -> String {
         )
     } else {
         format!(
-            "job time {}: the flight times of {} sorties + {} turnarounds of {} s",
+            "job time {}: the flight times of {} sorties + {} turnaround{} of {} s",
             fmt_duration(p.sorties.job_time_s),
             n,
             n - 1,
+            if n == 2 { "" } else { "s" },
             p.problem.vehicle.turnaround_s
         )
     }

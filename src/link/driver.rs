@@ -72,7 +72,7 @@ pub enum PositionSource {
 pub enum LinkError {
     #[error("{url}: cannot connect: {error}")]
     Connect { url: String, error: std::io::Error },
-    #[error("no heartbeat from {url} within {secs} s: is the vehicle on, or does another program (QGroundControl, MAVProxy) hold the link? PX4 answers only the first ground station on each MAVLink instance (README: \"PX4: a MAVLink instance for sprayplan\")")]
+    #[error("no heartbeat from {url} within {secs} s: is the vehicle on, or does another program (QGroundControl, MAVProxy) hold the link? PX4 answers only the first ground station on each MAVLink instance (docs/autopilots.md: \"PX4: a MAVLink instance for sprayplan\")")]
     NoHeartbeat { url: String, secs: f64 },
     #[error("{url}: link lost: {error}")]
     Lost { url: String, error: String },

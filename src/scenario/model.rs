@@ -27,7 +27,7 @@ pub enum Autopilot {
     Px4,
 }
 
-/// How the spray pump is switched (see README, "Pump methods").
+/// How the spray pump is switched (see docs/pumps.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "method", rename_all = "lowercase")]
 pub enum Pump {
@@ -89,7 +89,7 @@ pub struct Vehicle {
 }
 
 /// What the flight-time model needs to know of the vehicle (SI units).
-/// Defaults per autopilot come from its own parameters (README, "Sorties").
+/// Defaults per autopilot come from its own parameters (docs/sorties.md).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Kinematics {
     /// Horizontal acceleration limit, m/s² (ArduPilot `WPNAV_ACCEL`, PX4 `MPC_ACC_HOR`).

@@ -28,7 +28,7 @@
 //! side, so both leads run along the side being sprayed; other cuts move
 //! back to the nearest such place (the sortie sprays a little less).
 //! The pump of the ending sortie runs up to `lead_m` past the breakpoint,
-//! the next one's up to `lead_m` before it (the acceptance radius, README
+//! the next one's up to `lead_m` before it (the acceptance radius, docs/area.md,
 //! "Acceptance radius"); no metre of the planned strip is left out.
 
 use super::time::{predict, TimeModel};

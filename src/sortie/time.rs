@@ -24,7 +24,7 @@
 //! one implementation, so a sortie costed from primitives is what
 //! `predict` says of its built mission.
 //!
-//! Calibrated on two ArduPilot Copter 4.7 SITL flights (README,
+//! Calibrated on two ArduPilot Copter 4.7 SITL flights (docs/sorties.md,
 //! "Flight-time model"); the PX4 figures come from PX4's parameter
 //! reference with the ArduPilot-fitted overheads (no PX4 flight yet).
 
@@ -96,7 +96,7 @@ pub struct Firmware {
 impl Firmware {
     /// The autopilot's behaviour with its default parameters.
     pub fn of(autopilot: Autopilot) -> Firmware {
-        // fitted on the two ArduPilot flights (README, "Flight-time model")
+        // fitted on the two ArduPilot flights (docs/sorties.md, "Flight-time model")
         let ardupilot = Firmware {
             jerk_time_s: crate::scurve::jerk_time_s(Autopilot::ArduPilot),
             accel_up: 1.0,
