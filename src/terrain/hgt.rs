@@ -71,5 +71,5 @@ fn locate(file: &str) -> Option<(i32, i32)> {
         b'W' => -lon,
         _ => return None,
     };
-    (lat <= 89 && lat >= -90 && lon <= 179 && lon >= -180).then_some((lat, lon))
+    ((-90..=89).contains(&lat) && (-180..=179).contains(&lon)).then_some((lat, lon))
 }

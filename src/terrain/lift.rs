@@ -356,14 +356,11 @@ fn nav_item(
     })
 }
 
+/// A sampled leg: distances along it, ground heights, positions.
+type Samples = (Vec<f64>, Vec<f64>, Vec<Pt>);
+
 /// The ground profile of the leg `q → p` every `step` metres.
-fn profile(
-    g: &Ground,
-    q: Pt,
-    p: Pt,
-    step: f64,
-    seq: usize,
-) -> Result<(Vec<f64>, Vec<f64>, Vec<Pt>), TerrainError> {
+fn profile(g: &Ground, q: Pt, p: Pt, step: f64, seq: usize) -> Result<Samples, TerrainError> {
     let len = dist(q, p);
     let n = ((len / step).ceil() as usize).max(1) + 1;
     let mut d = Vec::with_capacity(n);
