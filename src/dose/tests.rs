@@ -103,3 +103,45 @@ fn the_dose_svg_draws_every_class_it_counts() {
     }
     assert!(svg.contains(&f.line()));
 }
+
+#[test]
+fn the_flown_track_takes_the_time_models_time_and_passes_every_waypoint() {
+    use crate::mission::item::cmd;
+    use crate::scenario::model::Autopilot;
+    use crate::sortie::time::{flown, predict, TimeModel};
+    for ap in [Autopilot::ArduPilot, Autopilot::Px4] {
+        let p = crate::plan::testutil::area_problem(ap);
+        let cov = crate::coverage::plan_area(&p).unwrap();
+        let built = crate::mission::area::build_area(&p, &cov, Some(5000)).unwrap();
+        let items = &built.set.mission;
+        let m = TimeModel::new(&p.vehicle);
+        let f = flown(&m, items, &built.enu);
+        let pred = predict(&m, items, &built.enu);
+        let rtl = items
+            .iter()
+            .position(|i| i.command == cmd::NAV_RETURN_TO_LAUNCH || i.command == cmd::NAV_LAND)
+            .unwrap();
+        let t = pred.items[rtl].started_s;
+        assert!((f.end_s - t).abs() < 1e-6 * t, "{ap:?}: {} vs {t}", f.end_s);
+        // the track ends where the last waypoint is, at rest
+        let (end, v) = f.at(f.end_s);
+        let last = built.enu[..rtl].iter().rev().flatten().next().unwrap();
+        assert!(
+            geom::dist(end, *last) < 1e-6 && v < 1e-9,
+            "{ap:?}: {end:?} {v}"
+        );
+        // each waypoint is passed within the waypoint radius
+        let samples = f.samples(0.05);
+        for l in &f.legs {
+            let near = samples
+                .iter()
+                .map(|s| geom::dist(s.1, l.to))
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                near <= p.vehicle.waypoint_radius + 1e-6,
+                "{ap:?}: seq {} {near}",
+                l.seq
+            );
+        }
+    }
+}

@@ -695,7 +695,7 @@ impl Flown {
     /// moving window over the legs (those ended are summed once).
     pub fn samples(&self, dt: f64) -> Vec<(f64, Pt, f64)> {
         let mut out = Vec::new();
-        if !(dt > 0.0) || !self.end_s.is_finite() {
+        if dt.is_nan() || dt <= 0.0 || !self.end_s.is_finite() {
             return out;
         }
         let n = (self.end_s / dt).ceil().max(0.0) as usize;
