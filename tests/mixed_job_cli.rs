@@ -211,11 +211,16 @@ fn a_mixed_job_resumes_the_area_from_its_last_metre_then_the_spots_then_the_spot
     let out = ok(run(&["job", js]));
     assert!(out.contains("0 of 3 points done, 3 left"), "{out}");
 
-    // every new area sortie flown, the first new spot sortie flown with its first point done
-    // only: resume plans the spots left alone, as for a spot job
+    // every new area sortie flown, the first new spot sortie of two or more points flown with
+    // its first point done only (the solver's order of the sorties is not part of the job):
+    // resume plans the spots left alone, as for a spot job
     let mut j = j1.clone();
-    let first_spot = index(new_spots[0]);
-    let done_id = ids(new_spots[0])[0].clone();
+    let cut = new_spots
+        .iter()
+        .find(|s| ids(s).len() >= 2)
+        .expect("a spot sortie of two or more points");
+    let first_spot = index(cut);
+    let done_id = ids(cut)[0].clone();
     for s in j["sorties"].as_array_mut().unwrap() {
         if index(s) > n0 && s.get("area").is_some() {
             flown(s);

@@ -189,16 +189,15 @@ impl LocalSearch<'_> {
         let (a, z) = (nodes[p - 1], nodes[p + 1]);
         let mut best = (inst.c(a, x) + inst.c(x, z) - inst.c(a, z), p - 1);
         let b = &self.ins[r][x];
-        for k in 0..3 {
-            let q = b.pos[k];
+        for (&q, &cost) in b.pos.iter().zip(&b.cost) {
             if q == usize::MAX {
                 break;
             }
             if q + 1 == p || q == p {
                 continue;
             }
-            if b.cost[k] < best.0 {
-                best = (b.cost[k], q);
+            if cost < best.0 {
+                best = (cost, q);
             }
             break;
         }
@@ -446,21 +445,23 @@ mod tests {
             xy.push([rng.random_range(0.0..100.0), rng.random_range(0.0..100.0)]);
         }
         let (takeoff, landing) = (rng.random_range(0.0..10.0), rng.random_range(0.0..10.0));
-        let mut cost = vec![0.0; n * n];
-        for i in 0..n {
-            for j in 0..n {
-                if i != j {
-                    let d = (xy[i][0] - xy[j][0]).hypot(xy[i][1] - xy[j][1]);
-                    cost[i * n + j] =
-                        d + if i == 0 { takeoff } else { 0.0 } + if j == 0 { landing } else { 0.0 };
-                }
+        let mut cost = Vec::with_capacity(n * n);
+        for (i, a) in xy.iter().enumerate() {
+            for (j, b) in xy.iter().enumerate() {
+                let d = (a[0] - b[0]).hypot(a[1] - b[1]);
+                cost.push(match (i, j) {
+                    _ if i == j => 0.0,
+                    (0, _) => d + takeoff,
+                    (_, 0) => d + landing,
+                    _ => d,
+                });
             }
         }
         let mut service = vec![0.0; n];
         let mut demand = vec![0.0; n];
-        for v in 1..n {
-            service[v] = rng.random_range(0.0..5.0);
-            demand[v] = rng.random_range(0.5..3.0);
+        for (s, d) in service.iter_mut().zip(demand.iter_mut()).skip(1) {
+            *s = rng.random_range(0.0..5.0);
+            *d = rng.random_range(0.5..3.0);
         }
         Instance {
             n,
@@ -569,7 +570,7 @@ mod tests {
             };
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             let mut order: Vec<usize> = (1..inst.n).collect();
-            rand::seq::SliceRandom::shuffle(&mut order[..], &mut rng);
+            order.shuffle(&mut rng);
             let cut = [rng.random_range(1..5), rng.random_range(6..10)];
             let routes = vec![
                 order[..cut[0]].to_vec(),
