@@ -14,6 +14,7 @@
 //! - [`link`]: the mission-transfer protocol engine (pure, simulated time) and its tokio driver.
 
 pub mod coverage;
+pub mod fields;
 pub mod formats;
 pub mod geodesy;
 pub mod geom;

@@ -15,6 +15,7 @@ const PURE: &[&str] = &[
     "src/sortie",
     "src/job",
     "src/coverage",
+    "src/fields",
     // the link layer's protocol engine and its helpers: only
     // `src/link/driver.rs` knows tokio, sockets and the clock
     "src/link/engine.rs",
@@ -48,6 +49,9 @@ const FORBIDDEN: &[&str] = &[
     "std::env",
     "std::process",
 ];
+
+/// What a pure layer may name although it starts like a forbidden word.
+const ALLOWED: &[&str] = &["std::io::Cursor", "std::io::Read as _"];
 
 fn rust_files(path: &Path, out: &mut Vec<PathBuf>) {
     if path.is_dir() {
@@ -88,6 +92,11 @@ fn pure_layers_do_no_io_read_no_clock_and_never_print() {
             if l.starts_with("//") {
                 continue;
             }
+            // In-memory byte readers (the zip, shapefile and dbase crates
+            // read through them) are not I/O.
+            let l = ALLOWED
+                .iter()
+                .fold(l.to_string(), |l, ok| l.replace(ok, ""));
             for bad in FORBIDDEN {
                 if l.contains(bad) {
                     offences.push(format!(

@@ -12,6 +12,7 @@ macro_rules! say {
     }};
 }
 
+pub mod fields_cmd;
 pub mod files_cmd;
 pub mod fsio;
 pub mod job_cmds;
@@ -62,6 +63,8 @@ pub struct Cli {
 pub enum Command {
     /// Plan a scenario: route, mission, exports.
     Plan(Box<plan_cmd::PlanArgs>),
+    /// List the fields a farm file holds (ISOXML, KML/KMZ, Shapefile, fence/poly, QGC plan, scenario).
+    Fields(fields_cmd::FieldsArgs),
     /// Print a mission file (.waypoints, .plan, .geojson) as a table and check it.
     Show(files_cmd::ShowArgs),
     /// Convert a mission file between .waypoints and .plan.
@@ -92,6 +95,7 @@ pub fn run() -> i32 {
     };
     let result = match cli.command {
         Command::Plan(args) => plan_cmd::run(*args),
+        Command::Fields(args) => fields_cmd::run(args),
         Command::Show(args) => files_cmd::show(args),
         Command::Convert(args) => files_cmd::convert(args),
         Command::Upload(args) => link_cmds::upload(args),
