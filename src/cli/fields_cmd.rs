@@ -143,3 +143,152 @@ pub fn run(args: FieldsArgs) -> CliResult {
     }
     Ok(())
 }
+
+/// How a farm field becomes a scenario (shared by `import` and `plan FILE --field`).
+#[derive(Args, Debug, Clone)]
+pub struct ImportFlags {
+    /// Home as LAT,LON (default: the boundary's first point).
+    #[arg(long, value_name = "LAT,LON", help_heading = "Import")]
+    pub home: Option<String>,
+    /// Height above home of the buildings and obstacles the file holds, metres.
+    #[arg(long, help_heading = "Import")]
+    pub obstacle_height: Option<f64>,
+    /// Spray width of one pass, metres.
+    #[arg(long, default_value_t = 5.0, help_heading = "Import")]
+    pub swath: f64,
+    /// Application rate, litres per hectare.
+    #[arg(long, default_value_t = 20.0, help_heading = "Import")]
+    pub rate: f64,
+}
+
+/// The scenario's `vehicle` object: what was given, else the GeoJSON
+/// scenarios' defaults (ardupilot, 5 m, 5 m/s, servo 9 at 1900/1100, 6 L/min).
+pub fn vehicle_json(o: &sprayplan::scenario::Overrides) -> serde_json::Value {
+    use sprayplan::scenario::{Autopilot, Pump};
+    let mut v = serde_json::Map::new();
+    let ap = match o.autopilot.unwrap_or(Autopilot::ArduPilot) {
+        Autopilot::ArduPilot => "ardupilot",
+        Autopilot::Px4 => "px4",
+    };
+    v.insert("autopilot".into(), ap.into());
+    v.insert("altitude".into(), o.altitude.unwrap_or(5.0).into());
+    v.insert("speed".into(), o.speed.unwrap_or(5.0).into());
+    v.insert("flow_lpm".into(), o.flow_lpm.unwrap_or(6.0).into());
+    let default_pump = if ap == "px4" {
+        Pump::Actuator {
+            index: 1,
+            on_value: 1.0,
+            off_value: -1.0,
+        }
+    } else {
+        Pump::Servo {
+            channel: 9,
+            on_pwm: 1900,
+            off_pwm: 1100,
+        }
+    };
+    let pump = match o.pump.clone().unwrap_or(default_pump) {
+        Pump::Servo {
+            channel,
+            on_pwm,
+            off_pwm,
+        } => {
+            serde_json::json!({"method": "servo", "channel": channel, "on_pwm": on_pwm, "off_pwm": off_pwm})
+        }
+        Pump::Relay { relay } => serde_json::json!({"method": "relay", "relay": relay}),
+        Pump::Sprayer => serde_json::json!({"method": "sprayer"}),
+        Pump::Actuator {
+            index,
+            on_value,
+            off_value,
+        } => {
+            serde_json::json!({"method": "actuator", "index": index, "on_value": on_value, "off_value": off_value})
+        }
+    };
+    v.insert("pump".into(), pump);
+    for (k, x) in [
+        ("tank_l", o.tank_l),
+        ("max_speed", o.max_speed),
+        ("endurance_s", o.endurance_s),
+    ] {
+        if let Some(x) = x {
+            v.insert(k.into(), x.into());
+        }
+    }
+    serde_json::Value::Object(v)
+}
+
+/// Reads a farm file and makes the scenario text of one of its fields.
+pub fn import_text(
+    path: &Path,
+    field: Option<&str>,
+    flags: &ImportFlags,
+    overrides: &sprayplan::scenario::Overrides,
+) -> Result<(String, Vec<String>), Failure> {
+    let (main, set) = read_fields(path)?;
+    let home = match &flags.home {
+        None => None,
+        Some(s) => {
+            let parts: Vec<f64> = s.split(',').filter_map(|t| t.trim().parse().ok()).collect();
+            match parts.as_slice() {
+                [lat, lon] if lat.abs() <= 90.0 && lon.abs() <= 180.0 => Some([*lon, *lat]),
+                _ => {
+                    return Err(bad_input(anyhow!(
+                        "--home {s:?}: expected LAT,LON in degrees"
+                    )))
+                }
+            }
+        }
+    };
+    let opt = fields::ImportOptions {
+        field: field.map(str::to_string),
+        home,
+        obstacle_height: flags.obstacle_height,
+        swath_m: flags.swath,
+        rate_l_ha: flags.rate,
+        vehicle: vehicle_json(overrides),
+    };
+    fields::to_scenario(&main, &set, &opt).map_err(bad_input)
+}
+
+/// Whether `plan` should import `path` as a farm file first.
+pub fn is_farm_file(path: &Path) -> bool {
+    let ext = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .map(|e| e.to_ascii_lowercase());
+    path.is_dir()
+        || matches!(
+            ext.as_deref(),
+            Some("xml" | "zip" | "kml" | "kmz" | "shp" | "txt" | "poly" | "fen" | "plan")
+        )
+}
+
+/// `sprayplan import FILE [--field F] -o SCENARIO.json` with `plan`'s vehicle flags.
+pub fn import(args: super::plan_cmd::PlanArgs) -> CliResult {
+    let overrides = args.overrides();
+    let Some(out) = &args.output else {
+        return Err(bad_input(anyhow!("import needs -o SCENARIO.json")));
+    };
+    let (text, notes) = import_text(
+        &args.scenario,
+        args.field.as_deref(),
+        &args.import,
+        &overrides,
+    )?;
+    // The scenario must validate before it is written.
+    sprayplan::scenario::parse(&text, sprayplan::scenario::SourceKind::Json, &overrides).map_err(
+        |e| {
+            bad_input(anyhow!(
+                "{}: the imported field is not a valid scenario: {e}",
+                args.scenario.display()
+            ))
+        },
+    )?;
+    super::fsio::write_atomic(out, text.as_bytes()).map_err(super::failure)?;
+    say!("wrote {}", out.display());
+    for n in notes {
+        say!("note: {n}");
+    }
+    Ok(())
+}

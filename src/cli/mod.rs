@@ -65,6 +65,8 @@ pub enum Command {
     Plan(Box<plan_cmd::PlanArgs>),
     /// List the fields a farm file holds (ISOXML, KML/KMZ, Shapefile, fence/poly, QGC plan, scenario).
     Fields(fields_cmd::FieldsArgs),
+    /// Write a scenario for one field of a farm file (takes `plan`'s vehicle flags; -o SCENARIO.json).
+    Import(Box<plan_cmd::PlanArgs>),
     /// Print a mission file (.waypoints, .plan, .geojson) as a table and check it.
     Show(files_cmd::ShowArgs),
     /// Convert a mission file between .waypoints and .plan.
@@ -96,6 +98,7 @@ pub fn run() -> i32 {
     let result = match cli.command {
         Command::Plan(args) => plan_cmd::run(*args),
         Command::Fields(args) => fields_cmd::run(args),
+        Command::Import(args) => fields_cmd::import(*args),
         Command::Show(args) => files_cmd::show(args),
         Command::Convert(args) => files_cmd::convert(args),
         Command::Upload(args) => link_cmds::upload(args),

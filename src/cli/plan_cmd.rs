@@ -66,6 +66,12 @@ pub enum FormatArg {
 
 #[derive(Args, Debug)]
 pub struct PlanArgs {
+    /// With a farm file (ISOXML, KML, Shapefile, ...): which field to plan
+    /// (its id, name or number in `sprayplan fields`).
+    #[arg(long)]
+    pub field: Option<String>,
+    #[command(flatten)]
+    pub import: super::fields_cmd::ImportFlags,
     /// Scenario file (.json, .toml, or a GeoJSON FeatureCollection).
     pub scenario: PathBuf,
     /// Mission file to write (.waypoints, .plan or .geojson; or see --format).
@@ -200,7 +206,7 @@ pub struct PlanArgs {
 }
 
 impl PlanArgs {
-    fn overrides(&self) -> Overrides {
+    pub(crate) fn overrides(&self) -> Overrides {
         let pump = self.pump.map(|p| match p {
             PumpArg::Servo => Pump::Servo {
                 channel: self.pump_channel,
@@ -1017,7 +1023,31 @@ pub(crate) fn render_outputs(
 
 pub fn run(args: PlanArgs) -> CliResult {
     let overrides = args.overrides();
-    let planned = plan_scenario(&args.scenario, &overrides, args.max_items, !args.quiet)?;
+    let planned = if args.field.is_some() || super::fields_cmd::is_farm_file(&args.scenario) {
+        // A farm file: imported in memory, then planned as its scenario.
+        let (text, _) = super::fields_cmd::import_text(
+            &args.scenario,
+            args.field.as_deref(),
+            &args.import,
+            &overrides,
+        )?;
+        let problem = scenario::parse(&text, SourceKind::Json, &overrides).map_err(|e| {
+            bad_input(anyhow!(
+                "{}: the imported field is not a valid scenario: {e}",
+                args.scenario.display()
+            ))
+        })?;
+        plan_problem(
+            &args.scenario,
+            problem,
+            args.max_items,
+            !args.quiet,
+            text,
+            SourceKind::Json,
+        )?
+    } else {
+        plan_scenario(&args.scenario, &overrides, args.max_items, !args.quiet)?
+    };
 
     // Render every output first, so a failure writes nothing.
     let mut mission_out = args.output.clone();

@@ -13,6 +13,7 @@
 
 mod area;
 mod error;
+mod import;
 mod isoxml;
 mod kml;
 mod poly;
@@ -27,6 +28,7 @@ mod tests;
 
 pub use area::{geodesic_area_m2, Ring};
 pub use error::FieldsError;
+pub use import::{select, to_scenario, ImportOptions};
 pub use summary::{summary, FieldSummary, Summary};
 pub use vfs::{MemVfs, Vfs, ZipVfs};
 

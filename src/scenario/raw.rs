@@ -43,6 +43,9 @@ pub struct RawScenario {
     pub planner: RawPlanner,
     #[serde(default)]
     pub area: Option<RawArea>,
+    /// Free text: what an importer chose (issue 18); not read.
+    #[serde(default)]
+    pub notes: Vec<String>,
 }
 
 /// The `area` object (issue 10).

@@ -1,0 +1,256 @@
+//! A field read from a farm file → a sprayplan area scenario (JSON text,
+//! WGS84 frame): the boundary, holes and water / buffer / road exclusions
+//! as no-spray zones, buildings and obstacles as obstacles of a given
+//! height, home at the boundary's first point unless given. Every choice is
+//! a line of the scenario's `notes`.
+
+use super::area::{self, ring_of};
+use super::{ExclusionKind, Field, FieldSet, FieldsError, LonLat};
+use serde_json::{json, Value};
+
+/// What the operator chose on the command line.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ImportOptions {
+    /// `--field`: an id, a name, or the field's number in the listing (1-based).
+    pub field: Option<String>,
+    pub home: Option<LonLat>,
+    /// Height of buildings and obstacles above home, metres.
+    pub obstacle_height: Option<f64>,
+    pub swath_m: f64,
+    pub rate_l_ha: f64,
+    /// The `vehicle` object of the scenario.
+    pub vehicle: Value,
+}
+
+/// The field `select` names (id, name or 1-based number), or the only
+/// field with a boundary when `select` is `None`.
+pub fn select<'a>(
+    file: &str,
+    set: &'a FieldSet,
+    select: Option<&str>,
+) -> Result<&'a Field, FieldsError> {
+    let with_geometry: Vec<(usize, &Field)> = set
+        .fields
+        .iter()
+        .enumerate()
+        .filter(|(_, f)| !f.boundary.0.is_empty())
+        .collect();
+    let list = |v: &[(usize, &Field)]| {
+        v.iter()
+            .map(|(i, f)| format!("{} {} {:?}", i + 1, f.id, f.name))
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let all: Vec<(usize, &Field)> = set.fields.iter().enumerate().collect();
+    let matches: Vec<(usize, &Field)> = match select {
+        None => with_geometry.clone(),
+        Some(s) => {
+            let by_id: Vec<_> = all.iter().copied().filter(|(_, f)| f.id == s).collect();
+            let by_name: Vec<_> = all.iter().copied().filter(|(_, f)| f.name == s).collect();
+            let by_n: Vec<_> = match s.parse::<usize>() {
+                Ok(n) if n >= 1 && n <= all.len() => vec![all[n - 1]],
+                _ => vec![],
+            };
+            if !by_id.is_empty() {
+                by_id
+            } else if !by_name.is_empty() {
+                by_name
+            } else {
+                by_n
+            }
+        }
+    };
+    let wanted = select.unwrap_or("(none given)").to_string();
+    match matches.as_slice() {
+        [(_, f)] if !f.boundary.0.is_empty() => Ok(f),
+        [(_, f)] => Err(FieldsError::Select {
+            file: file.to_string(),
+            wanted,
+            found: format!("field {} {:?}, which has no boundary", f.id, f.name),
+            candidates: list(&with_geometry),
+        }),
+        [] => Err(FieldsError::Select {
+            file: file.to_string(),
+            wanted,
+            found: "no field".to_string(),
+            candidates: list(&with_geometry),
+        }),
+        several => Err(FieldsError::Select {
+            file: file.to_string(),
+            wanted,
+            found: format!("{} fields", several.len()),
+            candidates: list(several),
+        }),
+    }
+}
+
+/// A point `d` metres from vertex `i` of `ring` along the bisector of its
+/// corner, on the inside (the vertex itself when neither side is inside).
+fn inside_near(ring: &[LonLat], i: usize, d: f64) -> LonLat {
+    let n = ring.len();
+    let v = ring[i];
+    let k = v[1].to_radians().cos().max(1e-6);
+    let m_per_deg = 111_320.0;
+    let unit = |p: LonLat| {
+        let e = (p[0] - v[0]) * k * m_per_deg;
+        let nn = (p[1] - v[1]) * m_per_deg;
+        let l = e.hypot(nn).max(1e-12);
+        [e / l, nn / l]
+    };
+    let a = unit(ring[(i + n - 1) % n]);
+    let b = unit(ring[(i + 1) % n]);
+    let mut dir = [a[0] + b[0], a[1] + b[1]];
+    let l = dir[0].hypot(dir[1]);
+    dir = if l < 1e-9 {
+        [-a[1], a[0]]
+    } else {
+        [dir[0] / l, dir[1] / l]
+    };
+    for s in [1.0, -1.0] {
+        let p = [
+            v[0] + s * dir[0] * d / (k * m_per_deg),
+            v[1] + s * dir[1] * d / m_per_deg,
+        ];
+        if area::inside(p, ring) {
+            return p;
+        }
+    }
+    v
+}
+
+fn ring_json(r: &[LonLat]) -> Value {
+    Value::Array(r.iter().map(|p| json!([p[0], p[1]])).collect())
+}
+
+/// The scenario JSON text for the selected field, and its notes.
+pub fn to_scenario(
+    file: &str,
+    set: &FieldSet,
+    opt: &ImportOptions,
+) -> Result<(String, Vec<String>), FieldsError> {
+    let f = select(file, set, opt.field.as_deref())?;
+    let mut notes = vec![format!(
+        "imported from {file} ({}), field {} {:?}",
+        set.format.name(),
+        f.id,
+        f.name
+    )];
+    let Some(main) = f.main_polygon() else {
+        return Err(FieldsError::NoField {
+            file: file.to_string(),
+            why: format!("field {} has no boundary", f.id),
+        });
+    };
+    if f.boundary.0.len() > 1 {
+        notes.push(format!(
+            "the field has {} parts; the largest is imported",
+            f.boundary.0.len()
+        ));
+    }
+    let outer = ring_of(main.exterior());
+    if let Some((i, j)) = area::self_crossing(&outer) {
+        return Err(FieldsError::invalid(
+            file,
+            format!("field {} boundary", f.id),
+            format!("the ring crosses itself (edges {i} and {j}) and cannot be repaired"),
+        ));
+    }
+    let mut no_spray = vec![];
+    for (k, h) in main.interiors().iter().enumerate() {
+        no_spray.push(json!({"id": format!("hole-{}", k + 1), "polygon": ring_json(&ring_of(h))}));
+        notes.push(format!("hole {} of the boundary: a no-spray zone", k + 1));
+    }
+    let mut obstacles = vec![];
+    for (k, e) in f.exclusions.iter().enumerate() {
+        let name = e
+            .name
+            .clone()
+            .unwrap_or_else(|| format!("{}-{}", e.kind.name(), k + 1));
+        let id = format!("{}-{}", e.kind.name(), k + 1);
+        if e.area.0.is_empty() {
+            notes.push(format!("exclusion {id} ({name}) has no outline; not used"));
+            continue;
+        }
+        for (j, p) in e.area.0.iter().enumerate() {
+            let ring = ring_of(p.exterior());
+            let pid = if e.area.0.len() > 1 {
+                format!("{id}.{}", j + 1)
+            } else {
+                id.clone()
+            };
+            match e.kind {
+                ExclusionKind::Water | ExclusionKind::Buffer | ExclusionKind::Road => {
+                    no_spray.push(json!({"id": pid, "polygon": ring_json(&ring)}));
+                    notes.push(format!("{} {pid} ({name}): a no-spray zone", e.kind.name()));
+                }
+                ExclusionKind::Building | ExclusionKind::Obstacle => {
+                    let Some(h) = opt.obstacle_height else {
+                        return Err(FieldsError::invalid(
+                            file,
+                            format!("field {} ({:?}) exclusion {pid} ({name})", f.id, f.name),
+                            format!(
+                                "a {} needs --obstacle-height (its height above home, metres)",
+                                e.kind.name()
+                            ),
+                        ));
+                    };
+                    obstacles.push(json!({"id": pid, "polygon": ring_json(&ring), "height": h}));
+                    notes.push(format!(
+                        "{} {pid} ({name}): an obstacle {h} m high",
+                        e.kind.name()
+                    ));
+                }
+                ExclusionKind::Other => {
+                    notes.push(format!("exclusion {pid} ({name}) of kind other: not used"));
+                }
+            }
+        }
+    }
+    if !f.zones.is_empty() {
+        notes.push(format!(
+            "{} prescription zone(s) not imported: the scenario has one rate ({} L/ha)",
+            f.zones.len(),
+            opt.rate_l_ha
+        ));
+    }
+    let home = match opt.home {
+        Some(h) => {
+            notes.push(format!("home at {}, {} (--home)", h[1], h[0]));
+            h
+        }
+        None => {
+            let h = inside_near(&outer, 0, 2.0);
+            notes.push(format!(
+                "home 2 m inside the boundary's first point {}, {} (home must be inside the field): {}, {}",
+                outer[0][1], outer[0][0], h[1], h[0]
+            ));
+            h
+        }
+    };
+    notes.push(format!("swath {} m, {} L/ha", opt.swath_m, opt.rate_l_ha));
+    let name = if f.name.is_empty() {
+        f.id.clone()
+    } else {
+        f.name.clone()
+    };
+    let scenario = json!({
+        "name": name,
+        "frame": "wgs84",
+        "field": {"boundary": ring_json(&outer)},
+        "home": [home[0], home[1]],
+        "obstacles": obstacles,
+        "vehicle": opt.vehicle,
+        "area": {
+            "swath_m": opt.swath_m,
+            "rate_l_ha": opt.rate_l_ha,
+            "headland_passes": 1,
+            "angle_deg": "auto",
+            "no_spray": no_spray,
+        },
+        "planner": {"seed": 1},
+        "notes": notes,
+    });
+    let text = serde_json::to_string_pretty(&scenario)
+        .map_err(|e| FieldsError::invalid(file, "scenario", e.to_string()))?;
+    Ok((text + "\n", notes))
+}

@@ -1,0 +1,264 @@
+//! `sprayplan import` and `plan FILE --field` on real farm files, and the
+//! bad-input list of issue 18: one line naming the file, exit 2, nothing
+//! written.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn corpus(p: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/fields")
+        .join(p)
+}
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_sprayplan"))
+        .args(args)
+        .output()
+        .expect("sprayplan runs")
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn refused(o: &Output, names: &str, what: &str) {
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains(names), "{err:?} should name {names}");
+    assert!(err.contains(what), "{err:?} should say {what}");
+}
+
+fn geodesic_ring_area(ring: &[[f64; 2]]) -> f64 {
+    use geo::{GeodesicArea, LineString, Polygon};
+    let ls: LineString<f64> = ring.iter().map(|p| (p[0], p[1])).collect();
+    Polygon::new(ls, vec![]).geodesic_area_signed().abs()
+}
+
+/// The imported field planned as an area job; its .plan geofence is the
+/// source polygon (same vertices within 1 cm, same area).
+#[test]
+fn imported_field_plans_and_its_geofence_is_the_source_polygon() {
+    let dir = tempfile::tempdir().unwrap();
+    let scen = dir.path().join("f.json");
+    let zip = corpus("isoxml/dotnet_MultiFields.zip");
+    let o = run(&[
+        "import",
+        s(&zip),
+        "--field",
+        "SquareWithTriangleHole",
+        "-o",
+        s(&scen),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sc: Value = serde_json::from_str(&std::fs::read_to_string(&scen).unwrap()).unwrap();
+    assert!(sc["notes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|n| n.as_str().unwrap().contains("hole 1")));
+    assert_eq!(
+        sc["area"]["no_spray"].as_array().unwrap().len(),
+        1,
+        "the triangular hole"
+    );
+    let plan = dir.path().join("f.plan");
+    let o = run(&[
+        "plan",
+        s(&scen),
+        "-o",
+        s(&dir.path().join("f.waypoints")),
+        "--plan",
+        s(&plan),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let p: Value = serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    // The source polygon, read back by `fields`.
+    let f = run(&["fields", s(&zip), "--json"]);
+    let fj: Value = serde_json::from_slice(&f.stdout).unwrap();
+    let src = fj["fields"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|x| x["name"] == "SquareWithTriangleHole")
+        .unwrap();
+    let boundary: Vec<[f64; 2]> = sc["field"]["boundary"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| [v[0].as_f64().unwrap(), v[1].as_f64().unwrap()])
+        .collect();
+    assert_eq!(
+        boundary.len() as u64,
+        src["outer_vertices"].as_u64().unwrap()
+    );
+    let fence = p["geoFence"]["polygons"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|g| g["inclusion"] == Value::Bool(true))
+        .expect("an inclusion fence");
+    let fence_ll: Vec<[f64; 2]> = fence["polygon"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| [v[1].as_f64().unwrap(), v[0].as_f64().unwrap()])
+        .collect();
+    assert_eq!(fence_ll.len(), boundary.len());
+    for b in &boundary {
+        let near = fence_ll.iter().any(|q| {
+            let dn = (q[1] - b[1]) * 111_320.0;
+            let de = (q[0] - b[0]) * 111_320.0 * b[1].to_radians().cos();
+            dn.hypot(de) < 0.01
+        });
+        assert!(
+            near,
+            "boundary vertex {b:?} is not a fence vertex within 1 cm"
+        );
+    }
+    let a = geodesic_ring_area(&fence_ll);
+    let outer_only = geodesic_ring_area(&boundary);
+    assert!((a - outer_only).abs() < 1e-3 * outer_only);
+}
+
+/// Every field under 100 ha with a boundary, from every kind of file,
+/// imports and plans as an area job (the plan runs every area check
+/// before it writes a mission).
+#[test]
+fn every_corpus_field_under_100_ha_imports_and_plans() {
+    let dir = tempfile::tempdir().unwrap();
+    let files = [
+        "isoxml/dotnet_MultiFields.zip",
+        "isoxml/josephinum_v4_farmdok_fertilizer_map_2/TASKDATA.XML",
+        "isoxml/josephinum_v3_geobird_guidance_v3-3/TASKDATA.XML",
+        "isoxml/isoxmlviz_example-gpn-cut/example-gpn-cut.xml",
+        "isoxml/agopengps_test_v4/TASKDATA.xml",
+        "kml/qgc_PolygonGood.kml",
+        "shp/pyprecag_area1_onebox_94mga54/area1_onebox_94mga54.shp",
+        "shp/qgc_SarahsFarm/Sarah's Farm.shp",
+        "poly/ardupilot_fence-in-middle-of-nowhere.txt",
+        "qgc-plan/mavsdk_qgroundcontrol_sample_with_survey_missing_items.plan",
+    ];
+    let mut planned = 0;
+    let mut failures = vec![];
+    for file in files {
+        let path = corpus(file);
+        let f = run(&["fields", s(&path), "--json"]);
+        let fj: Value = serde_json::from_slice(&f.stdout).unwrap_or_else(|_| panic!("{file}"));
+        for (i, fld) in fj["fields"].as_array().unwrap().iter().enumerate() {
+            let Some(a) = fld["area_m2"].as_f64() else {
+                continue;
+            };
+            if a >= 1e6 || !fld["exclusions"].as_array().unwrap().is_empty() {
+                continue;
+            }
+            let n = (i + 1).to_string();
+            let out = dir.path().join(format!("{planned}.waypoints"));
+            let o = run(&[
+                "plan",
+                s(&path),
+                "--field",
+                &n,
+                "--swath",
+                "8",
+                "-o",
+                s(&out),
+                "-q",
+            ]);
+            if o.status.success() && out.exists() {
+                planned += 1;
+            } else {
+                failures.push(format!(
+                    "{file} field {n}: {}",
+                    String::from_utf8_lossy(&o.stderr).trim()
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+    assert!(planned >= 15, "only {planned} fields planned");
+}
+
+#[test]
+fn bad_farm_files_are_refused_with_one_line_and_nothing_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out.json");
+    let imp = |file: &Path, extra: &[&str]| {
+        let mut a = vec!["import", s(file), "-o", s(&out)];
+        a.extend_from_slice(extra);
+        run(&a)
+    };
+    // invalid XML
+    refused(
+        &imp(&corpus("kml/qgc_PolygonBadXml.kml"), &[]),
+        "qgc_PolygonBadXml.kml",
+        "invalid XML at line 1",
+    );
+    // a corrupt or truncated zip
+    let zip = std::fs::read(corpus("isoxml/isoxmljs_test1.zip")).unwrap();
+    let cut = dir.path().join("cut.zip");
+    std::fs::write(&cut, &zip[..zip.len() / 2]).unwrap();
+    refused(&imp(&cut, &[]), "cut.zip", "corrupt or truncated zip");
+    // a missing external file, a missing grid, a grid of the wrong length
+    refused(
+        &imp(
+            &corpus("isoxml/dotnet_ExternalFiles_MissingExternals/TASKDATA.XML"),
+            &[],
+        ),
+        "MissingExternals/TASKDATA.XML",
+        "external file `CTR00001.XML` is missing",
+    );
+    refused(
+        &imp(&corpus("isoxml/isoxmljs_grid-without-binary.zip"), &[]),
+        "grid-without-binary.zip",
+        "GRD00001.BIN` is missing",
+    );
+    refused(
+        &imp(
+            &corpus("isoxml/dotnet_Grid_Type1_Invalid/TASKDATA.XML"),
+            &[],
+        ),
+        "GRD00001.bin",
+        "grid of the wrong length",
+    );
+    // a self-intersecting ring that cannot be repaired
+    refused(
+        &imp(&corpus("kml/agopengps_TestMachine_Field.kml"), &[]),
+        "TestMachine_Field.kml",
+        "crosses itself",
+    );
+    // coordinates outside WGS84 after the .prj
+    refused(
+        &imp(&corpus("shp/qgc_Utilities_Geo_polygon/polygon.shp"), &[]),
+        "polygon.shp",
+        "outside WGS84 after the .prj",
+    );
+    // no field in the file
+    refused(
+        &imp(&corpus("isoxml/josephinum_v3_empty/TASKDATA.XML"), &[]),
+        "josephinum_v3_empty",
+        "no field in the file",
+    );
+    // --field matching none or several, with the candidates
+    let multi = corpus("isoxml/dotnet_Another-single-ACP.zip");
+    let o = imp(&multi, &["--field", "nope"]);
+    refused(&o, "Another-single-ACP.zip", "matches no field");
+    assert!(String::from_utf8_lossy(&o.stderr).contains("\"Germany\""));
+    let o = imp(&multi, &["--field", "25.77ha with holes"]);
+    refused(&o, "Another-single-ACP.zip", "matches 2 fields");
+    // obstacles need a height
+    refused(
+        &imp(&multi, &["--field", "Germany"]),
+        "Germany",
+        "--obstacle-height",
+    );
+    assert!(!out.exists(), "nothing is written on bad input");
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        1,
+        "only the cut zip"
+    );
+}
