@@ -189,7 +189,7 @@ pub fn to_scenario(
                             file,
                             format!("field {} ({:?}) exclusion {pid} ({name})", f.id, f.name),
                             format!(
-                                "a {} needs --obstacle-height (its height above home, metres)",
+                                "{} needs --obstacle-height (its height above home, metres)",
                                 e.kind.name()
                             ),
                         ));
