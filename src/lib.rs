@@ -16,6 +16,7 @@
 
 pub mod coverage;
 pub mod dose;
+pub mod fields;
 pub mod formats;
 pub mod geodesy;
 pub mod geom;

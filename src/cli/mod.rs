@@ -12,6 +12,7 @@ macro_rules! say {
     }};
 }
 
+pub mod fields_cmd;
 pub mod files_cmd;
 pub mod fsio;
 pub mod job_cmds;
@@ -63,6 +64,10 @@ pub struct Cli {
 pub enum Command {
     /// Plan a scenario: route, mission, exports.
     Plan(Box<plan_cmd::PlanArgs>),
+    /// List the fields a farm file holds (ISOXML, KML/KMZ, Shapefile, fence/poly, QGC plan, scenario).
+    Fields(fields_cmd::FieldsArgs),
+    /// Write a scenario for one field of a farm file (takes `plan`'s vehicle flags; -o SCENARIO.json).
+    Import(Box<plan_cmd::PlanArgs>),
     /// Print a mission file (.waypoints, .plan, .geojson) as a table and check it.
     Show(files_cmd::ShowArgs),
     /// Convert a mission file between .waypoints and .plan.
@@ -93,6 +98,8 @@ pub fn run() -> i32 {
     };
     let result = match cli.command {
         Command::Plan(args) => plan_cmd::run(*args),
+        Command::Fields(args) => fields_cmd::run(args),
+        Command::Import(args) => fields_cmd::import(*args),
         Command::Show(args) => files_cmd::show(args),
         Command::Convert(args) => files_cmd::convert(args),
         Command::Upload(args) => link_cmds::upload(args),

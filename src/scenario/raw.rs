@@ -45,6 +45,9 @@ pub struct RawScenario {
     pub area: Option<RawArea>,
     #[serde(default)]
     pub terrain: Option<RawTerrain>,
+    /// Free text: what an importer chose (issue 18); not read.
+    #[serde(default)]
+    pub notes: Vec<String>,
 }
 
 /// The `terrain` object (issue 17).
