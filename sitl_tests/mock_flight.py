@@ -49,7 +49,23 @@ Enabled with --fly (mock_autopilot.py calls the hooks here). Both personalities:
   start: {"t", "event": "output", "output": "servo9", "value", "lat", "lon",
   "alt", "moving"}, {"event": "mode", "mode", "armed"}, {"event": "move"} /
   {"event": "stop"} (the vehicle starts / stops moving), {"event":
-  "current", "seq"}, {"event": "landed"}.
+  "current", "seq"}, {"event": "landed"}, and every 0.2 s in the air
+  {"event": "track", "lat", "lon", "alt", "speed"} (ground speed, m/s);
+  output lines carry "speed" too.
+- PX4 flies NAV_WAYPOINT / NAV_LOITER_TIME as its multicopter navigator and
+  trajectory do (the model of src/mission/reach.rs): a waypoint is reached
+  only within its acceptance radius (param2 > 0, else NAV_ACC_RAD 2 m), never
+  by passing it; the setpoint heads for the current waypoint at most at the
+  leg's speed and at most what brakes at MPC_ACC_HOR (3 m/s²) to the
+  waypoint's exit speed (0 at a stop: a hold time, a loiter, the last one;
+  else PX4's corner speed sqrt(a r tan(alpha/2)), at most what stops at the
+  next waypoint), braking only once that waypoint is current; the last
+  metre of a stop is jerk-limited (MPC_JERK_AUTO 4 m/s³), and a hold counts
+  from reached while the vehicle is still braking onto the point; the
+  vehicle flies beside the line by 0.2 s x its recent ground speed (low-pass
+  1 s), built up over the first 10 m of each new line (a turn over 30 deg); a waypoint flown by outside its radius is never reached: the
+  vehicle creeps on the way it was going at 0.5 m/s (the mission stalled,
+  an output-log line {"event": "stall", "seq", "miss_m"}).
 """
 
 from __future__ import annotations
@@ -68,6 +84,17 @@ LAND_ALT_LOW = 10.0
 RTL_ALT = 15.0
 RTL_LOITER_S = 5.0
 STEP_S = 0.02
+# PX4 multicopter (see src/mission/reach.rs: the same rules and constants)
+PX4_NAV_ACC_RAD = 2.0   # NAV_ACC_RAD (rc.mc_defaults)
+PX4_ACC_HOR = 3.0       # MPC_ACC_HOR
+PX4_JERK_AUTO = 4.0     # MPC_JERK_AUTO
+PX4_TRACK_S = 0.2       # cross-track error per m/s of recent ground speed
+PX4_TRACK_TAU_S = 1.0   # time constant of that speed
+PX4_CREEP_MS = 0.5      # past a waypoint it never reached, it creeps on (the SIH record)
+PX4_DT = 0.01
+NEW_LINE_COS = math.cos(math.radians(30.0))
+PX4_TRACK_BUILD_M = 10.0  # that error builds up over this much of each new line
+TRACK_LOG_S = 0.2       # --output-log: a "track" line this often (vehicle s)
 
 AP_MODES = {0: "STABILIZE", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER", 6: "RTL",
             9: "LAND", 16: "POSHOLD", 17: "BRAKE", 21: "SMART_RTL"}
@@ -218,6 +245,15 @@ class Flight:
         self.home_alt = self.vehicle.home["z"]
         self.pos = [0.0, 0.0, 0.0]  # east, north, up (m from home)
         self.moving = False
+        # PX4's trajectory setpoint: position (east, north), speed, the low-passed speed, direction
+        self.nom = None
+        self.pv = 0.0
+        self.pw = 0.0
+        self.pdir = (0.0, 0.0)
+        self.prev_dir = (0.0, 0.0)
+        self.pline = 0.0
+        self.hspeed = 0.0
+        self.track_due = 0.0
         self.speed = self.param("MPC_XY_CRUISE", 5.0) if self.px4 else self.param("WPNAV_SPEED", 1000.0) / 100.0
         self.items = None  # the mission being flown
         self.seq = None  # current item
@@ -290,7 +326,8 @@ class Flight:
     def set_output(self, name, value):
         lat, lon = self.latlon()
         self.log({"event": "output", "output": name, "value": value, "lat": round(lat, 8),
-                  "lon": round(lon, 8), "alt": round(self.pos[2], 2), "moving": self.moving})
+                  "lon": round(lon, 8), "alt": round(self.pos[2], 2), "moving": self.moving,
+                  "speed": round(self.hspeed, 3)})
 
     def run_pump(self, command, p, from_mission):
         """Acts on the outputs; returns a MAV_RESULT."""
@@ -481,6 +518,14 @@ class Flight:
         e, n = self.enu(it["x"], it["y"]) if (it["x"] or it["y"]) else (self.pos[0], self.pos[1])
         if c == 22:
             return [("climb", it["z"])]
+        if self.px4 and c in (16, 19):
+            radius = it["param2"] if c == 16 and it["param2"] > 0 else PX4_NAV_ACC_RAD
+            hold = max(0.0, it["param1"])
+            stop = c == 19 or hold > 0
+            plan = [("px4", {"e": e, "n": n, "z": it["z"], "r": radius, "stop": stop, "exit": None})]
+            if stop:
+                plan.append(("px4hold", {"e": e, "n": n, "z": it["z"], "left": hold}))
+            return plan
         if c == 16:
             return [("go", e, n, it["z"]), ("wait", it["param1"])]
         if c == 19:
@@ -510,8 +555,17 @@ class Flight:
         target = self.vehicle_time(now)
         while self.vt < target:
             dt = min(STEP_S, target - self.vt)
+            before = (self.pos[0], self.pos[1])
+            px4 = bool(self.plan) and self.plan[0][0] in ("px4", "px4hold", "px4creep")
             self.step(dt)
+            if not px4:
+                self.hspeed = math.hypot(self.pos[0] - before[0], self.pos[1] - before[1]) / dt if dt > 0 else 0.0
             self.vt += dt
+            if self.armed and not self.landed and self.vt >= self.track_due:
+                self.track_due = self.vt + TRACK_LOG_S
+                lat, lon = self.latlon()
+                self.log({"event": "track", "lat": round(lat, 8), "lon": round(lon, 8),
+                          "alt": round(self.pos[2], 2), "speed": round(self.hspeed, 3)})
 
     def step(self, dt):
         if self.interrupt_due is not None and self.vt >= self.interrupt_due and not self.interrupted:
@@ -534,7 +588,13 @@ class Flight:
         act = self.plan[0]
         kind = act[0]
         moved = False
-        if kind == "climb":
+        if kind not in ("px4", "px4hold", "px4creep"):
+            self.nom = None
+            self.pv = self.pw = 0.0
+        if kind in ("px4", "px4hold", "px4creep"):
+            self.px4_step(act, dt)
+            moved = self.hspeed > 0.05 or abs(self.pos[2] - act[1]["z"]) > 0.05
+        elif kind == "climb":
             if self.pos[2] < act[1] - 1e-6:
                 self.landed = False
                 self.pos[2] = min(act[1], self.pos[2] + CLIMB_MS * dt)
@@ -576,6 +636,118 @@ class Flight:
                 self.disarm()
                 return
         self.set_moving(moved)
+
+    # ---- PX4's navigator and trajectory (src/mission/reach.rs)
+    def px4_exit_speed(self, t):
+        """The speed the setpoint plans to pass the current waypoint with."""
+        if t["stop"]:
+            return 0.0
+        speed = self.speed
+        nxt = None
+        for it in self.items[self.seq + 1:]:
+            c = it["command"]
+            if c == 178 and it["param2"] > 0:
+                speed = it["param2"]
+                continue
+            if c > 95:
+                continue
+            if c in (16, 19) and (it["x"] or it["y"]):
+                nxt = self.enu(it["x"], it["y"])
+            break
+        if nxt is None:
+            return 0.0
+        ax, ay = self.nom[0] - t["e"], self.nom[1] - t["n"]
+        bx, by = nxt[0] - t["e"], nxt[1] - t["n"]
+        la, lb = math.hypot(ax, ay), math.hypot(bx, by)
+        corner = math.inf
+        if la > 1e-9 and lb > 1e-9:
+            alpha = math.acos(max(-1.0, min(1.0, (ax * bx + ay * by) / (la * lb))))
+            if alpha < math.pi - 1e-9:
+                corner = math.sqrt(PX4_ACC_HOR * t["r"] * math.tan(alpha / 2.0))
+        return min(corner, speed, math.sqrt(2.0 * PX4_ACC_HOR * lb))
+
+    def px4_place(self, z, dt):
+        right = (self.pdir[1], -self.pdir[0])
+        e = self.track_error()
+        old = (self.pos[0], self.pos[1])
+        self.pos[0] = self.nom[0] + right[0] * e
+        self.pos[1] = self.nom[1] + right[1] * e
+        dz = z - self.pos[2]
+        vs = CLIMB_MS if dz > 0 else DESCENT_MS
+        self.pos[2] += max(-vs * dt, min(vs * dt, dz))
+        self.hspeed = math.hypot(self.pos[0] - old[0], self.pos[1] - old[1]) / dt if dt > 0 else 0.0
+
+    def px4_move(self, tx, ty, want, dt):
+        d = math.hypot(tx - self.nom[0], ty - self.nom[1])
+        self.pv += max(-PX4_ACC_HOR * dt, min(PX4_ACC_HOR * dt, want - self.pv))
+        self.pv = max(0.0, self.pv)
+        step = max(self.pv * dt, 1e-4)
+        self.pline += min(step, d)
+        if step >= d:
+            self.nom = [tx, ty]
+        else:
+            self.nom = [self.nom[0] + self.pdir[0] * step, self.nom[1] + self.pdir[1] * step]
+        self.pw += (self.pv - self.pw) * dt / PX4_TRACK_TAU_S
+
+    def track_error(self):
+        return PX4_TRACK_S * self.pw * min(1.0, self.pline / PX4_TRACK_BUILD_M)
+
+    def px4_stop_speed(self, d):
+        """The speed that still stops within d: MPC_ACC_HOR, the last part jerk-limited."""
+        return min(math.sqrt(2.0 * PX4_ACC_HOR * d), 0.5 * PX4_JERK_AUTO ** (1.0 / 3.0) * (6.0 * d) ** (2.0 / 3.0))
+
+    def px4_step(self, act, dt):
+        kind, t = act
+        self.landed = False
+        if self.nom is None:
+            self.nom = [self.pos[0], self.pos[1]]
+        n = max(1, int(round(dt / PX4_DT)))
+        h = dt / n
+        for _ in range(n):
+            if kind == "px4creep":
+                self.pv += max(-PX4_ACC_HOR * h, min(PX4_ACC_HOR * h, PX4_CREEP_MS - self.pv))
+                self.nom = [self.nom[0] + self.pdir[0] * self.pv * h, self.nom[1] + self.pdir[1] * self.pv * h]
+                self.pw += (self.pv - self.pw) * h / PX4_TRACK_TAU_S
+                self.px4_place(self.pos[2], h)
+                continue
+            d = math.hypot(t["e"] - self.nom[0], t["n"] - self.nom[1])
+            self.prev_dir = self.pdir
+            if d > 1e-12:
+                self.pdir = ((t["e"] - self.nom[0]) / d, (t["n"] - self.nom[1]) / d)
+            if kind == "px4hold":
+                # the hold counts from reached; the setpoint still brakes onto the point
+                self.px4_move(t["e"], t["n"], min(self.speed, self.px4_stop_speed(d)), h)
+                self.px4_place(t["z"], h)
+                t["left"] -= h
+                if t["left"] <= 1e-9:
+                    self.plan.pop(0)
+                    return True
+                continue
+            if t["exit"] is None:
+                t["exit"] = self.px4_exit_speed(t)
+                # a new line (a turn over 30 degrees): the cross-track error builds up again
+                if d > 1e-12:
+                    nd = ((t["e"] - self.nom[0]) / d, (t["n"] - self.nom[1]) / d)
+                    if nd[0] * self.prev_dir[0] + nd[1] * self.prev_dir[1] < NEW_LINE_COS:
+                        self.pline = 0.0
+            right = (self.pdir[1], -self.pdir[0])
+            e = self.track_error()
+            miss = math.hypot(self.nom[0] + right[0] * e - t["e"], self.nom[1] + right[1] * e - t["n"])
+            if miss <= t["r"] and abs(self.pos[2] - t["z"]) <= 1.0:
+                self.plan.pop(0)
+                return True
+            if d <= 1e-12 and t["exit"] > 0:
+                # flown by outside its radius: never reached, it creeps on
+                self.plan[0] = ("px4creep", t)
+                self.log({"event": "stall", "seq": self.seq, "miss_m": round(miss, 3)})
+                return True
+            ex = t["exit"]
+            want = min(self.speed, math.sqrt(ex * ex + 2.0 * PX4_ACC_HOR * d))
+            if ex == 0.0:
+                want = min(want, self.px4_stop_speed(d))
+            self.px4_move(t["e"], t["n"], want, h)
+            self.px4_place(t["z"], h)
+        return True
 
     def complete_item(self):
         seq = self.seq

@@ -399,6 +399,24 @@ pub fn corner_overlap(m1: &Move, u1: [f64; 3], m2: &Move, u2: [f64; 3], b: &Blen
     tau
 }
 
+
+/// Cross-track error of a PX4 multicopter per m/s of recent ground speed, s
+/// (the model of `mission::reach`, calibrated on the SIH record).
+pub const PX4_TRACK_S: f64 = 0.2;
+/// Time constant of the ground speed that error follows, s.
+pub const PX4_TRACK_TAU_S: f64 = 1.0;
+/// The distance along a new line over which that error builds up, m.
+pub const PX4_TRACK_BUILD_M: f64 = 10.0;
+/// The radius margin over the modelled cross-track error, m.
+pub const PX4_REACH_MARGIN_M: f64 = 0.2;
+
+/// The smallest acceptance radius a PX4 waypoint passed at up to `speed`
+/// m/s is sure to be reached within (the modelled cross-track error plus
+/// [`PX4_REACH_MARGIN_M`]).
+pub fn px4_reach_radius(speed: f64) -> f64 {
+    PX4_TRACK_S * speed.max(0.0) + PX4_REACH_MARGIN_M
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

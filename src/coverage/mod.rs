@@ -140,10 +140,19 @@ pub struct Coverage {
 }
 
 /// The acceptance radius the autopilot applies at the pump waypoints.
+/// PX4 counts a waypoint reached only within its radius: at least the one
+/// it is sure to take when flown by at the spraying speed
+/// ([`crate::scurve::px4_reach_radius`]).
 pub fn lead_m(problem: &Problem) -> f64 {
     match problem.vehicle.autopilot {
         Autopilot::ArduPilot => problem.vehicle.waypoint_radius,
-        Autopilot::Px4 => problem.vehicle.point_accept_radius,
+        Autopilot::Px4 => {
+            let spray = problem.area.as_ref().map_or(0.0, |a| a.spray_speed);
+            problem
+                .vehicle
+                .point_accept_radius
+                .max(crate::scurve::px4_reach_radius(spray))
+        }
     }
 }
 

@@ -19,7 +19,10 @@
 //! - `NAV_RETURN_TO_LAUNCH` or `NAV_LAND` at home.
 //!
 //! On PX4 the lead-in, start and lead-out waypoints carry param2 (acceptance
-//! radius) = `vehicle.point_accept_radius`, and the lead is that radius; on
+//! radius) = the lead, `vehicle.point_accept_radius` or more: PX4 counts a
+//! waypoint reached only within its radius, and the lead is at least the
+//! radius it is sure to take at the spraying speed
+//! ([`crate::scurve::px4_reach_radius`]; [`super::reach`]); on
 //! ArduPilot (which takes no per-item radius on a copter) the lead is
 //! `vehicle.waypoint_radius` (`WPNAV_RADIUS`). See [`crate::coverage`].
 //!
@@ -73,11 +76,11 @@ struct B<'a> {
 
 impl B<'_> {
     /// A waypoint at the spraying altitude; `accept`: PX4 takes the point's
-    /// own acceptance radius (ArduPilot Copter ignores param2).
+    /// own acceptance radius, the lead (ArduPilot Copter ignores param2).
     fn wp(&mut self, at: Pt, accept: bool) -> Result<(), MissionError> {
         let v = &self.b.problem.vehicle;
         let param2 = match (v.autopilot, accept) {
-            (Autopilot::Px4, true) => v.point_accept_radius as f32,
+            (Autopilot::Px4, true) => crate::coverage::lead_m(self.b.problem) as f32,
             _ => 0.0,
         };
         let (z, yaw) = (v.altitude as f32, self.b.yaw());
@@ -448,6 +451,7 @@ pub fn check_area(
     let world = World::new(problem).map_err(|e| fail(0, e.to_string()))?;
     let lead = crate::coverage::lead_m(problem);
     let (sprayed, paths) = walk(problem, built, lead)?;
+    super::check::check_reached(problem, built)?;
     for (seq, p) in built.enu.iter().enumerate() {
         if let Some(p) = p {
             if !world.point_free(*p) {
@@ -588,9 +592,29 @@ pub(crate) mod tests {
             if ap == Autopilot::Px4 {
                 assert!(items
                     .iter()
-                    .any(|i| i.command == cmd::NAV_WAYPOINT && i.param2 == 0.3));
+                    .any(|i| i.command == cmd::NAV_WAYPOINT
+                        && i.param2 == crate::coverage::lead_m(&p) as f32));
             }
         }
+    }
+
+    /// The lead-in, start and lead-out radii of 0.3 m (PX4's stall: a
+    /// waypoint flown by outside its radius) are refused; the lead's radius
+    /// passes.
+    #[test]
+    fn a_px4_area_mission_with_waypoints_it_never_reaches_is_refused() {
+        let p = problem(Autopilot::Px4);
+        let cov = plan_area(&p).unwrap();
+        let mut built = build_area(&p, &cov, Some(5000)).unwrap();
+        let lead = crate::coverage::lead_m(&p) as f32;
+        assert!(lead > 0.3, "{lead}");
+        for it in built.set.mission.iter_mut() {
+            if it.command == cmd::NAV_WAYPOINT && it.param2 == lead {
+                it.param2 = 0.3;
+            }
+        }
+        let e = check_area(&p, &built, Some(&cov)).unwrap_err().to_string();
+        assert!(e.contains("never count it reached"), "{e}");
     }
 
     #[test]

@@ -6,7 +6,9 @@
 //! - `DO_CHANGE_SPEED` (178): param1 1 (ground speed), param2 `vehicle.speed`, param3 -1 (throttle unchanged);
 //! - `NAV_WAYPOINT` (16) per detour vertex: hold 0, acceptance radius 0 (the autopilot's default), pass radius 0;
 //! - at each spray point: `NAV_WAYPOINT`, pump ON, `NAV_LOITER_TIME` (19) for `hover_s`, pump OFF;
-//!   on PX4 that `NAV_WAYPOINT` has param2 (acceptance radius) `vehicle.point_accept_radius`;
+//!   on PX4 that `NAV_WAYPOINT` has param2 (acceptance radius) `vehicle.point_accept_radius`
+//!   and param1 (hold) the settle time `mission::reach::spot_settle_s` (PX4 takes the
+//!   radius while still braking: the pump ON waits until it is at rest);
 //! - `NAV_RETURN_TO_LAUNCH` (20), or `NAV_LAND` (21) at home.
 //!
 //! A DO item runs when the NAV item before it completes, on both autopilots,
@@ -280,10 +282,16 @@ pub fn build(
     let (hx, hy) = b.start()?;
     let wp = [0.0, 0.0, 0.0, yaw];
     // PX4 accepts a waypoint within NAV_ACC_RAD (2 m): a spray point gets its
-    // own acceptance radius so the pump starts over the point, standing.
+    // own acceptance radius, and PX4 takes it while still braking: the
+    // waypoint holds the settle time (param1) before the pump ON.
     // ArduPilot Copter ignores param2 (it uses WPNAV_RADIUS).
     let spray_wp = match v.autopilot {
-        Autopilot::Px4 => [0.0, v.point_accept_radius as f32, 0.0, yaw],
+        Autopilot::Px4 => [
+            super::reach::spot_settle_s(v) as f32,
+            v.point_accept_radius as f32,
+            0.0,
+            yaw,
+        ],
         Autopilot::ArduPilot => wp,
     };
     for leg in &plan.legs {

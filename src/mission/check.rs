@@ -429,6 +429,7 @@ pub fn check_built(problem: &Problem, built: &BuiltMission) -> Result<(), Missio
     if problem.vehicle.autopilot == Autopilot::Px4 {
         check_px4_accept_radius(problem, built)?;
     }
+    check_reached(problem, built)?;
     for sp in &problem.spray_points {
         let here: Vec<&Dwell> = w.dwells.iter().filter(|d| close(d.at, sp.at)).collect();
         match here.as_slice() {
@@ -497,6 +498,16 @@ fn check_px4_accept_radius(problem: &Problem, built: &BuiltMission) -> Result<()
                 format!(
                     "spray point {}: the waypoint's acceptance radius (param2) is {what}, not at most vehicle.point_accept_radius {limit} m: px4 would accept it within NAV_ACC_RAD and spray while still moving",
                     sp.id
+                ),
+            ));
+        }
+        let settle = super::reach::spot_settle_s(&problem.vehicle);
+        if f64::from(it.param1) + 1e-6 < settle {
+            return Err(fail(
+                seq,
+                format!(
+                    "spray point {}: the waypoint holds {} s (param1), less than the {settle} s px4 takes to come to rest after taking its {r} m radius: the pump would start while braking",
+                    sp.id, it.param1
                 ),
             ));
         }
@@ -684,6 +695,27 @@ pub fn fence_shapes(
         }
     }
     Ok((field, obstacles))
+}
+
+
+/// Every waypoint is one the firmware counts reached at the speed it
+/// arrives with ([`super::reach`]): on PX4 a waypoint flown by outside its
+/// acceptance radius stops the mission there.
+pub fn check_reached(problem: &Problem, built: &BuiltMission) -> Result<(), MissionError> {
+    let v = &problem.vehicle;
+    if v.autopilot != Autopilot::Px4 {
+        return Ok(());
+    }
+    match super::reach::px4_unreached(&built.set.mission, &built.enu, v.speed, v.kinematics.accel) {
+        None => Ok(()),
+        Some(u) => Err(fail(
+            u.seq,
+            format!(
+                "px4 would pass this waypoint {:.2} m beside it at {:.2} m/s, outside its {:.2} m acceptance radius, and never count it reached (the mission would stop there)",
+                u.miss_m, u.speed, u.radius_m
+            ),
+        )),
+    }
 }
 
 #[cfg(test)]

@@ -16,6 +16,7 @@ pub mod fence;
 pub mod item;
 pub mod names;
 pub mod pump;
+pub mod reach;
 
 pub use build::{build, item_limit, BuiltMission, ARDUPILOT_MAX_ITEMS, PX4_MAX_ITEMS};
 pub use check::{

@@ -360,6 +360,22 @@ fn px4_spray_waypoints_carry_the_point_acceptance_radius_and_the_check_requires_
         b2.set.mission[first].param2 = bad;
         check_fails(&p, &b2, &format!("acceptance radius (param2) is {word}"));
     }
+    // PX4 takes the 0.3 m radius while still braking: the waypoint holds
+    // the settle before the pump ON (PX4's defaults, 3 m/s² and 4 m/s³:
+    // 1.2 s), and the check refuses a shorter hold (the pump would start
+    // while moving)
+    let settle = crate::mission::reach::px4_settle_s(
+        0.3,
+        p.vehicle.kinematics.accel,
+        p.vehicle.kinematics.jerk,
+    ) as f32;
+    assert!(settle > 0.5, "{settle}");
+    for &i in &spray_wps {
+        assert_eq!(b.set.mission[i].param1, settle, "item {i}");
+    }
+    let mut b4 = b.clone();
+    b4.set.mission[first].param1 = 0.0;
+    check_fails(&p, &b4, "the pump would start while braking");
     // the vehicle's own radius
     let mut p2 = p.clone();
     p2.vehicle.point_accept_radius = 0.5;
@@ -371,7 +387,7 @@ fn px4_spray_waypoints_carry_the_point_acceptance_radius_and_the_check_requires_
         .set
         .mission
         .iter()
-        .all(|it| it.command != cmd::NAV_WAYPOINT || it.param2 == 0.0));
+        .all(|it| it.command != cmd::NAV_WAYPOINT || (it.param2 == 0.0 && it.param1 == 0.0)));
     assert_eq!(check_built(&pa, &ba), Ok(()));
 }
 

@@ -142,6 +142,8 @@ pub struct TimeModel {
     radius: f64,
     kin: Kinematics,
     fw: Firmware,
+    /// The hold before a spray point's pump ON (PX4's settle), s.
+    spot_settle: f64,
 }
 
 /// One straight move of a flight, with its direction (ENU, unit; zero for a
@@ -167,6 +169,7 @@ impl TimeModel {
             radius: vehicle.waypoint_radius,
             kin: vehicle.kinematics,
             fw,
+            spot_settle: crate::mission::reach::spot_settle_s(vehicle),
         }
     }
 
@@ -262,11 +265,11 @@ impl TimeModel {
         total
     }
 
-    /// The time spent at a spray point after its waypoint is reached (the
-    /// loiter as the mission builder writes it and the autopilot rounds
-    /// it), s.
+    /// The time spent at a spray point after its waypoint is reached (PX4's
+    /// settle hold before the pump ON, then the loiter as the mission
+    /// builder writes it and the autopilot rounds it), s.
     pub fn dwell_s(&self, hover_s: f64) -> f64 {
-        self.loiter_item_s(self.loiter_param(hover_s))
+        self.spot_settle + self.loiter_item_s(self.loiter_param(hover_s))
     }
 
     /// `NAV_LOITER_TIME` param1 as the mission builder writes `hover_s`
@@ -720,7 +723,8 @@ mod tests {
             for d in detours {
                 push(cmd::NAV_WAYPOINT, 0.0, 0.0, Some(*d));
             }
-            push(cmd::NAV_WAYPOINT, 0.0, 0.0, Some(*at));
+            // PX4's settle hold before the pump ON, as the builder writes it
+            push(cmd::NAV_WAYPOINT, m.spot_settle as f32, 0.0, Some(*at));
             push(cmd::DO_SET_SERVO, 9.0, 1900.0, None);
             push(cmd::NAV_LOITER_TIME, m.loiter_param(*hover), 0.0, Some(*at));
             push(cmd::DO_SET_SERVO, 9.0, 1100.0, None);
