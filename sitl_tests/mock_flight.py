@@ -669,13 +669,13 @@ class Flight:
     def px4_place(self, z, dt):
         right = (self.pdir[1], -self.pdir[0])
         e = self.track_error()
-        old = (self.pos[0], self.pos[1])
         self.pos[0] = self.nom[0] + right[0] * e
         self.pos[1] = self.nom[1] + right[1] * e
         dz = z - self.pos[2]
         vs = CLIMB_MS if dz > 0 else DESCENT_MS
         self.pos[2] += max(-vs * dt, min(vs * dt, dz))
-        self.hspeed = math.hypot(self.pos[0] - old[0], self.pos[1] - old[1]) / dt if dt > 0 else 0.0
+        # the ground speed: the setpoint's (the vehicle's sideways error shifts with it)
+        self.hspeed = self.pv
 
     def px4_move(self, tx, ty, want, dt):
         d = math.hypot(tx - self.nom[0], ty - self.nom[1])

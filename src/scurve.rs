@@ -399,7 +399,6 @@ pub fn corner_overlap(m1: &Move, u1: [f64; 3], m2: &Move, u2: [f64; 3], b: &Blen
     tau
 }
 
-
 /// Cross-track error of a PX4 multicopter per m/s of recent ground speed, s
 /// (the model of `mission::reach`, calibrated on the SIH record).
 pub const PX4_TRACK_S: f64 = 0.2;

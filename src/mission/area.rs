@@ -590,10 +590,8 @@ pub(crate) mod tests {
             // the check hook finds it sound without the coverage too
             crate::mission::check_built(&p, &built).unwrap();
             if ap == Autopilot::Px4 {
-                assert!(items
-                    .iter()
-                    .any(|i| i.command == cmd::NAV_WAYPOINT
-                        && i.param2 == crate::coverage::lead_m(&p) as f32));
+                assert!(items.iter().any(|i| i.command == cmd::NAV_WAYPOINT
+                    && i.param2 == crate::coverage::lead_m(&p) as f32));
             }
         }
     }

@@ -697,7 +697,6 @@ pub fn fence_shapes(
     Ok((field, obstacles))
 }
 
-
 /// Every waypoint is one the firmware counts reached at the speed it
 /// arrives with ([`super::reach`]): on PX4 a waypoint flown by outside its
 /// acceptance radius stops the mission there.

@@ -38,10 +38,10 @@
 
 use super::item::{cmd, MissionItem};
 use crate::geom;
+use crate::scenario::model::{Autopilot, Pt, Vehicle};
 pub use crate::scurve::{
     px4_reach_radius, PX4_REACH_MARGIN_M, PX4_TRACK_BUILD_M, PX4_TRACK_S, PX4_TRACK_TAU_S,
 };
-use crate::scenario::model::{Autopilot, Pt, Vehicle};
 
 /// PX4 multicopter default `NAV_ACC_RAD`, m.
 pub const PX4_NAV_ACC_RAD_M: f64 = 2.0;
@@ -68,9 +68,11 @@ pub fn px4_settle_s(r: f64, accel: f64, jerk: f64) -> f64 {
 /// stops on the point before it counts it reached.
 pub fn spot_settle_s(v: &Vehicle) -> f64 {
     match v.autopilot {
-        Autopilot::Px4 => f64::from(
-            px4_settle_s(v.point_accept_radius, v.kinematics.accel, v.kinematics.jerk) as f32,
-        ),
+        Autopilot::Px4 => {
+            f64::from(
+                px4_settle_s(v.point_accept_radius, v.kinematics.accel, v.kinematics.jerk) as f32,
+            )
+        }
         Autopilot::ArduPilot => 0.0,
     }
 }
@@ -253,7 +255,10 @@ mod tests {
         (it, Some(pt(x, y)))
     }
 
-    fn mission(rows: Vec<(MissionItem, Option<Pt>)>, speed: f32) -> (Vec<MissionItem>, Vec<Option<Pt>>) {
+    fn mission(
+        rows: Vec<(MissionItem, Option<Pt>)>,
+        speed: f32,
+    ) -> (Vec<MissionItem>, Vec<Option<Pt>>) {
         let mut items = vec![MissionItem::new(0, cmd::NAV_WAYPOINT)];
         let mut enu = vec![Some(pt(0.0, 0.0))];
         items.push(MissionItem::new(3, cmd::NAV_TAKEOFF));
@@ -308,7 +313,10 @@ mod tests {
         assert_eq!(px4_unreached(&items, &enu, 5.0, 3.0), None);
         // flown through at 8 m/s, the same radius is missed
         let (items, enu) = mission(vec![wp(0.0, 30.0, 0.3, 0.0), wp(0.0, 60.0, 0.0, 0.0)], 8.0);
-        assert_eq!(px4_unreached(&items, &enu, 5.0, 3.0).map(|u| u.seq), Some(3));
+        assert_eq!(
+            px4_unreached(&items, &enu, 5.0, 3.0).map(|u| u.seq),
+            Some(3)
+        );
     }
 
     #[test]
