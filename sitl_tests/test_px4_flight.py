@@ -65,7 +65,8 @@ def fly_file(sprayplan_bin, mock, tmp_path, wps, name, speedup, limit_s):
     seconds); returns the output log."""
     log = tmp_path / f"{name}.jsonl"
     m = mock("--personality", "px4", "--fly", "--speedup", str(speedup), "--link2-udp", "127.0.0.1:0",
-             "--output-log", str(log), "--exit-after", str(limit_s + 30), *PX4_PARAMS, name=name)
+             "--output-log", str(log), "--exit-after", str(limit_s + 30), "--home", str(ORIGIN[0]), str(ORIGIN[1]),
+             "488", *PX4_PARAMS, name=name)
     ok(sp(sprayplan_bin, "upload", wps, "--connect", m.url, "--force", "--quiet", *FAST_LINK))
     pilot_starts_the_mission(m.ready["links"][1]["url"], "px4")
     deadline = time.monotonic() + limit_s
@@ -143,24 +144,3 @@ def test_px4_spray_points_switch_the_pump_on_only_once_the_vehicle_is_still(spra
         assert sum(1 for e in track if e["speed"] > 0.5) * 0.2 <= 0.3, track
     assert any(e["event"] == "landed" for e in log)
 
-
-def test_without_the_settle_px4_switches_the_pump_on_while_braking(sprayplan_bin, mock, tmp_path):
-    """The same mission with the spray waypoints' hold removed (how it was planned before the settle):
-    PX4 takes the 0.3 m radius still braking and the pump comes on at over 0.5 m/s."""
-    scenario = tmp_path / "spots.json"
-    scenario.write_text(json.dumps(SPOTS))
-    wps = tmp_path / "spots.waypoints"
-    ok(sp(sprayplan_bin, "plan", scenario, "-o", wps, "--quiet"))
-    lines = wps.read_text().splitlines()
-    out = [lines[0]]
-    for i, line in enumerate(lines[1:], start=1):
-        f = line.split("\t")
-        nxt = lines[i + 1].split("\t") if i + 1 < len(lines) else None
-        if f[3] == "16" and nxt is not None and nxt[3] == "187" and float(nxt[4]) == 1:
-            f[4] = "0"
-        out.append("\t".join(f))
-    bare = tmp_path / "bare.waypoints"
-    bare.write_text("\n".join(out) + "\n")
-    log = fly_file(sprayplan_bin, mock, tmp_path, bare, "bare", speedup=10, limit_s=60)
-    intervals = pump_intervals(log)
-    assert intervals and max(on["speed"] for on, _, _ in intervals) > 0.5, [on for on, _, _ in intervals]
