@@ -240,10 +240,11 @@ pub(crate) async fn run_op(
     r.map_err(link_failure)
 }
 
-pub(crate) fn load(path: &Path) -> Result<MissionSet, Failure> {
+/// A mission file, or a scenario planned (over `dem` or its own DEM).
+pub(crate) fn load(path: &Path, dem: Option<&Path>) -> Result<MissionSet, Failure> {
     match MissionFormat::from_path(path) {
         Some(_) => super::files_cmd::read_mission_file(path),
-        None => super::plan_cmd::mission_from_scenario(path),
+        None => super::plan_cmd::mission_from_scenario(path, dem),
     }
 }
 
@@ -355,7 +356,7 @@ pub fn upload(args: UploadArgs) -> CliResult {
         (None, Some(f)) => f.clone(),
         (None, None) => return Err(bad_input(anyhow!("give a mission file or --job JOB.json"))),
     };
-    let set = load(&file)?;
+    let set = load(&file, args.dem.as_deref())?;
     let todo: Vec<MissionType> = types
         .into_iter()
         // a fence-only file (MAVProxy's fence rows) leaves the vehicle's mission alone

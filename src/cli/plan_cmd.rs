@@ -1316,7 +1316,7 @@ fn print_area_summary(p: &Planned, c: &Coverage, outputs: &[(PathBuf, String)]) 
         fmt_duration(f.spray_s)
     );
     if let Some((_, d)) = &p.dose {
-        say!("as flown (predicted): {}", d.line());
+        say!("dose as flown (flight model): {}", d.line());
     }
     for line in sortie_table(p) {
         say!("{line}");
@@ -1387,7 +1387,12 @@ fn spot_litres_line(p: &Planned) -> Option<String> {
             per.push(format!("{} {l:.3} L", stop_id(&s.problem, Stop::Spray(i))));
         }
     }
-    (!per.is_empty()).then(|| format!("litres per point as flown (predicted): {}", per.join(", ")))
+    (!per.is_empty()).then(|| {
+        format!(
+            "litres per point as flown (flight model): {}",
+            per.join(", ")
+        )
+    })
 }
 
 /// The summary's last lines: notes, the vehicle parameters relied on, the files written.
@@ -1409,8 +1414,12 @@ fn print_notes_params_files(p: &Planned, outputs: &[(PathBuf, String)]) {
 
 /// Plans a scenario file and builds its mission (for `upload SCENARIO`):
 /// refused when the job needs more than one sortie.
-pub fn mission_from_scenario(path: &Path) -> Result<MissionSet, Failure> {
+/// The one mission of a scenario, over its DEM (`dem`, else the scenario's
+/// `terrain.dem`) when it has one: what `upload SCENARIO` sends and `watch
+/// SCENARIO` follows is what `plan` writes.
+pub fn mission_from_scenario(path: &Path, dem: Option<&Path>) -> Result<MissionSet, Failure> {
     let mut planned = plan_scenario(path, &Overrides::default(), None, false)?;
+    super::terrain_cmd::apply(path, &mut planned, dem, None, None)?;
     if planned.built.len() != 1 {
         return Err(bad_input(anyhow!(
             "{}: the job needs {} sorties; plan it with `sprayplan plan {} --job JOB.json` and upload each with `sprayplan upload --job JOB.json --connect URL`",

@@ -80,5 +80,9 @@ pub(crate) fn apply(
             }
         })?;
     }
+    // the sortie table and the job file count the items written
+    for (s, b) in planned.sorties.sorties.iter_mut().zip(&planned.built) {
+        s.items = b.set.mission.len();
+    }
     Ok(())
 }

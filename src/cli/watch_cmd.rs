@@ -64,7 +64,7 @@ pub fn run(args: WatchArgs) -> CliResult {
     }
     let sortie = match &args.mission {
         Some(p) => Sortie {
-            rows: Some(load(p)?.mission),
+            rows: Some(load(p, args.dem.as_deref())?.mission),
             ids: None,
             what: p.display().to_string(),
         },
@@ -83,7 +83,7 @@ pub fn run(args: WatchArgs) -> CliResult {
 fn run_job(args: &WatchArgs, job_path: &std::path::Path) -> CliResult {
     use super::fsio::write_atomic;
     let (mut job, index, file) = super::link_cmds::job_sortie_for(job_path, args.sortie)?;
-    let set = load(&file)?;
+    let set = load(&file, None)?;
     let ids = job
         .sortie(index)
         .map(|s| s.points.clone())

@@ -97,8 +97,15 @@ fn inside_near(ring: &[LonLat], i: usize, d: f64) -> LonLat {
         let l = e.hypot(nn).max(1e-12);
         [e / l, nn / l]
     };
-    let a = unit(ring[(i + n - 1) % n]);
-    let b = unit(ring[(i + 1) % n]);
+    // the neighbours distinct from `v` (a closed ring repeats its first point)
+    let differs = |p: &LonLat| p[0] != v[0] || p[1] != v[1];
+    let prev = (1..n)
+        .map(|k| ring[(i + n - k) % n])
+        .find(differs)
+        .unwrap_or(v);
+    let next = (1..n).map(|k| ring[(i + k) % n]).find(differs).unwrap_or(v);
+    let a = unit(prev);
+    let b = unit(next);
     let mut dir = [a[0] + b[0], a[1] + b[1]];
     let l = dir[0].hypot(dir[1]);
     dir = if l < 1e-9 {
@@ -110,6 +117,17 @@ fn inside_near(ring: &[LonLat], i: usize, d: f64) -> LonLat {
         let p = [
             v[0] + s * dir[0] * d / (k * m_per_deg),
             v[1] + s * dir[1] * d / m_per_deg,
+        ];
+        if area::inside(p, ring) {
+            return p;
+        }
+    }
+    // a vertex too sharp for the bisector: beside the middle of its next side
+    let mid = [(v[0] + next[0]) / 2.0, (v[1] + next[1]) / 2.0];
+    for s in [1.0, -1.0] {
+        let p = [
+            mid[0] - s * b[1] * d / (k * m_per_deg),
+            mid[1] + s * b[0] * d / m_per_deg,
         ];
         if area::inside(p, ring) {
             return p;
@@ -253,4 +271,38 @@ pub fn to_scenario(
     let text = serde_json::to_string_pretty(&scenario)
         .map_err(|e| FieldsError::invalid(file, "scenario", e.to_string()))?;
     Ok((text + "\n", notes))
+}
+
+#[cfg(test)]
+mod home_tests {
+    use super::*;
+
+    /// A ring written closed (its first point repeated last) still gets a
+    /// home inside it, 2 m from the first point, at a convex and at a
+    /// reflex first vertex.
+    #[test]
+    fn home_is_inside_a_closed_ring() {
+        let sq: Vec<LonLat> = vec![
+            [10.0, 50.0],
+            [10.001, 50.0],
+            [10.001, 50.001],
+            [10.0, 50.001],
+            [10.0, 50.0],
+        ];
+        let notch: Vec<LonLat> = vec![
+            [10.0005, 50.0005],
+            [10.0, 50.001],
+            [10.0, 50.0],
+            [10.001, 50.0],
+            [10.001, 50.001],
+            [10.0005, 50.0005],
+        ];
+        for ring in [sq, notch] {
+            let h = inside_near(&ring, 0, 2.0);
+            assert!(area::inside(h, &ring), "{h:?} not inside {ring:?}");
+            let d = ((h[0] - ring[0][0]) * 50f64.to_radians().cos() * 111_320.0)
+                .hypot((h[1] - ring[0][1]) * 111_320.0);
+            assert!(d > 1.0 && d < 3.0, "home {d} m from the first point");
+        }
+    }
 }
