@@ -21,7 +21,9 @@ from pymavlink import mavwp
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 GOLDEN = pathlib.Path(os.environ.get("SPRAYPLAN_GOLDEN_DIR", ROOT / "missions" / "golden"))
 # area jobs (issue 10) spray while moving: their own test below
-FILES = sorted(p for p in GOLDEN.glob("*.waypoints") if not p.name.startswith("area-"))
+# spot missions relative to home; the hilly field's are AMSL over its DEM
+FILES = sorted(p for p in GOLDEN.glob("*.waypoints") if not p.name.startswith(("area-", "hilly-")))
+HILLY_FILES = sorted(GOLDEN.glob("hilly-*.waypoints"))
 AREA_FILES = sorted(GOLDEN.glob("area-*.waypoints"))
 
 NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RTL, NAV_LAND, NAV_TAKEOFF = 16, 19, 20, 21, 22
@@ -147,7 +149,23 @@ def test_pymavlink_loads_every_item_as_issue_3_lays_them_out(path):
     assert dwells == sum(1 for it in items if it.command == NAV_LOITER_TIME)
 
 
-@pytest.mark.parametrize("path", FILES, ids=[p.name for p in FILES])
+@pytest.mark.parametrize("path", HILLY_FILES, ids=[p.name for p in HILLY_FILES])
+def test_a_mission_over_a_dem_is_amsl_from_the_takeoff_on(path):
+    """Over a DEM every NAV item (takeoff included) is in the AMSL frame, as
+    pymavlink reads the file; the takeoff climbs to the spray height above
+    home's ground."""
+    items = load(path)
+    home = items[0]
+    scenario = json.loads((ROOT / "missions" / (path.name.split(".")[0] + ".json")).read_text())
+    assert (home.frame, home.command) == (FRAME_GLOBAL, NAV_WAYPOINT)
+    navs = [it for it in items[1:] if it.command in (NAV_TAKEOFF, NAV_WAYPOINT, NAV_LOITER_TIME, NAV_LAND)]
+    assert navs and navs[0].command == NAV_TAKEOFF
+    assert navs[0].z == pytest.approx(home.z + scenario["vehicle"]["altitude"], abs=1e-3)
+    for it in navs:
+        assert it.frame == FRAME_GLOBAL, f"seq {it.seq}: frame {it.frame}"
+
+
+@pytest.mark.parametrize("path", FILES + HILLY_FILES, ids=[p.name for p in FILES + HILLY_FILES])
 def test_plan_beside_it_holds_the_same_items(path):
     plan_path = path.with_suffix(".plan")
     assert plan_path.exists(), f"{plan_path.name} missing"
@@ -169,7 +187,8 @@ def test_plan_beside_it_holds_the_same_items(path):
             if b is None or math.isnan(b):
                 assert a is None, f"seq {it.seq}: NaN must be null"
             else:
-                assert a == pytest.approx(b, abs=1e-7), f"seq {it.seq}"
+                # altitudes: the .waypoints file writes 6 decimals (a µm)
+                assert a == pytest.approx(b, abs=1e-6), f"seq {it.seq}"
     fence = doc["geoFence"]
     assert fence["version"] == 2
     inclusions = [p for p in fence["polygons"] if p["inclusion"]]
