@@ -17,7 +17,8 @@ import subprocess
 import time
 
 from mock_terrain import hills
-from test_e2e import FAST_LINK, ok, sp
+from missionlib import assert_same_items, read_waypoints
+from test_e2e import FAST_LINK, ROOT, ok, sp
 from test_watch import pilot_starts_the_mission, read_log
 
 HOME = (51.9873, 5.6637)
@@ -181,3 +182,14 @@ def test_check_params_refuses_a_terrain_frame_mission_without_terrain_or_rangefi
     assert r.returncode == 1, r.stderr
     assert "TERRAIN_ENABLE = 0" in r.stderr and "nothing uploaded" in r.stderr, r.stderr
     assert json.loads(store.read_text())["mission"] == []
+
+
+def test_uploading_a_scenario_with_a_dem_sends_the_amsl_mission_plan_writes(sprayplan_bin, mock, tmp_path):
+    """`upload SCENARIO` plans the scenario over its own DEM: the vehicle
+    holds the AMSL mission `plan` writes (its golden), not the flat one."""
+    golden = read_waypoints(str(ROOT / "missions" / "golden" / "hilly-field.ardupilot.sprayer.waypoints"))
+    m = mock("--personality", "ardupilot")
+    ok(sp(sprayplan_bin, "upload", ROOT / "missions" / "hilly-field.json", "--connect", m.url, *FAST_LINK))
+    stored = m.store()["mission"]
+    assert_same_items(stored, golden, "mission")
+    assert {r["frame"] for r in golden[1:] if r["command"] in (16, 19, 22)} == {0}, "AMSL NAV items"
