@@ -62,10 +62,9 @@ impl Vfs for MemVfs {
     }
 }
 
-/// The files inside a zip archive, read whole when opened.
-pub struct ZipVfs {
-    files: BTreeMap<String, Vec<u8>>,
-}
+/// The files inside a zip archive, read whole when opened (held as a
+/// [`MemVfs`]).
+pub struct ZipVfs(MemVfs);
 
 impl ZipVfs {
     /// Opens and inflates every file of the archive `file`; a corrupt or
@@ -92,22 +91,15 @@ impl ZipVfs {
                 .map_err(|e| zerr(format!("member `{name}`: {e}")))?;
             files.insert(name, data);
         }
-        Ok(ZipVfs { files })
+        Ok(ZipVfs(MemVfs { files }))
     }
 }
 
 impl Vfs for ZipVfs {
     fn list(&self) -> Vec<String> {
-        self.files.keys().cloned().collect()
+        self.0.list()
     }
     fn read(&self, name: &str) -> Result<Vec<u8>, FieldsError> {
-        self.files
-            .get(name)
-            .cloned()
-            .ok_or_else(|| FieldsError::Missing {
-                file: name.to_string(),
-                what: "file".to_string(),
-                name: name.to_string(),
-            })
+        self.0.read(name)
     }
 }

@@ -111,24 +111,16 @@ pub(super) fn parse(file: &str, bytes: &[u8]) -> Result<Dem, TerrainError> {
         0.5
     };
 
-    let scale = dec
-        .find_tag(Tag::ModelPixelScaleTag)
-        .map_err(corrupt)?
-        .map(|v| v.into_f64_vec())
-        .transpose()
-        .map_err(corrupt)?;
-    let tie = dec
-        .find_tag(Tag::ModelTiepointTag)
-        .map_err(corrupt)?
-        .map(|v| v.into_f64_vec())
-        .transpose()
-        .map_err(corrupt)?;
-    let transform = dec
-        .find_tag(Tag::ModelTransformationTag)
-        .map_err(corrupt)?
-        .map(|v| v.into_f64_vec())
-        .transpose()
-        .map_err(corrupt)?;
+    let mut f64_tag = |tag: Tag| {
+        dec.find_tag(tag)
+            .map_err(corrupt)?
+            .map(|v| v.into_f64_vec())
+            .transpose()
+            .map_err(corrupt)
+    };
+    let scale = f64_tag(Tag::ModelPixelScaleTag)?;
+    let tie = f64_tag(Tag::ModelTiepointTag)?;
+    let transform = f64_tag(Tag::ModelTransformationTag)?;
     let (x0, y0, dx, dy) = match (scale, tie, transform) {
         (Some(s), Some(t), _) if s.len() >= 2 && t.len() >= 6 => (
             t[3] + (centre - t[0]) * s[0],
