@@ -818,6 +818,7 @@ class Vehicle:
                 self.statustext(mavlink.MAV_SEVERITY_INFO, "Mission download request ignored, already active")
                 return
             self.download = Download(mtype, count, partner, now)
+            self.dirty = True
         elif self.upload is not None and self.upload.mtype == mtype:
             self.ack(partner, DENIED, mtype)  # ArduPilot: that type is being uploaded
             return
@@ -842,6 +843,7 @@ class Vehicle:
                 pass  # asked again
             else:
                 self.download = None
+                self.dirty = True
                 self.ack(partner, ERROR, mtype)
                 self.statustext(mavlink.MAV_SEVERITY_CRITICAL, "WPM: REJ. CMD: Req. WP was unexpected")
                 return
@@ -883,6 +885,7 @@ class Vehicle:
         d = self.download
         if self.px4 and d is not None and d.partner == partner and d.mtype == getattr(msg, "mission_type", 0):
             self.download = None
+            self.dirty = True
         elif self.px4 and self.upload is not None and msg.type == CANCELLED and partner == self.upload.partner:
             self.upload = None
             self.mark(now, "upload cancelled by the GCS")
@@ -1010,6 +1013,7 @@ class Vehicle:
         d = self.download
         if d is not None and now - d.last_recv > self.timeout_s:
             self.download = None
+            self.dirty = True
             self.statustext(mavlink.MAV_SEVERITY_CRITICAL, "Operation timeout")
 
     def next_deadline(self, now):
@@ -1046,6 +1050,9 @@ class Vehicle:
             "rally": self.stores[MT_RALLY],
             "readback": {TYPE_NAMES[t]: self.readback(t) for t in TYPE_NAMES},
             "ops": self.ops,
+            # the transfer under way: "idle", "upload" or "download" (PX4 keeps a download open
+            # until the GCS acks it or 5 s pass)
+            "transfer": "upload" if self.upload is not None else "download" if self.download is not None else "idle",
             "terrain": None if self.terrain is None else {
                 "spacing": self.terrain.spacing(), "requests_sent": self.terrain.requests_sent,
                 "data_received": self.terrain.data_received,

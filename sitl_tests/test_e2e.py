@@ -20,6 +20,7 @@ import pytest
 
 from missionlib import (INT_UNSET, assert_same_items, fence_rows, plan_fence_and_rally, rally_rows, read_waypoints,
                         spray_mission, waypoint_mission, write_plan, write_waypoints)
+from fault_matrix import FAULTS, SEEDS
 from mock_autopilot import ardupilot_readback, px4_readback
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -220,20 +221,11 @@ def test_clear_one_type_then_all(sprayplan_bin, mock, tmp_path, personality):
 
 # ------------------------------------------------------------ faults
 
-FAULTS = {
-    "loss-up": ["--loss-up", "0.2"],
-    "loss-down": ["--loss-down", "0.2"],
-    "dup": ["--dup", "0.1"],
-    "delay-jitter": ["--delay-ms", "40", "--jitter-ms", "30"],
-    "reorder": ["--reorder", "0.2", "--jitter-ms", "10"],
-}
-
-
 @pytest.mark.parametrize("fault", sorted(FAULTS))
 @pytest.mark.parametrize("personality", ["ardupilot", "px4"])
 def test_each_fault_alone_still_gives_a_verified_upload(sprayplan_bin, mock, tmp_path, fault, personality):
     rows = spray_mission("actuator" if personality == "px4" else "servo", 5)
-    m = mock("--personality", personality, "--seed", "3", *FAULTS[fault])
+    m = mock("--personality", personality, "--seed", SEEDS[fault], *FAULTS[fault])
     ok(upload(sprayplan_bin, mission_file(tmp_path, rows), m, timeout=120))
     stored_matches_file(m, rows, personality)
 

@@ -234,9 +234,19 @@ pub(crate) async fn run_op(
     quiet: bool,
     label: String,
 ) -> Result<Summary, Failure> {
-    let p = Progress::new(quiet, label);
+    let p = Progress::new(quiet, label.clone());
     let r = link.run(op, &mut |d, t| p.update(d, t)).await;
     p.finish();
+    if let Ok(s) = &r {
+        // said once, even with --quiet: the link reorders or loses enough to matter
+        if s.restarts > 0 {
+            eprintln!(
+                "{label}: the vehicle ended the transfer {} {}; started again from MISSION_REQUEST_LIST and finished",
+                s.restarts,
+                if s.restarts == 1 { "time" } else { "times" }
+            );
+        }
+    }
     r.map_err(link_failure)
 }
 

@@ -148,6 +148,9 @@ pub struct Summary {
     pub extra_items_sent: u32,
     /// Last smoothed round-trip estimate.
     pub rtt: Option<Duration>,
+    /// Download: times the vehicle ended it and it started again from
+    /// MISSION_REQUEST_LIST (PX4 ends a download on an out-of-order request).
+    pub restarts: u32,
     /// Upload: the vehicle's MISSION_ACK ACCEPTED came. When the ack is lost
     /// (ArduPilot does not repeat it) the upload ends once the vehicle stays
     /// quiet after the last item; only a read-back can then confirm it.
@@ -279,6 +282,13 @@ pub struct Transfer {
     stray_errors: u32,
     /// Download: times it started again from MISSION_REQUEST_LIST (see `handle_timeout`).
     restarts: u32,
+    /// Download (PX4): the vehicle ended it (an error ack); no request goes
+    /// out until the restart, so that none arrives late in the new transfer.
+    draining: bool,
+    /// Download (PX4): the shortest wait before asking again for an item,
+    /// doubled by every abort: a copy asked too early, overtaken by the
+    /// next request, is what makes PX4 end the transfer.
+    resend_floor: Duration,
     messages_sent: u32,
     items_sent: u32,
 }
@@ -288,7 +298,10 @@ const EAGER_WINDOW: u32 = 4;
 const MAX_STRAY_ERRORS: u32 = 3;
 /// Download: how often it may start again from MISSION_REQUEST_LIST after the
 /// vehicle dropped it.
-const MAX_RESTARTS: u32 = 5;
+const MAX_RESTARTS: u32 = 8;
+/// Download (PX4): the first re-send floor after an abort (a little over a
+/// radio's reordering depth); it doubles with each abort, up to `timeout`.
+const RESEND_FLOOR: Duration = Duration::from_millis(50);
 /// Download (PX4): time without an item after which the transfer counts as
 /// dropped by the vehicle.
 const RESTART_AFTER: Duration = Duration::from_secs(1);
@@ -362,6 +375,8 @@ impl Transfer {
             boot_until: None,
             stray_errors: 0,
             restarts: 0,
+            draining: false,
+            resend_floor: Duration::ZERO,
             messages_sent: 0,
             items_sent: 0,
         };
@@ -587,26 +602,22 @@ impl Transfer {
             }
             State::DownItems => {
                 let seq = u16::try_from(self.down.len()).unwrap_or(u16::MAX);
-                // An error ack came and the request after it went unanswered,
-                // or (PX4) no item came for a second: PX4 ended the transfer
-                // ("Req. WP was unexpected": a late copy of an old request on a
-                // reordering link; its error ack may be lost too) and now
-                // ignores requests ("No active transfer"). Start again from
-                // the list. (A real PX4 busy storing the mission just uploaded
-                // took 0.11 s to answer the first request: well inside.)
-                let dropped = self.stray_errors > 0
-                    || (self.cfg.flavour == Flavour::Px4
-                        && now.saturating_sub(self.progress_at) >= RESTART_AFTER);
-                if dropped && self.restarts < MAX_RESTARTS {
-                    self.restarts += 1;
-                    self.stray_errors = 0;
-                    self.eager_rounds = 0;
-                    self.down.clear();
-                    self.state = State::DownList;
-                    self.sends = 0;
-                    self.progress_at = now;
-                    let msg = self.request_list();
-                    return self.send_control(now, msg);
+                // The vehicle ended the transfer: PX4 after a request that is
+                // neither the expected item nor the one before ("Req. WP was
+                // unexpected", a late copy of an old request on a reordering
+                // link; its error ack may be lost too: then no item comes for
+                // a second), after which it ignores requests ("No active
+                // transfer"); or an error ack came and the request after it
+                // went unanswered. Start again from the list. (A real PX4
+                // busy storing the mission just uploaded took 0.11 s to
+                // answer the first request: well inside.)
+                let px4_quiet = self.cfg.flavour == Flavour::Px4
+                    && now.saturating_sub(self.progress_at) >= RESTART_AFTER;
+                if self.draining || self.stray_errors > 0 || px4_quiet {
+                    if px4_quiet && !self.draining {
+                        self.raise_resend_floor();
+                    }
+                    return self.restart(now, seq);
                 }
                 if self.stalled(now) {
                     return self.fail(self.stalled_error(seq, self.down_count));
@@ -617,10 +628,45 @@ impl Transfer {
                 }
                 let req = self.request_int(seq);
                 self.push(req);
-                self.deadline = Some(now + self.gap());
+                self.deadline = Some(now + self.down_gap());
             }
             State::Done => {}
         }
+    }
+
+    /// Download: starts again from MISSION_REQUEST_LIST after the vehicle
+    /// ended it, at most [`MAX_RESTARTS`] times (each then has the whole
+    /// no-progress budget); past that the download fails naming the item.
+    fn restart(&mut self, now: Time, seq: u16) {
+        if self.restarts >= MAX_RESTARTS {
+            return self.fail(TransferError::Aborted {
+                kind: self.kind.word(),
+                mission_type: type_name(self.mission_type),
+                seq,
+                count: self.down_count,
+                result: "the vehicle ended the transfer again after every restart",
+            });
+        }
+        self.restarts += 1;
+        self.draining = false;
+        self.stray_errors = 0;
+        self.eager_rounds = 0;
+        self.down.clear();
+        self.state = State::DownList;
+        self.sends = 0;
+        self.progress_at = now;
+        let msg = self.request_list();
+        self.send_control(now, msg);
+    }
+
+    /// After an abort: re-send a request no sooner than twice as late as
+    /// before (at least [`RESEND_FLOOR`] and four round trips, at most `timeout`).
+    fn raise_resend_floor(&mut self) {
+        let rtt4 = self.srtt.map_or(Duration::ZERO, |r| r * 4);
+        self.resend_floor = (self.resend_floor * 2)
+            .max(RESEND_FLOOR)
+            .max(rtt4)
+            .min(self.cfg.timing.timeout);
     }
 
     /// Quiet time after the last item after which the vehicle is taken to hold
@@ -795,6 +841,18 @@ impl Transfer {
             // PX4 during the read-back: it answers "IGN MISSION_ITEM: Busy" with
             // MAV_MISSION_ERROR and goes on with the download. Ask again; a
             // vehicle that really stopped says so again and again.
+            // PX4 ends the download on an out-of-order request (a late copy
+            // of an old one); it also answers a late re-sent upload item with
+            // this ack and goes on. Either way: send nothing until the late
+            // copies still on the way have arrived, then start again from
+            // MISSION_REQUEST_LIST (which PX4 also takes mid-download).
+            (State::DownItems, MAV_MISSION_ERROR) if self.cfg.flavour == Flavour::Px4 => {
+                if !self.draining {
+                    self.draining = true;
+                    self.raise_resend_floor();
+                    self.deadline = Some(now + self.resend_floor);
+                }
+            }
             (State::DownItems, MAV_MISSION_ERROR) if self.stray_errors < MAX_STRAY_ERRORS => {
                 self.stray_errors += 1;
                 self.request_next(now);
@@ -839,7 +897,7 @@ impl Transfer {
     }
 
     fn on_item(&mut self, now: Time, item: MissionItem) {
-        if self.state != State::DownItems {
+        if self.state != State::DownItems || self.draining {
             return;
         }
         let expected = self.down.len();
@@ -865,6 +923,12 @@ impl Transfer {
         }
     }
 
+    /// Wait before asking again for a download item: [`Self::gap`], and on
+    /// PX4 at least the floor its aborts have set.
+    fn down_gap(&self) -> Duration {
+        self.gap().max(self.resend_floor)
+    }
+
     fn request_next(&mut self, now: Time) {
         let seq = self.down.len();
         if let Some(slot) = self.sent_at.get_mut(seq) {
@@ -875,7 +939,7 @@ impl Transfer {
         }
         let req = self.request_int(u16::try_from(seq).unwrap_or(u16::MAX));
         self.push(req);
-        self.deadline = Some(now + self.gap());
+        self.deadline = Some(now + self.down_gap());
     }
 
     fn finish(&mut self, now: Time) {
@@ -901,6 +965,7 @@ impl Transfer {
             messages_sent: self.messages_sent,
             extra_items_sent: if self.kind == Kind::Upload { extra } else { 0 },
             rtt: self.srtt,
+            restarts: self.restarts,
             acknowledged,
         }));
     }
