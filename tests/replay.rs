@@ -22,7 +22,9 @@
 //! 0.1, seed 5), `booting_ardupilot` (spray20, ardupilot, `--boot-s 2.5`),
 //! `unsupported_px4` (spray20, `--personality px4`: PX4 refuses
 //! DO_SET_SERVO), `corrupt_ardupilot` (spray20, `--personality ardupilot
-//! --corrupt-item 5`: the read-back catches it). Update `CASES` with the line
+//! --corrupt-item 5`: the read-back catches it), `reorder_abort_px4`
+//! (plain20, `--personality px4 --reorder 0.2 --jitter-ms 10 --seed 4`: PX4
+//! ends the read-back on a late request and it starts again). Update `CASES` with the line
 //! `sprayplan` printed if a re-recorded end differs.
 //!
 //! `real_px4_sih` and `real_arducopter` are exchanges with real firmware
@@ -531,4 +533,48 @@ fn real_px4_readback_with_a_switched_pump_would_fail() {
 #[test]
 fn real_arducopter_upload_replays_and_verifies() {
     check("real_arducopter.tlog", "real_arducopter.waypoints", None);
+}
+
+/// PX4 ended the read-back ("Req. WP was unexpected": a late copy of an old
+/// request on a reordering link, MISSION_ACK ERROR) and then ignored
+/// requests. The engine asks nothing more until the late copies have
+/// arrived, starts again from MISSION_REQUEST_LIST, and the upload verifies.
+#[test]
+fn px4_download_ended_by_a_reordered_request_restarts_and_verifies() {
+    let records = read_tlog(&dir().join("reorder_abort_px4.tlog"));
+    let set = load("plain20.waypoints");
+    let lists: Vec<Duration> = records
+        .iter()
+        .filter(|r| r.from == GCS && matches!(r.msg, MavMessage::MISSION_REQUEST_LIST(_)))
+        .map(|r| r.at)
+        .collect();
+    let abort = records.iter().find_map(|r| match &r.msg {
+        MavMessage::MISSION_ACK(a)
+            if r.from != GCS
+                && a.mavtype == mavlink::dialects::ardupilotmega::MavMissionResult::MAV_MISSION_ERROR =>
+        {
+            Some(r.at)
+        }
+        _ => None,
+    });
+    let abort = abort.unwrap_or_else(|| panic!("the transcript holds no abort"));
+    assert!(
+        lists.len() >= 2 && lists[0] < abort && abort < lists[1],
+        "no restart after the abort: lists at {lists:?}, abort at {abort:?}"
+    );
+    // nothing was asked between the abort and the restart
+    let asked = records.iter().any(|r| {
+        r.from == GCS
+            && r.at > abort
+            && r.at < lists[1]
+            && matches!(r.msg, MavMessage::MISSION_REQUEST_INT(_))
+    });
+    assert!(!asked, "a request went out while late copies were on the way");
+    let ends = replay(&records, &set, Timing::default());
+    assert!(
+        matches!(ends.as_slice(), [End::Done(u), End::Done(d)]
+            if u.restarts == 0 && d.restarts == 1 && d.items.len() == 19),
+        "{ends:?}"
+    );
+    assert_eq!(cli_end(&records, &set, &ends), None);
 }

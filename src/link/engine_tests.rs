@@ -1143,3 +1143,33 @@ fn px4_download_restarts_after_a_reordered_request_aborts_it() {
     }
     assert!(aborted > 0, "no seed made the vehicle abort a download");
 }
+
+#[test]
+fn px4_read_back_on_a_reordering_link_always_verifies() {
+    // Reordering alone (no loss): each message late by up to 50 ms, ten
+    // times the round trip, so many requests are overtaken. Every read-back
+    // must end verified, whatever the seed (round_trip fails otherwise), and
+    // some must have needed a restart.
+    let faults = Faults {
+        loss_up: 0.0,
+        loss_down: 0.0,
+        duplicate: 0.0,
+        delay: Duration::from_millis(1),
+        jitter: Duration::from_millis(50),
+    };
+    let file: Vec<MissionItem> = (0..24).map(wp).collect();
+    let mut aborted = 0;
+    for seed in 100..300 {
+        let (_, h) = round_trip(Flavour::Px4, &file, faults, seed, true);
+        let errors = h
+            .trace
+            .iter()
+            .filter(|(_, d, m)| {
+                *d == Dir::ToGcs
+                    && matches!(m, MavMessage::MISSION_ACK(a) if a.mavtype == MavMissionResult::MAV_MISSION_ERROR)
+            })
+            .count();
+        aborted += usize::from(errors > 0);
+    }
+    assert!(aborted > 0, "no seed made the vehicle abort a download");
+}
