@@ -73,7 +73,11 @@ Enabled with --fly (mock_autopilot.py calls the hooks here). Both personalities:
   metre of a stop is jerk-limited (MPC_JERK_AUTO 4 m/s³), and a hold counts
   from reached while the vehicle is still braking onto the point; the
   vehicle flies beside the line by 0.2 s x its recent ground speed (low-pass
-  1 s), built up over the first 10 m of each new line (a turn over 30 deg); a waypoint flown by outside its radius is never reached: the
+  1 s), built up over the first 10 m of each new line (a turn over 30 deg);
+  braking to a stop it settles onto the line as it slows (the error follows
+  the speed itself), so it takes a stop's 0.3 m radius still braking at about
+  1 m/s, as real PX4 did at a spray point (1.07 m/s), and a DO item after it
+  runs at that speed; a waypoint flown by outside its radius is never reached: the
   vehicle creeps on the way it was going at 0.5 m/s (the mission stalled,
   an output-log line {"event": "stall", "seq", "miss_m"}).
 """
@@ -618,8 +622,10 @@ class Flight:
             dt = min(STEP_S, target - self.vt)
             before = (self.pos[0], self.pos[1])
             px4 = bool(self.plan) and self.plan[0][0] in ("px4", "px4hold", "px4creep")
+            # between two PX4 items (a DO item runs) the vehicle flies on at the setpoint's speed
+            between = self.px4 and not self.plan and self.nom is not None
             self.step(dt)
-            if not px4:
+            if not px4 and not between:
                 self.hspeed = math.hypot(self.pos[0] - before[0], self.pos[1] - before[1]) / dt if dt > 0 else 0.0
             self.vt += dt
             if self.armed and not self.landed and self.vt >= self.track_due:
@@ -762,9 +768,9 @@ class Flight:
                 corner = math.sqrt(PX4_ACC_HOR * t["r"] * math.tan(alpha / 2.0))
         return min(corner, speed, math.sqrt(2.0 * PX4_ACC_HOR * lb))
 
-    def px4_place(self, z, dt):
+    def px4_place(self, z, dt, stopping=False):
         right = (self.pdir[1], -self.pdir[0])
-        e = self.track_error()
+        e = self.track_error(stopping)
         self.pos[0] = self.nom[0] + right[0] * e
         self.pos[1] = self.nom[1] + right[1] * e
         dz = z - self.pos[2]
@@ -785,8 +791,12 @@ class Flight:
             self.nom = [self.nom[0] + self.pdir[0] * step, self.nom[1] + self.pdir[1] * step]
         self.pw += (self.pv - self.pw) * dt / PX4_TRACK_TAU_S
 
-    def track_error(self):
-        return PX4_TRACK_S * self.pw * min(1.0, self.pline / PX4_TRACK_BUILD_M)
+    def track_error(self, stopping=False):
+        # braking to a stop on a point the vehicle settles onto the line as it slows: the error
+        # follows the speed itself, not its low-pass (so PX4 takes a stop's 0.3 m radius still
+        # braking, at about 1 m/s, as the SIH record of a spray point did: 1.07 m/s)
+        w = min(self.pw, self.pv) if stopping else self.pw
+        return PX4_TRACK_S * w * min(1.0, self.pline / PX4_TRACK_BUILD_M)
 
     def px4_stop_speed(self, d):
         """The speed that still stops within d: MPC_ACC_HOR, the last part jerk-limited."""
@@ -813,7 +823,7 @@ class Flight:
             if kind == "px4hold":
                 # the hold counts from reached; the setpoint still brakes onto the point
                 self.px4_move(t["e"], t["n"], min(self.speed, self.px4_stop_speed(d)), h)
-                self.px4_place(t["z"], h)
+                self.px4_place(t["z"], h, stopping=True)
                 t["left"] -= h
                 if t["left"] <= 1e-9:
                     self.plan.pop(0)
@@ -827,7 +837,7 @@ class Flight:
                     if nd[0] * self.prev_dir[0] + nd[1] * self.prev_dir[1] < NEW_LINE_COS:
                         self.pline = 0.0
             right = (self.pdir[1], -self.pdir[0])
-            e = self.track_error()
+            e = self.track_error(stopping=t["exit"] == 0.0)
             miss = math.hypot(self.nom[0] + right[0] * e - t["e"], self.nom[1] + right[1] * e - t["n"])
             if miss <= t["r"] and abs(self.pos[2] - t["z"]) <= 1.0:
                 self.plan.pop(0)
@@ -842,7 +852,7 @@ class Flight:
             if ex == 0.0:
                 want = min(want, self.px4_stop_speed(d))
             self.px4_move(t["e"], t["n"], want, h)
-            self.px4_place(t["z"], h)
+            self.px4_place(t["z"], h, stopping=ex == 0.0)
         return True
 
     def complete_item(self):

@@ -10,7 +10,7 @@ import json
 import math
 import time
 
-from missionlib import read_waypoints
+from missionlib import read_waypoints, write_waypoints
 from test_e2e import FAST_LINK, ok, sp
 from test_watch import PX4_PARAMS, pilot_starts_the_mission, read_log
 
@@ -130,6 +130,11 @@ def test_a_px4_area_job_completes_lands_and_never_sprays_off_the_field(sprayplan
             assert inside(enu(e["lat"], e["lon"]), ring), ("the pump is on off the field", e)
 
 
+def fast_pump_s(on, track):
+    """Seconds the pump is on at more than 0.5 m/s (track lines every 0.2 s; the ON itself counts)."""
+    return 0.2 * (sum(1 for e in track if e["speed"] > 0.5) + (1 if on["speed"] > 0.5 else 0))
+
+
 def test_px4_spray_points_switch_the_pump_on_only_once_the_vehicle_is_still(sprayplan_bin, mock, tmp_path):
     scenario = tmp_path / "spots.json"
     scenario.write_text(json.dumps(SPOTS))
@@ -140,7 +145,30 @@ def test_px4_spray_points_switch_the_pump_on_only_once_the_vehicle_is_still(spra
     assert len(intervals) == len(SPOTS["spray_points"])
     for on, track, off in intervals:
         assert on["speed"] <= 0.5, on
-        # at most 0.3 s at more than 0.5 m/s (track lines every 0.2 s)
-        assert sum(1 for e in track if e["speed"] > 0.5) * 0.2 <= 0.3, track
+        # at most 0.3 s at more than 0.5 m/s
+        assert fast_pump_s(on, track) <= 0.3, track
     assert any(e["event"] == "landed" for e in log)
+
+
+def test_without_the_settle_px4_switches_the_pump_on_while_braking(sprayplan_bin, mock, tmp_path):
+    """The same mission with the spray points' hold (the settle) set to 0: PX4 takes the 0.3 m
+    radius still braking at about 1 m/s and the pump comes on then (the SIH flight of such a
+    mission: on for 1.1 s at up to 1.07 m/s). The check above fails on it."""
+    scenario = tmp_path / "spots.json"
+    scenario.write_text(json.dumps(SPOTS))
+    wps = tmp_path / "spots.waypoints"
+    ok(sp(sprayplan_bin, "plan", scenario, "-o", wps, "--quiet"))
+    rows = read_waypoints(str(wps))
+    settled = [i for i, r in enumerate(rows[:-1]) if r["command"] == 16 and r["param1"] > 0
+               and rows[i + 1]["command"] == 187 and rows[i + 1]["param1"] == 1]
+    assert len(settled) == len(SPOTS["spray_points"]), "no settle on the spray points"
+    for i in settled:
+        rows[i]["param1"] = 0.0
+    bare = tmp_path / "bare.waypoints"
+    write_waypoints(str(bare), rows)
+    log = fly_file(sprayplan_bin, mock, tmp_path, bare, "bare", speedup=10, limit_s=60)
+    intervals = pump_intervals(log)
+    assert len(intervals) == len(SPOTS["spray_points"])
+    for on, track, off in intervals:
+        assert on["speed"] > 0.5, (on, track[:5])
 

@@ -64,8 +64,8 @@ def one_job(bin_path: Path, fault: str, personality: str, runs: int, seed: int, 
     want = rows[1:] if personality == "px4" else rows
     failures = []
     done = 0
-    # the mock exits by itself after this long, whatever happens here
-    life = runs * RUN_TIMEOUT_S
+    # the mock exits by itself after this long (at most an hour), whatever happens here
+    life = min(3600.0, runs * RUN_TIMEOUT_S)
     mock = MockAutopilot(workdir, "--personality", personality, "--seed", seed, *FAULTS[fault],
                          exit_after=life, name="mock").start()
     try:
