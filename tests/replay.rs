@@ -551,7 +551,8 @@ fn px4_download_ended_by_a_reordered_request_restarts_and_verifies() {
     let abort = records.iter().find_map(|r| match &r.msg {
         MavMessage::MISSION_ACK(a)
             if r.from != GCS
-                && a.mavtype == mavlink::dialects::ardupilotmega::MavMissionResult::MAV_MISSION_ERROR =>
+                && a.mavtype
+                    == mavlink::dialects::ardupilotmega::MavMissionResult::MAV_MISSION_ERROR =>
         {
             Some(r.at)
         }
@@ -569,7 +570,10 @@ fn px4_download_ended_by_a_reordered_request_restarts_and_verifies() {
             && r.at < lists[1]
             && matches!(r.msg, MavMessage::MISSION_REQUEST_INT(_))
     });
-    assert!(!asked, "a request went out while late copies were on the way");
+    assert!(
+        !asked,
+        "a request went out while late copies were on the way"
+    );
     let ends = replay(&records, &set, Timing::default());
     assert!(
         matches!(ends.as_slice(), [End::Done(u), End::Done(d)]
