@@ -601,3 +601,45 @@ fn cli_ctrl_c_stops_cleanly_with_one_line_and_exit_1() {
     );
     fake.finish();
 }
+
+/// `upload` of a QGroundControl plan with a corridor scan (issue 18): the
+/// vehicle stores the items QGroundControl generated inside it, in place,
+/// and the read-back verifies them.
+#[test]
+fn cli_upload_of_a_qgc_corridor_scan_sends_the_items_generated_inside_it() {
+    let plan = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/qgc_complex/corridor_scan.plan");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&plan).unwrap_or_default())
+            .unwrap_or_else(|e| panic!("{e}"));
+    let inner = v["mission"]["items"][1]["TransectStyleComplexItem"]["Items"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
+    let fake = FakeVehicle::start(VehicleConfig::new(Flavour::ArduPilot), false, None);
+    let (code, stdout, stderr) = sprayplan(&[
+        "upload",
+        plan.to_str().unwrap_or(""),
+        "--connect",
+        &fake.url(),
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{stderr}");
+    let out: serde_json::Value =
+        serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("{e}: {stdout}"));
+    // home, takeoff, the corridor's items, RTL
+    let rows = 2 + inner.len() + 1;
+    assert_eq!(out["transfers"][0]["items"], rows);
+    assert_eq!(out["transfers"][0]["verified"], true);
+    let seen = fake.finish();
+    let stored = seen.vehicle.stored(MissionType::Mission);
+    assert_eq!(stored.len(), rows);
+    for (k, it) in inner.iter().enumerate() {
+        let got = &stored[2 + k];
+        assert_eq!(u64::from(got.command), it["command"].as_u64().unwrap_or(0));
+        if got.command == 16 {
+            let lat = it["params"][4].as_f64().unwrap_or(0.0);
+            assert_eq!(got.x, (lat * 1e7).round() as i32, "row {}", 2 + k);
+        }
+    }
+}

@@ -2,7 +2,9 @@
 //!
 //! - [`waypoints`]: QGC WPL 110 `.waypoints` (the mission; or a fence alone,
 //!   as MAVProxy saves one).
-//! - [`qgc_plan`]: QGroundControl `.plan` JSON (mission, geofence, rally points).
+//! - [`qgc_plan`]: QGroundControl `.plan` JSON (mission, geofence, rally points);
+//!   its survey and corridor-scan complex items read as the items
+//!   QGroundControl generated inside them (`qgc_complex`).
 //! - [`svg`]: the route map and the convergence chart (pictures, not read back).
 //! - [`geojson`]: an RFC 7946 FeatureCollection of the field, obstacles,
 //!   margins, spray points, home and the route. Reading one back gives the
@@ -20,6 +22,7 @@
 pub mod dose_svg;
 pub mod geojson;
 pub mod num;
+mod qgc_complex;
 pub mod qgc_plan;
 pub mod svg;
 pub mod table;
@@ -116,7 +119,7 @@ pub fn read_mission_noted(
 ) -> Result<(MissionSet, Vec<String>), FormatError> {
     match format {
         MissionFormat::Waypoints => waypoints::read_noted(text),
-        MissionFormat::Plan => qgc_plan::read(text).map(|s| (s, Vec::new())),
+        MissionFormat::Plan => qgc_plan::read_noted(text),
         MissionFormat::GeoJson => geojson::read(text).map(|s| (s, Vec::new())),
     }
 }

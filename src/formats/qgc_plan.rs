@@ -337,13 +337,13 @@ pub fn write_plan_file(problem: &Problem, built: &BuiltMission) -> String {
 
 // ---------------------------------------------------------------- reading
 
-struct Cursor<'a> {
-    v: &'a Value,
-    path: String,
+pub(super) struct Cursor<'a> {
+    pub(super) v: &'a Value,
+    pub(super) path: String,
 }
 
 impl<'a> Cursor<'a> {
-    fn key(&self, k: &str) -> Result<Cursor<'a>, FormatError> {
+    pub(super) fn key(&self, k: &str) -> Result<Cursor<'a>, FormatError> {
         let path = if self.path.is_empty() {
             k.to_string()
         } else {
@@ -355,18 +355,18 @@ impl<'a> Cursor<'a> {
         }
     }
 
-    fn opt(&self, k: &str) -> Option<Cursor<'a>> {
+    pub(super) fn opt(&self, k: &str) -> Option<Cursor<'a>> {
         self.key(k).ok()
     }
 
-    fn bad(&self, msg: impl Into<String>) -> FormatError {
+    pub(super) fn bad(&self, msg: impl Into<String>) -> FormatError {
         FormatError::BadKey {
             key: self.path.clone(),
             msg: msg.into(),
         }
     }
 
-    fn array(&self) -> Result<Vec<Cursor<'a>>, FormatError> {
+    pub(super) fn array(&self) -> Result<Vec<Cursor<'a>>, FormatError> {
         match self.v {
             Value::Array(a) => Ok(a
                 .iter()
@@ -446,13 +446,13 @@ fn f32_of(c: &Cursor) -> Result<f32, FormatError> {
     Ok(v as f32)
 }
 
-fn read_item(c: &Cursor, seq: usize) -> Result<MissionItem, FormatError> {
+pub(super) fn read_item(c: &Cursor, seq: usize) -> Result<MissionItem, FormatError> {
     let ty = c.key("type")?;
     match ty.v.as_str() {
         Some("SimpleItem") => {}
         Some(other) => {
             return Err(ty.bad(format!(
-                "`{}` is not supported (only SimpleItem; convert complex items in QGroundControl first)",
+                "`{}` is not a mission item type (SimpleItem or ComplexItem)",
                 super::clip(other)
             )))
         }
@@ -527,6 +527,13 @@ fn geo_item(
 /// Reads a `.plan`: mission (row 0 from `plannedHomePosition`), fence, rally,
 /// and the autopilot from `firmwareType`.
 pub fn read(text: &str) -> Result<MissionSet, FormatError> {
+    read_noted(text).map(|(set, _)| set)
+}
+
+/// [`read`], with a note for each complex item read as the items
+/// QGroundControl generated inside it (`super::qgc_complex`).
+pub fn read_noted(text: &str) -> Result<(MissionSet, Vec<String>), FormatError> {
+    let mut notes = Vec::new();
     let root_v: Value = serde_json::from_str(text).map_err(|e| json_error(&e))?;
     let root = Cursor {
         v: &root_v,
@@ -554,6 +561,12 @@ pub fn read(text: &str) -> Result<MissionSet, FormatError> {
     home_item.z = if alt.is_nan() { 0.0 } else { alt as f32 };
     let mut mission = vec![home_item];
     for c in m.key("items")?.array()? {
+        if c.v.get("type").and_then(Value::as_str) == Some(super::qgc_complex::COMPLEX_ITEM) {
+            let (items, note) = super::qgc_complex::read(&c, mission.len())?;
+            mission.extend(items);
+            notes.push(note);
+            continue;
+        }
         let it = read_item(&c, mission.len())?;
         mission.push(it);
     }
@@ -640,10 +653,11 @@ pub fn read(text: &str) -> Result<MissionSet, FormatError> {
             it.seq = u16::try_from(i).unwrap_or(u16::MAX);
         }
     }
-    Ok(MissionSet {
+    let set = MissionSet {
         autopilot,
         mission,
         fence,
         rally,
-    })
+    };
+    Ok((set, notes))
 }
