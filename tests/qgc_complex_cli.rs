@@ -197,8 +197,8 @@ fn a_survey_without_its_generated_items_is_refused_naming_it() {
     refused(
         &data("fields/qgc-plan/mavsdk_qgroundcontrol_sample_with_survey_missing_items.plan"),
         &[
-            "mission.items[1].TransectStyleComplexItem.Items",
-            "survey version 5 holds no generated items",
+            "mission.items[1].TransectStyleComplexItem",
+            "survey version 5: no `Items`",
         ],
     );
 }
@@ -216,7 +216,15 @@ fn unreadable_complex_items_are_refused_naming_kind_version_and_index() {
     let d = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let (_, base) = survey_plan(d.path());
     type Edit = fn(&mut Value);
-    let cases: [(&str, Edit, &[&str]); 6] = [
+    let cases: [(&str, Edit, &[&str]); 7] = [
+        (
+            "empty",
+            |v| v["TransectStyleComplexItem"]["Items"] = serde_json::json!([]),
+            &[
+                "mission.items[1].TransectStyleComplexItem.Items",
+                "survey version 5 holds no generated items",
+            ],
+        ),
         (
             "kind",
             |v| v["complexItemType"] = "spiral".into(),
