@@ -18,6 +18,7 @@ mod isoxml;
 mod kml;
 mod poly;
 mod qgc;
+mod raster;
 mod scenario_src;
 mod shp;
 mod summary;
@@ -231,11 +232,7 @@ fn read_any(vfs: &dyn Vfs, main: &str) -> Result<FieldSet, FieldsError> {
         "kml" => kml::read_kml(main, &bytes, Format::Kml),
         "shp" => shp::read(vfs, main, &bytes),
         "plan" => qgc::read(main, &bytes),
-        "tif" | "tiff" => Err(FieldsError::invalid(
-            main,
-            "content",
-            "GeoTIFF rasters are not read: a raster holds no field boundary (give the field as ISOXML, KML, Shapefile or text)",
-        )),
+        "tif" | "tiff" => raster::read(main, &bytes),
         "toml" => scenario_src::read(main, &bytes),
         "json" | "geojson" => scenario_src::read(main, &bytes),
         "xml" => isoxml::read(vfs, main, &bytes),

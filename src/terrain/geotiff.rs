@@ -20,7 +20,68 @@ const MODEL_TYPE_PROJECTED: u16 = 1;
 const MODEL_TYPE_GEOGRAPHIC: u16 = 2;
 const RASTER_PIXEL_IS_POINT: u16 = 2;
 
+/// The EPSG code a GeoTIFF's GeoKeys give its grid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RasterCrs {
+    /// GeographicTypeGeoKey: x longitude, y latitude, degrees.
+    Geographic(u16),
+    /// ProjectedCSTypeGeoKey: x, y in the projection's units.
+    Projected(u16),
+}
+
+/// One band of a GeoTIFF as stored: cell (col, row)'s centre at
+/// `x0 + col·dx`, `y0 + row·dy` in `crs`, values row-major, NaN where the
+/// file has no data (GDAL's nodata, or NaN).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Raster {
+    pub crs: RasterCrs,
+    pub width: usize,
+    pub height: usize,
+    pub x0: f64,
+    pub y0: f64,
+    pub dx: f64,
+    pub dy: f64,
+    pub values: Vec<f32>,
+}
+
+/// A DEM: the raster in WGS84 degrees or a WGS84 UTM zone.
 pub(super) fn parse(file: &str, bytes: &[u8]) -> Result<Dem, TerrainError> {
+    let r = raster(file, bytes)?;
+    let crs = match r.crs {
+        RasterCrs::Geographic(4326) => Crs::Geographic,
+        RasterCrs::Projected(code @ 32601..=32660) => Crs::Utm {
+            zone: (code - 32600) as u8,
+            north: true,
+        },
+        RasterCrs::Projected(code @ 32701..=32760) => Crs::Utm {
+            zone: (code - 32700) as u8,
+            north: false,
+        },
+        RasterCrs::Geographic(code) | RasterCrs::Projected(code) => {
+            return Err(TerrainError::UnsupportedCrs {
+                file: file.to_string(),
+                epsg: u32::from(code),
+            })
+        }
+    };
+    Dem::from_grid(
+        file,
+        GridLayout {
+            crs,
+            width: r.width,
+            height: r.height,
+            x0: r.x0,
+            y0: r.y0,
+            dx: r.dx,
+            dy: r.dy,
+        },
+        r.values,
+    )
+}
+
+/// Reads one band of a GeoTIFF of any numeric type and any EPSG CRS
+/// (placement, nodata); the caller decides what the CRS may be.
+pub fn raster(file: &str, bytes: &[u8]) -> Result<Raster, TerrainError> {
     let corrupt = |e: TiffError| TerrainError::CorruptTiff {
         file: file.to_string(),
         reason: e.to_string(),
@@ -60,15 +121,9 @@ pub(super) fn parse(file: &str, bytes: &[u8]) -> Result<Dem, TerrainError> {
         .into_u16_vec()
         .map_err(corrupt)?;
     let key = |id: u16| geo_key(&keys, id);
-    let crs = match key(GT_MODEL_TYPE) {
+    let model = match key(GT_MODEL_TYPE) {
         Some(MODEL_TYPE_GEOGRAPHIC) => match key(GEOGRAPHIC_TYPE) {
-            Some(4326) => Crs::Geographic,
-            Some(code) => {
-                return Err(TerrainError::UnsupportedCrs {
-                    file: file.to_string(),
-                    epsg: u32::from(code),
-                })
-            }
+            Some(code) => RasterCrs::Geographic(code),
             None => {
                 return Err(unsupported(
                     "a geographic GeoTIFF without its GeographicTypeGeoKey (EPSG code)".to_string(),
@@ -76,20 +131,7 @@ pub(super) fn parse(file: &str, bytes: &[u8]) -> Result<Dem, TerrainError> {
             }
         },
         Some(MODEL_TYPE_PROJECTED) => match key(PROJECTED_CS_TYPE) {
-            Some(code @ 32601..=32660) => Crs::Utm {
-                zone: (code - 32600) as u8,
-                north: true,
-            },
-            Some(code @ 32701..=32760) => Crs::Utm {
-                zone: (code - 32700) as u8,
-                north: false,
-            },
-            Some(code) => {
-                return Err(TerrainError::UnsupportedCrs {
-                    file: file.to_string(),
-                    epsg: u32::from(code),
-                })
-            }
+            Some(code) => RasterCrs::Projected(code),
             None => {
                 return Err(unsupported(
                     "a projected GeoTIFF without its ProjectedCSTypeGeoKey (EPSG code)".to_string(),
@@ -161,19 +203,16 @@ pub(super) fn parse(file: &str, bytes: &[u8]) -> Result<Dem, TerrainError> {
     let values = to_heights(data, nodata).ok_or_else(|| {
         unsupported("half-precision samples are not read; store the DEM as 32-bit float".into())
     })?;
-    Dem::from_grid(
-        file,
-        GridLayout {
-            crs,
-            width: w as usize,
-            height: h as usize,
-            x0,
-            y0,
-            dx,
-            dy,
-        },
+    Ok(Raster {
+        crs: model,
+        width: w as usize,
+        height: h as usize,
+        x0,
+        y0,
+        dx,
+        dy,
         values,
-    )
+    })
 }
 
 /// A GeoKey stored in the directory itself (location 0), as GeoTIFF puts

@@ -17,6 +17,7 @@ pub mod profile;
 mod tests;
 
 pub use error::TerrainError;
+pub use geotiff::{raster as read_geotiff_raster, Raster, RasterCrs};
 
 /// The coordinate reference system of a DEM's grid.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

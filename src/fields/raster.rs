@@ -1,0 +1,282 @@
+//! GeoTIFF zone / rate rasters (a prescription map as a raster): one band,
+//! nodata outside the field. Read through the terrain layer's GeoTIFF
+//! reader (`tiff` + GeoKeys); the grid's EPSG code goes to WGS84 through the
+//! EPSG table and `proj4rs`, as a Shapefile's `.prj` does.
+//!
+//! - The field is the raster's data cells (every cell that is not nodata),
+//!   traced along the cell edges into rings (cells touching only at a
+//!   corner are apart), straight runs merged.
+//! - A band of whole numbers with at most [`MAX_CLASSES`] distinct values is
+//!   a zone map: each value is a zone (unit `zone`, its rate the value), its
+//!   cells traced the same way. A band of other values (yield, NDVI) is
+//!   no prescription: the field's outline only, said in a note.
+
+use super::area::{self, Ring};
+use super::shp::{crs_from_epsg, to_wgs84};
+use super::{Field, FieldSet, FieldsError, Format, LonLat, RateUnit, Zone};
+use crate::terrain::{read_geotiff_raster, Raster, RasterCrs};
+use geo::{MultiPolygon, Polygon};
+
+/// The most distinct values a zone map holds.
+pub const MAX_CLASSES: usize = 64;
+
+const NONE: u32 = u32::MAX;
+
+pub fn read(file: &str, bytes: &[u8]) -> Result<FieldSet, FieldsError> {
+    let r = read_geotiff_raster(file, bytes)
+        .map_err(|e| FieldsError::invalid(file, "GeoTIFF", e.to_string()))?;
+    let mut notes = vec![];
+    let code = match r.crs {
+        RasterCrs::Geographic(c) | RasterCrs::Projected(c) => c,
+    };
+    let crs = crs_from_epsg(file, code, &mut notes)?;
+    let valid: Vec<bool> = r.values.iter().map(|v| !v.is_nan()).collect();
+    let cells = valid.iter().filter(|v| **v).count();
+    if cells == 0 {
+        return Err(FieldsError::NoField {
+            file: file.to_string(),
+            why: "every cell of the raster is nodata".to_string(),
+        });
+    }
+    let place = |pt: [f64; 2]| -> Result<LonLat, FieldsError> {
+        to_wgs84(file, &crs, pt[0], pt[1], &|| {
+            format!("raster cell corner ({}, {})", pt[0], pt[1])
+        })
+    };
+    let boundary = trace(&r, &valid, &place)?;
+    let mut classes: Vec<f32> = r.values.iter().copied().filter(|v| !v.is_nan()).collect();
+    let whole = classes.iter().all(|v| v.fract() == 0.0);
+    classes.sort_by(f32::total_cmp);
+    classes.dedup();
+    let mut zones = vec![];
+    if whole && classes.len() <= MAX_CLASSES {
+        for c in &classes {
+            let mask: Vec<bool> = r.values.iter().map(|v| v == c).collect();
+            let mp = trace(&r, &mask, &place)?;
+            zones.push(Zone {
+                name: format!("value {c}"),
+                rate: f64::from(*c),
+                unit: RateUnit::Zone,
+                area_m2: area::geodesic_area_m2(&mp),
+                area: mp,
+            });
+        }
+        notes.push(format!(
+            "{file}: {} zone values ({}) read as zones, unit `zone` (a raster gives no rate unit)",
+            classes.len(),
+            classes
+                .iter()
+                .map(|c| c.to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        ));
+    } else {
+        let (lo, hi) = (
+            classes.first().copied().unwrap_or(0.0),
+            classes.last().copied().unwrap_or(0.0),
+        );
+        notes.push(format!(
+            "{file}: {} distinct values from {lo} to {hi}: not a zone map (whole numbers, at most {MAX_CLASSES}); the data cells' outline only, no zones",
+            classes.len()
+        ));
+    }
+    let main = boundary
+        .0
+        .iter()
+        .max_by(|a, b| area::planar_abs(a).total_cmp(&area::planar_abs(b)));
+    let outer_vertices = main.map_or(0, |p| p.exterior().0.len().saturating_sub(1));
+    let holes = boundary.0.iter().map(|p| p.interiors().len()).sum();
+    if boundary.0.len() > 1 {
+        notes.push(format!(
+            "{file}: the data cells make {} separate parts (cells touching only at a corner are apart)",
+            boundary.0.len()
+        ));
+    }
+    let name = file
+        .rsplit('/')
+        .next()
+        .unwrap_or(file)
+        .rsplit_once('.')
+        .map_or(file, |(s, _)| s)
+        .to_string();
+    Ok(FieldSet {
+        format: Format::Geotiff,
+        fields: vec![Field {
+            id: "1".to_string(),
+            name,
+            boundary,
+            outer_vertices,
+            holes,
+            exclusions: vec![],
+            zones,
+            ignored: vec![],
+        }],
+        notes,
+    })
+}
+
+/// The cells where `mask` holds, as polygons with holes, in WGS84.
+fn trace(
+    r: &Raster,
+    mask: &[bool],
+    place: &dyn Fn([f64; 2]) -> Result<LonLat, FieldsError>,
+) -> Result<MultiPolygon<f64>, FieldsError> {
+    let (w, h) = (r.width, r.height);
+    let at = |c: isize, row: isize| -> bool {
+        c >= 0
+            && row >= 0
+            && (c as usize) < w
+            && (row as usize) < h
+            && mask.get(row as usize * w + c as usize).copied().unwrap_or(false)
+    };
+    let cw = w + 1;
+    let corner = |i: usize, j: usize| (j * cw + i) as u32;
+    // directed edges around each cell (index space, rows down: the cells on
+    // the right of the way), at most two leaving a corner
+    let mut from: Vec<u32> = vec![];
+    let mut to: Vec<u32> = vec![];
+    let mut out: Vec<[u32; 2]> = vec![[NONE, NONE]; cw * (h + 1)];
+    let mut add = |a: u32, b: u32| {
+        let id = from.len() as u32;
+        from.push(a);
+        to.push(b);
+        if let Some(slot) = out.get_mut(a as usize) {
+            if slot[0] == NONE {
+                slot[0] = id;
+            } else {
+                slot[1] = id;
+            }
+        }
+    };
+    for row in 0..h {
+        for c in 0..w {
+            let (ci, ri) = (c as isize, row as isize);
+            if !at(ci, ri) {
+                continue;
+            }
+            if !at(ci, ri - 1) {
+                add(corner(c, row), corner(c + 1, row));
+            }
+            if !at(ci + 1, ri) {
+                add(corner(c + 1, row), corner(c + 1, row + 1));
+            }
+            if !at(ci, ri + 1) {
+                add(corner(c + 1, row + 1), corner(c, row + 1));
+            }
+            if !at(ci - 1, ri) {
+                add(corner(c, row + 1), corner(c, row));
+            }
+        }
+    }
+    let xy = |k: u32| -> (i64, i64) { (i64::from(k) % cw as i64, i64::from(k) / cw as i64) };
+    let dir = |e: usize| -> (i64, i64) {
+        let (a, b) = (xy(from[e]), xy(to[e]));
+        (b.0 - a.0, b.1 - a.1)
+    };
+    let mut used = vec![false; from.len()];
+    let mut rings: Vec<Vec<(i64, i64)>> = vec![];
+    for start in 0..from.len() {
+        if used[start] {
+            continue;
+        }
+        let mut ring = vec![];
+        let mut e = start;
+        loop {
+            used[e] = true;
+            ring.push(xy(from[e]));
+            let d = dir(e);
+            let slots = out.get(to[e] as usize).copied().unwrap_or([NONE, NONE]);
+            let free: Vec<usize> = slots
+                .iter()
+                .filter(|s| **s != NONE && !used[**s as usize])
+                .map(|s| *s as usize)
+                .collect();
+            // at a corner two regions touch: turn towards the cells (right,
+            // rows down), keeping corner-touching cells apart
+            let right = (-d.1, d.0);
+            let next = match free.as_slice() {
+                [] => None,
+                [one] => Some(*one),
+                many => many
+                    .iter()
+                    .copied()
+                    .find(|n| dir(*n) == right)
+                    .or(many.first().copied()),
+            };
+            match next {
+                Some(n) => e = n,
+                None => break,
+            }
+        }
+        // merge straight runs
+        let n = ring.len();
+        let kept: Vec<(i64, i64)> = (0..n)
+            .filter(|&k| {
+                let p = ring[(k + n - 1) % n];
+                let q = ring[k];
+                let s = ring[(k + 1) % n];
+                (q.0 - p.0) * (s.1 - q.1) - (q.1 - p.1) * (s.0 - q.0) != 0
+            })
+            .map(|k| ring[k])
+            .collect();
+        if kept.len() >= 3 {
+            rings.push(kept);
+        }
+    }
+    // index-space signed area: outer rings one way round, holes the other
+    let signed = |ring: &[(i64, i64)]| -> i64 {
+        let n = ring.len();
+        (0..n)
+            .map(|k| {
+                let (a, b) = (ring[k], ring[(k + 1) % n]);
+                a.0 * b.1 - b.0 * a.1
+            })
+            .sum()
+    };
+    let to_geo = |ring: &[(i64, i64)]| -> Result<Ring, FieldsError> {
+        ring.iter()
+            .map(|&(i, j)| {
+                place([
+                    r.x0 + (i as f64 - 0.5) * r.dx,
+                    r.y0 + (j as f64 - 0.5) * r.dy,
+                ])
+            })
+            .collect()
+    };
+    let mut outers: Vec<(Ring, [i64; 4], Vec<Ring>)> = vec![];
+    let mut holes: Vec<(Vec<(i64, i64)>, Ring)> = vec![];
+    for ring in &rings {
+        let g = to_geo(ring)?;
+        if signed(ring) > 0 {
+            let bb = ring.iter().fold([i64::MAX, i64::MAX, i64::MIN, i64::MIN], |b, p| {
+                [b[0].min(p.0), b[1].min(p.1), b[2].max(p.0), b[3].max(p.1)]
+            });
+            outers.push((g, bb, vec![]));
+        } else {
+            holes.push((ring.clone(), g));
+        }
+    }
+    for (idx, g) in holes {
+        // the smallest outer ring around the hole's first corner
+        let p = idx[0];
+        let probe = g[0];
+        let owner = outers
+            .iter()
+            .enumerate()
+            .filter(|(_, o)| o.1[0] <= p.0 && p.0 <= o.1[2] && o.1[1] <= p.1 && p.1 <= o.1[3])
+            .filter(|(_, o)| area::inside(probe, &o.0) || o.0.contains(&probe))
+            .min_by_key(|(_, o)| (o.1[2] - o.1[0]) * (o.1[3] - o.1[1]))
+            .map(|(k, _)| k);
+        if let Some(k) = owner {
+            if let Some(o) = outers.get_mut(k) {
+                o.2.push(g);
+            }
+        }
+    }
+    Ok(MultiPolygon(
+        outers
+            .into_iter()
+            .map(|(o, _, hs)| area::polygon(&o, &hs))
+            .collect::<Vec<Polygon<f64>>>(),
+    ))
+}
