@@ -12,7 +12,7 @@
 //!   no prescription: the field's outline only, said in a note.
 
 use super::area::{self, Ring};
-use super::shp::{crs_from_epsg, to_wgs84};
+use super::shp::{crs_from_epsg, crs_from_projstring, to_wgs84, Crs};
 use super::{Field, FieldSet, FieldsError, Format, LonLat, RateUnit, Zone};
 use crate::terrain::{read_geotiff_raster, Raster, RasterCrs};
 use geo::{MultiPolygon, Polygon};
@@ -21,15 +21,65 @@ use geo::{MultiPolygon, Polygon};
 pub const MAX_CLASSES: usize = 64;
 
 const NONE: u32 = u32::MAX;
+/// GeoTIFF's "user-defined" code: the CRS is spelt out by other GeoKeys.
+const USER_DEFINED: u16 = 32767;
+
+/// A user-defined projected CRS read from its ProjectionGeoKey, as GDAL and
+/// ArcGIS write one: a UTM zone (EPSG projection codes 16001-16060 north,
+/// 16101-16160 south) on the ellipsoid its GeoKeys give (GRS80 / WGS84
+/// whose datums, GDA94 and the like, agree with WGS84 within a metre or
+/// two, taken as WGS84 and said in a note).
+fn user_defined(file: &str, r: &Raster, notes: &mut Vec<String>) -> Result<Crs, FieldsError> {
+    let (zone, south) = match r.projection {
+        Some(p @ 16001..=16060) => (p - 16000, false),
+        Some(p @ 16101..=16160) => (p - 16100, true),
+        Some(p) => {
+            return Err(FieldsError::invalid(
+                file,
+                "GeoKeys",
+                format!("a user-defined projected CRS with ProjectionGeoKey {p}: only UTM zones (16001-16060, 16101-16160) are read"),
+            ))
+        }
+        None => {
+            return Err(FieldsError::invalid(
+                file,
+                "GeoKeys",
+                "a user-defined projected CRS without its ProjectionGeoKey",
+            ))
+        }
+    };
+    let ellps = match r.ellipsoid {
+        Some((a, inv_f)) if a == 6_378_137.0 && (inv_f - 298.257_222_101).abs() < 1e-6 => "GRS80",
+        Some((a, inv_f)) if a == 6_378_137.0 && (inv_f - 298.257_223_563).abs() < 1e-6 => "WGS84",
+        None => "WGS84",
+        Some((a, inv_f)) => {
+            return Err(FieldsError::invalid(
+                file,
+                "GeoKeys",
+                format!("a user-defined CRS on an ellipsoid of semi-major axis {a} m, inverse flattening {inv_f}: only GRS80 and WGS84 are read"),
+            ))
+        }
+    };
+    let projstr = format!(
+        "+proj=utm +zone={zone}{} +ellps={ellps} +towgs84=0,0,0,0,0,0,0 +units=m +no_defs",
+        if south { " +south" } else { "" }
+    );
+    notes.push(format!(
+        "{file}: a user-defined CRS (ProjectionGeoKey {}): UTM zone {zone}{} on {ellps}, its datum taken as WGS84",
+        r.projection.unwrap_or(0),
+        if south { "S" } else { "N" }
+    ));
+    crs_from_projstring(file, "GeoKeys", &projstr, notes)
+}
 
 pub fn read(file: &str, bytes: &[u8]) -> Result<FieldSet, FieldsError> {
     let r = read_geotiff_raster(file, bytes)
         .map_err(|e| FieldsError::invalid(file, "GeoTIFF", e.to_string()))?;
     let mut notes = vec![];
-    let code = match r.crs {
-        RasterCrs::Geographic(c) | RasterCrs::Projected(c) => c,
+    let crs = match r.crs {
+        RasterCrs::Projected(USER_DEFINED) => user_defined(file, &r, &mut notes)?,
+        RasterCrs::Geographic(c) | RasterCrs::Projected(c) => crs_from_epsg(file, c, &mut notes)?,
     };
-    let crs = crs_from_epsg(file, code, &mut notes)?;
     let valid: Vec<bool> = r.values.iter().map(|v| !v.is_nan()).collect();
     let cells = valid.iter().filter(|v| **v).count();
     if cells == 0 {

@@ -67,7 +67,7 @@ pub(super) fn crs_from_epsg(
     crs_from_projstring(file, &format!("EPSG:{code}"), def.proj4, notes)
 }
 
-fn crs_from_projstring(
+pub(super) fn crs_from_projstring(
     file: &str,
     from: &str,
     projstr: &str,

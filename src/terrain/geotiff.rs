@@ -16,6 +16,10 @@ const GT_MODEL_TYPE: u16 = 1024;
 const GT_RASTER_TYPE: u16 = 1025;
 const GEOGRAPHIC_TYPE: u16 = 2048;
 const PROJECTED_CS_TYPE: u16 = 3072;
+const PROJECTION: u16 = 3074;
+const GEOG_SEMI_MAJOR_AXIS: u16 = 2057;
+const GEOG_INV_FLATTENING: u16 = 2059;
+const GEO_DOUBLE_PARAMS: u16 = 34736;
 const MODEL_TYPE_PROJECTED: u16 = 1;
 const MODEL_TYPE_GEOGRAPHIC: u16 = 2;
 const RASTER_PIXEL_IS_POINT: u16 = 2;
@@ -42,6 +46,11 @@ pub struct Raster {
     pub dx: f64,
     pub dy: f64,
     pub values: Vec<f32>,
+    /// ProjectionGeoKey (a user-defined projected CRS names its projection
+    /// here, e.g. 16154 UTM zone 54 south).
+    pub projection: Option<u16>,
+    /// GeogSemiMajorAxisGeoKey and GeogInvFlatteningGeoKey, when given.
+    pub ellipsoid: Option<(f64, f64)>,
 }
 
 /// A DEM: the raster in WGS84 degrees or a WGS84 UTM zone.
@@ -121,6 +130,16 @@ pub fn raster(file: &str, bytes: &[u8]) -> Result<Raster, TerrainError> {
         .into_u16_vec()
         .map_err(corrupt)?;
     let key = |id: u16| geo_key(&keys, id);
+    let doubles = dec
+        .find_tag(Tag::GeoDoubleParamsTag)
+        .map_err(corrupt)?
+        .map(|v| v.into_f64_vec())
+        .transpose()
+        .map_err(corrupt)?
+        .unwrap_or_default();
+    let double_key = |id: u16| geo_double_key(&keys, &doubles, id);
+    let ellipsoid = double_key(GEOG_SEMI_MAJOR_AXIS).zip(double_key(GEOG_INV_FLATTENING));
+    let projection = key(PROJECTION);
     let model = match key(GT_MODEL_TYPE) {
         Some(MODEL_TYPE_GEOGRAPHIC) => match key(GEOGRAPHIC_TYPE) {
             Some(code) => RasterCrs::Geographic(code),
@@ -212,7 +231,18 @@ pub fn raster(file: &str, bytes: &[u8]) -> Result<Raster, TerrainError> {
         dx,
         dy,
         values,
+        projection,
+        ellipsoid,
     })
+}
+
+/// A DOUBLE GeoKey, stored in GeoDoubleParams at the entry's offset.
+fn geo_double_key(dir: &[u16], doubles: &[f64], id: u16) -> Option<f64> {
+    let n = usize::from(*dir.get(3)?);
+    dir.get(4..4 + 4 * n)?
+        .chunks_exact(4)
+        .find(|e| e[0] == id && e[1] == GEO_DOUBLE_PARAMS && e[2] == 1)
+        .and_then(|e| doubles.get(usize::from(e[3])).copied())
 }
 
 /// A GeoKey stored in the directory itself (location 0), as GeoTIFF puts
