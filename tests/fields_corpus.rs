@@ -6,8 +6,8 @@
 //! is read in at most 1 s.
 //!
 //! The corpus is `tests/data/fields` (a copy of the shared corpus without
-//! the GeoTIFF rasters, the two files without a licence and the detail
-//! files of the two shapefiles that are refused); `SPRAYPLAN_FIELDS_CORPUS`
+//! the two files without a licence and the detail files of the two
+//! shapefiles that are refused); `SPRAYPLAN_FIELDS_CORPUS`
 //! points the test at another copy.
 
 use serde_json::Value;
@@ -169,7 +169,7 @@ fn every_corpus_file_reads_as_its_index_says() {
         let file = e["file"].as_str().unwrap();
         let kind = e["kind"].as_str().unwrap();
         let path = root.join(file);
-        if !path.exists() || kind == "geotiff" {
+        if !path.exists() {
             continue;
         }
         checked += 1;
@@ -350,6 +350,61 @@ fn every_corpus_file_reads_as_its_index_says() {
                         &w["polygon_area_m2_geodesic"],
                         &mut errs,
                     );
+                }
+            }
+            "geotiff" => {
+                // one field: the data cells; a zone per value of a class band
+                let band = &ex["bands"][0];
+                if ours.len() != 1 {
+                    errs.push(format!("{file}: {} fields, a raster is one", ours.len()));
+                    continue;
+                }
+                fields_checked += 1;
+                let o = &ours[0];
+                let near = |a: f64, b: f64| (a - b).abs() <= 0.005 * b;
+                let (got, want) = (
+                    o["area_m2"].as_f64().unwrap_or(0.0),
+                    band["valid_area_m2"].as_f64().unwrap_or(-1.0),
+                );
+                if !near(got, want) {
+                    errs.push(format!(
+                        "{file}: area {got} m², index {want} m² of data cells"
+                    ));
+                }
+                let zones = o["zones"].as_array().cloned().unwrap_or_default();
+                match band["area_m2_per_value"].as_object() {
+                    Some(per) => {
+                        if zones.len() != per.len() {
+                            errs.push(format!(
+                                "{file}: {} zones, index has {} values",
+                                zones.len(),
+                                per.len()
+                            ));
+                        }
+                        for (v, a) in per {
+                            let rate: f64 = v.parse().unwrap_or(f64::NAN);
+                            let want = a.as_f64().unwrap_or(-1.0);
+                            match zones.iter().find(|z| z["rate"].as_f64() == Some(rate)) {
+                                Some(z)
+                                    if z["unit"] == "zone"
+                                        && near(z["area_m2"].as_f64().unwrap_or(0.0), want) => {}
+                                Some(z) => errs.push(format!(
+                                    "{file}: zone {v}: {} {} m², index {want} m²",
+                                    z["unit"], z["area_m2"]
+                                )),
+                                None => errs.push(format!("{file}: no zone of value {v}")),
+                            }
+                        }
+                    }
+                    // a continuous band (yield, NDVI) has no zones
+                    None => {
+                        if !zones.is_empty() {
+                            errs.push(format!(
+                                "{file}: {} zones from a continuous band",
+                                zones.len()
+                            ));
+                        }
+                    }
                 }
             }
             k => errs.push(format!("{file}: kind {k} not checked")),

@@ -102,7 +102,12 @@ fn dist_m(a: [f64; 2], b: [f64; 2]) -> f64 {
 fn check(written: &Shape, read: &fields::FieldSet, what: &str) -> Result<(), TestCaseError> {
     prop_assert_eq!(read.fields.len(), 1, "{}: {:?}", what, read.notes);
     let f = &read.fields[0];
-    prop_assert_eq!(f.outer_vertices, written.outer.len(), "{}: outer vertices", what);
+    prop_assert_eq!(
+        f.outer_vertices,
+        written.outer.len(),
+        "{}: outer vertices",
+        what
+    );
     prop_assert_eq!(f.holes, written.holes.len(), "{}: holes", what);
     prop_assert_eq!(f.boundary.0.len(), 1, "{}: one polygon", what);
     let poly = &f.boundary.0[0];
@@ -150,7 +155,8 @@ fn start(w: &mut Writer<Cursor<Vec<u8>>>, tag: &str, attrs: &[(&str, String)]) {
     for (k, v) in attrs {
         e.push_attribute((*k, v.as_str()));
     }
-    w.write_event(Event::Start(e)).unwrap_or_else(|e| panic!("{e}"));
+    w.write_event(Event::Start(e))
+        .unwrap_or_else(|e| panic!("{e}"));
 }
 
 fn end(w: &mut Writer<Cursor<Vec<u8>>>, tag: &str) {

@@ -17,7 +17,9 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 fn data(rel: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data").join(rel)
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(rel)
 }
 
 fn run(args: &[&str]) -> (i32, String, String) {
@@ -39,7 +41,10 @@ const MAVSDK_SURVEY: &str =
 fn survey_plan(dir: &Path) -> (PathBuf, Value) {
     let text = std::fs::read_to_string(data(MAVSDK_SURVEY)).unwrap_or_else(|e| panic!("{e}"));
     let mut v: Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
-    assert_eq!(v["mission"]["items"][1]["version"], 9, "the corpus file changed");
+    assert_eq!(
+        v["mission"]["items"][1]["version"], 9,
+        "the corpus file changed"
+    );
     v["mission"]["items"][1]["version"] = 5.into();
     let path = dir.join("survey.plan");
     std::fs::write(&path, serde_json::to_string_pretty(&v).unwrap_or_default())
@@ -89,7 +94,12 @@ fn assert_rows_are_the_items(rows: &[Vec<String>], items: &[Value], first: usize
         let row = &rows[first + k];
         assert_eq!(row[0], (first + k).to_string(), "row {} seq", first + k);
         assert_eq!(row[2], it["frame"].to_string(), "row {} frame", first + k);
-        assert_eq!(row[3], it["command"].to_string(), "row {} command", first + k);
+        assert_eq!(
+            row[3],
+            it["command"].to_string(),
+            "row {} command",
+            first + k
+        );
         for (col, p) in [(8, 4), (9, 5)] {
             let want = it["params"][p].as_f64().unwrap_or(0.0);
             let got: f64 = row[col].parse().unwrap_or(f64::NAN);
@@ -115,7 +125,10 @@ fn a_qgc_survey_converts_to_the_items_qgroundcontrol_generated() {
     let rows = rows(&text);
     // home, the speed change before the survey, its 12 items
     assert_eq!(rows.len(), 2 + 12, "{text}");
-    assert_eq!(rows[1][3], "530", "the simple item before the survey stays row 1");
+    assert_eq!(
+        rows[1][3], "530",
+        "the simple item before the survey stays row 1"
+    );
     assert_rows_are_the_items(&rows, &items, 2);
     assert!(
         err.contains("mission.items[1] (survey version 5): its 12 generated items")
@@ -167,7 +180,11 @@ fn refused(plan: &Path, want: &[&str]) {
     let d = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
     let out = d.path().join("out.waypoints");
     for args in [
-        vec!["convert", plan.to_str().unwrap_or(""), out.to_str().unwrap_or("")],
+        vec![
+            "convert",
+            plan.to_str().unwrap_or(""),
+            out.to_str().unwrap_or(""),
+        ],
         vec!["show", plan.to_str().unwrap_or("")],
     ] {
         let (code, stdout, err) = run(&args);
@@ -207,7 +224,11 @@ fn a_survey_without_its_generated_items_is_refused_naming_it() {
 fn a_structure_scan_is_refused_because_qgroundcontrol_saves_no_items_for_it() {
     refused(
         &data("qgc_complex/structure_scan.plan"),
-        &["mission.items[1]", "StructureScan version 3", "no item to fly"],
+        &[
+            "mission.items[1]",
+            "StructureScan version 3",
+            "no item to fly",
+        ],
     );
 }
 
@@ -228,7 +249,11 @@ fn unreadable_complex_items_are_refused_naming_kind_version_and_index() {
         (
             "kind",
             |v| v["complexItemType"] = "spiral".into(),
-            &["mission.items[1]", "spiral version 5", "not a complex item sprayplan reads"],
+            &[
+                "mission.items[1]",
+                "spiral version 5",
+                "not a complex item sprayplan reads",
+            ],
         ),
         (
             "qgc3",
@@ -238,7 +263,10 @@ fn unreadable_complex_items_are_refused_naming_kind_version_and_index() {
         (
             "inner",
             |v| v["TransectStyleComplexItem"]["version"] = 7.into(),
-            &["mission.items[1].TransectStyleComplexItem", "TransectStyleComplexItem version 7"],
+            &[
+                "mission.items[1].TransectStyleComplexItem",
+                "TransectStyleComplexItem version 7",
+            ],
         ),
         (
             "noinner",
@@ -247,12 +275,18 @@ fn unreadable_complex_items_are_refused_naming_kind_version_and_index() {
                     o.remove("TransectStyleComplexItem");
                 }
             },
-            &["mission.items[1]", "survey version 5: has no `TransectStyleComplexItem`"],
+            &[
+                "mission.items[1]",
+                "survey version 5: has no `TransectStyleComplexItem`",
+            ],
         ),
         (
             "badsub",
             |v| v["TransectStyleComplexItem"]["Items"][3]["params"] = serde_json::json!([1, 2]),
-            &["mission.items[1].TransectStyleComplexItem.Items[3].params", "expected 7 params"],
+            &[
+                "mission.items[1].TransectStyleComplexItem.Items[3].params",
+                "expected 7 params",
+            ],
         ),
         (
             "noversion",

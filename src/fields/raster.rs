@@ -177,7 +177,10 @@ fn trace(
             && row >= 0
             && (c as usize) < w
             && (row as usize) < h
-            && mask.get(row as usize * w + c as usize).copied().unwrap_or(false)
+            && mask
+                .get(row as usize * w + c as usize)
+                .copied()
+                .unwrap_or(false)
     };
     let cw = w + 1;
     let corner = |i: usize, j: usize| (j * cw + i) as u32;
@@ -298,9 +301,11 @@ fn trace(
     for ring in &rings {
         let g = to_geo(ring)?;
         if signed(ring) > 0 {
-            let bb = ring.iter().fold([i64::MAX, i64::MAX, i64::MIN, i64::MIN], |b, p| {
-                [b[0].min(p.0), b[1].min(p.1), b[2].max(p.0), b[3].max(p.1)]
-            });
+            let bb = ring
+                .iter()
+                .fold([i64::MAX, i64::MAX, i64::MIN, i64::MIN], |b, p| {
+                    [b[0].min(p.0), b[1].min(p.1), b[2].max(p.0), b[3].max(p.1)]
+                });
             outers.push((g, bb, vec![]));
         } else {
             holes.push((ring.clone(), g));

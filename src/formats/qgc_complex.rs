@@ -40,7 +40,10 @@ const SETTINGS_ONLY_KINDS: [&str; 3] = ["StructureScan", "fwLandingPattern", "vt
 
 /// How a complex item reads: the rows QGroundControl generated, numbered
 /// from `first_seq`, and a note saying where they came from.
-pub(super) fn read(c: &Cursor, first_seq: usize) -> Result<(Vec<MissionItem>, String), FormatError> {
+pub(super) fn read(
+    c: &Cursor,
+    first_seq: usize,
+) -> Result<(Vec<MissionItem>, String), FormatError> {
     let kind_c = c.key("complexItemType")?;
     let kind = match kind_c.v.as_str() {
         Some(k) => k,
@@ -75,7 +78,10 @@ pub(super) fn read(c: &Cursor, first_seq: usize) -> Result<(Vec<MissionItem>, St
         return Err(refuse(why));
     }
     let inner = c.opt("TransectStyleComplexItem").ok_or_else(|| {
-        refuse("has no `TransectStyleComplexItem` (where QGroundControl keeps the items it generated)".to_string())
+        refuse(
+            "has no `TransectStyleComplexItem` (where QGroundControl keeps the items it generated)"
+                .to_string(),
+        )
     })?;
     if !inner.v.is_object() {
         return Err(inner.bad(format!(
