@@ -16,11 +16,81 @@ const GT_MODEL_TYPE: u16 = 1024;
 const GT_RASTER_TYPE: u16 = 1025;
 const GEOGRAPHIC_TYPE: u16 = 2048;
 const PROJECTED_CS_TYPE: u16 = 3072;
+const PROJECTION: u16 = 3074;
+const GEOG_SEMI_MAJOR_AXIS: u16 = 2057;
+const GEOG_INV_FLATTENING: u16 = 2059;
+const GEO_DOUBLE_PARAMS: u16 = 34736;
 const MODEL_TYPE_PROJECTED: u16 = 1;
 const MODEL_TYPE_GEOGRAPHIC: u16 = 2;
 const RASTER_PIXEL_IS_POINT: u16 = 2;
 
+/// The EPSG code a GeoTIFF's GeoKeys give its grid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RasterCrs {
+    /// GeographicTypeGeoKey: x longitude, y latitude, degrees.
+    Geographic(u16),
+    /// ProjectedCSTypeGeoKey: x, y in the projection's units.
+    Projected(u16),
+}
+
+/// One band of a GeoTIFF as stored: cell (col, row)'s centre at
+/// `x0 + col·dx`, `y0 + row·dy` in `crs`, values row-major, NaN where the
+/// file has no data (GDAL's nodata, or NaN).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Raster {
+    pub crs: RasterCrs,
+    pub width: usize,
+    pub height: usize,
+    pub x0: f64,
+    pub y0: f64,
+    pub dx: f64,
+    pub dy: f64,
+    pub values: Vec<f32>,
+    /// ProjectionGeoKey (a user-defined projected CRS names its projection
+    /// here, e.g. 16154 UTM zone 54 south).
+    pub projection: Option<u16>,
+    /// GeogSemiMajorAxisGeoKey and GeogInvFlatteningGeoKey, when given.
+    pub ellipsoid: Option<(f64, f64)>,
+}
+
+/// A DEM: the raster in WGS84 degrees or a WGS84 UTM zone.
 pub(super) fn parse(file: &str, bytes: &[u8]) -> Result<Dem, TerrainError> {
+    let r = raster(file, bytes)?;
+    let crs = match r.crs {
+        RasterCrs::Geographic(4326) => Crs::Geographic,
+        RasterCrs::Projected(code @ 32601..=32660) => Crs::Utm {
+            zone: (code - 32600) as u8,
+            north: true,
+        },
+        RasterCrs::Projected(code @ 32701..=32760) => Crs::Utm {
+            zone: (code - 32700) as u8,
+            north: false,
+        },
+        RasterCrs::Geographic(code) | RasterCrs::Projected(code) => {
+            return Err(TerrainError::UnsupportedCrs {
+                file: file.to_string(),
+                epsg: u32::from(code),
+            })
+        }
+    };
+    Dem::from_grid(
+        file,
+        GridLayout {
+            crs,
+            width: r.width,
+            height: r.height,
+            x0: r.x0,
+            y0: r.y0,
+            dx: r.dx,
+            dy: r.dy,
+        },
+        r.values,
+    )
+}
+
+/// Reads one band of a GeoTIFF of any numeric type and any EPSG CRS
+/// (placement, nodata); the caller decides what the CRS may be.
+pub fn raster(file: &str, bytes: &[u8]) -> Result<Raster, TerrainError> {
     let corrupt = |e: TiffError| TerrainError::CorruptTiff {
         file: file.to_string(),
         reason: e.to_string(),
@@ -60,15 +130,19 @@ pub(super) fn parse(file: &str, bytes: &[u8]) -> Result<Dem, TerrainError> {
         .into_u16_vec()
         .map_err(corrupt)?;
     let key = |id: u16| geo_key(&keys, id);
-    let crs = match key(GT_MODEL_TYPE) {
+    let doubles = dec
+        .find_tag(Tag::GeoDoubleParamsTag)
+        .map_err(corrupt)?
+        .map(|v| v.into_f64_vec())
+        .transpose()
+        .map_err(corrupt)?
+        .unwrap_or_default();
+    let double_key = |id: u16| geo_double_key(&keys, &doubles, id);
+    let ellipsoid = double_key(GEOG_SEMI_MAJOR_AXIS).zip(double_key(GEOG_INV_FLATTENING));
+    let projection = key(PROJECTION);
+    let model = match key(GT_MODEL_TYPE) {
         Some(MODEL_TYPE_GEOGRAPHIC) => match key(GEOGRAPHIC_TYPE) {
-            Some(4326) => Crs::Geographic,
-            Some(code) => {
-                return Err(TerrainError::UnsupportedCrs {
-                    file: file.to_string(),
-                    epsg: u32::from(code),
-                })
-            }
+            Some(code) => RasterCrs::Geographic(code),
             None => {
                 return Err(unsupported(
                     "a geographic GeoTIFF without its GeographicTypeGeoKey (EPSG code)".to_string(),
@@ -76,20 +150,7 @@ pub(super) fn parse(file: &str, bytes: &[u8]) -> Result<Dem, TerrainError> {
             }
         },
         Some(MODEL_TYPE_PROJECTED) => match key(PROJECTED_CS_TYPE) {
-            Some(code @ 32601..=32660) => Crs::Utm {
-                zone: (code - 32600) as u8,
-                north: true,
-            },
-            Some(code @ 32701..=32760) => Crs::Utm {
-                zone: (code - 32700) as u8,
-                north: false,
-            },
-            Some(code) => {
-                return Err(TerrainError::UnsupportedCrs {
-                    file: file.to_string(),
-                    epsg: u32::from(code),
-                })
-            }
+            Some(code) => RasterCrs::Projected(code),
             None => {
                 return Err(unsupported(
                     "a projected GeoTIFF without its ProjectedCSTypeGeoKey (EPSG code)".to_string(),
@@ -161,19 +222,27 @@ pub(super) fn parse(file: &str, bytes: &[u8]) -> Result<Dem, TerrainError> {
     let values = to_heights(data, nodata).ok_or_else(|| {
         unsupported("half-precision samples are not read; store the DEM as 32-bit float".into())
     })?;
-    Dem::from_grid(
-        file,
-        GridLayout {
-            crs,
-            width: w as usize,
-            height: h as usize,
-            x0,
-            y0,
-            dx,
-            dy,
-        },
+    Ok(Raster {
+        crs: model,
+        width: w as usize,
+        height: h as usize,
+        x0,
+        y0,
+        dx,
+        dy,
         values,
-    )
+        projection,
+        ellipsoid,
+    })
+}
+
+/// A DOUBLE GeoKey, stored in GeoDoubleParams at the entry's offset.
+fn geo_double_key(dir: &[u16], doubles: &[f64], id: u16) -> Option<f64> {
+    let n = usize::from(*dir.get(3)?);
+    dir.get(4..4 + 4 * n)?
+        .chunks_exact(4)
+        .find(|e| e[0] == id && e[1] == GEO_DOUBLE_PARAMS && e[2] == 1)
+        .and_then(|e| doubles.get(usize::from(e[3])).copied())
 }
 
 /// A GeoKey stored in the directory itself (location 0), as GeoTIFF puts
