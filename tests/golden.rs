@@ -11,7 +11,9 @@
 //! pump method do not enter planning, so each scenario is planned once and
 //! its route built into every autopilot × pump mission.
 
-use sprayplan::formats::{read_mission, write_mission, write_plan_file, MissionFormat};
+use sprayplan::formats::{
+    read_mission, write_mission, write_plan_file, write_plan_file_over, MissionFormat,
+};
 use sprayplan::mission::check::is_nav;
 use sprayplan::mission::{build, check_file, cmd, MissionItem};
 use sprayplan::scenario::{self, Autopilot, Overrides, Problem, Pump, SourceKind};
@@ -161,12 +163,12 @@ fn generate() -> Vec<(String, String)> {
                 .unwrap_or_else(|e| panic!("{stem} {} {method}: {e}", ap_name(autopilot)));
             let base = format!("{stem}.{}.{method}", ap_name(autopilot));
             // a scenario with a DEM (issue 17): lifted over it, AMSL
-            let (built, terrain_notes) = match lifted(&path, &p, &built) {
-                Some(l) => {
+            let (built, terrain_notes, dem) = match lifted(&path, &p, &built) {
+                Some((l, dem)) => {
                     let extra = l.notes.len() - built.notes.len();
-                    (l, extra)
+                    (l, extra, Some(dem))
                 }
-                None => (built, 0),
+                None => (built, 0, None),
             };
             // ardupilot rounds fractional hovers up, and says so for each point
             let fractional = p
@@ -190,7 +192,11 @@ fn generate() -> Vec<(String, String)> {
                 "{base}: no vehicle parameters listed"
             );
             let wpl = write_mission(&built.set, MissionFormat::Waypoints).expect("waypoints");
-            let plan_text = write_plan_file(&p, &built);
+            // over a DEM: QGroundControl's terrain modes (calculated above terrain)
+            let plan_text = match &dem {
+                Some(d) => write_plan_file_over(&p, &built, d),
+                None => write_plan_file(&p, &built),
+            };
             // the files read back to the same mission and pass the file checks
             let back = read_mission(&wpl, MissionFormat::Waypoints).expect("read waypoints");
             assert_eq!(back.mission.len(), built.set.mission.len(), "{base}");
@@ -204,12 +210,12 @@ fn generate() -> Vec<(String, String)> {
 }
 
 /// The mission lifted over the scenario's DEM (`terrain.dem`, relative to
-/// it) in the AMSL frame, or None without one.
+/// it) in the AMSL frame, and the DEM; None without one.
 fn lifted(
     path: &Path,
     p: &Problem,
     built: &sprayplan::mission::BuiltMission,
-) -> Option<sprayplan::mission::BuiltMission> {
+) -> Option<(sprayplan::mission::BuiltMission, sprayplan::terrain::Dem)> {
     use sprayplan::terrain::{lift, Dem};
     let rel = p.terrain.dem.as_ref()?;
     let dem_path = path.parent().expect("missions/").join(rel);
@@ -221,7 +227,8 @@ fn lifted(
         item_limit: sprayplan::mission::item_limit(p.vehicle.autopilot, None).0,
     };
     lift::check_problem(p, &dem, &s).expect("the DEM fits the scenario");
-    Some(lift::lift(p, built, &dem, &s).unwrap_or_else(|e| panic!("{}: {e}", path.display())))
+    let l = lift::lift(p, built, &dem, &s).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    Some((l, dem))
 }
 
 /// An area scenario (issue 10): planned per autopilot (the acceptance

@@ -6,12 +6,24 @@ use anyhow::anyhow;
 use clap::Args;
 use sprayplan::formats::{self, MissionFormat};
 use sprayplan::mission::{self, MissionSet};
+use sprayplan::terrain::heights;
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
 pub struct ShowArgs {
     /// Mission file: .waypoints, .plan or .geojson.
     pub file: PathBuf,
+    /// DEM (GeoTIFF or SRTM .hgt): print every row's height above the
+    /// ground, and report spraying out of the tolerance or below the ground.
+    #[arg(long, value_name = "FILE")]
+    pub dem: Option<PathBuf>,
+    /// With --dem: the spray height above the ground, metres (default: the
+    /// take-off's height above the ground).
+    #[arg(long, value_name = "M", requires = "dem")]
+    pub altitude: Option<f64>,
+    /// With --dem: how far from the spray height the pump may run, metres.
+    #[arg(long, value_name = "M", default_value_t = 0.3, requires = "dem")]
+    pub tolerance: f64,
 }
 
 #[derive(Args, Debug)]
@@ -61,7 +73,13 @@ pub fn show(args: ShowArgs) -> CliResult {
             say!("  {}", p.text);
         }
     }
-    let findings = mission::file_findings(&set);
+    let mut findings: Vec<String> = mission::file_findings(&set)
+        .iter()
+        .map(|f| f.to_string())
+        .collect();
+    if let Some(path) = &args.dem {
+        findings.extend(show_heights(&args, path, &set)?);
+    }
     if findings.is_empty() && mission::file_sprays_while_moving(&set) {
         say!(
             "checks: a mission that sprays while moving: pump on only along waypoint legs (off on takeoff, landing and return), off at the end, positions inside the fence: ok"
@@ -77,6 +95,57 @@ pub fn show(args: ShowArgs) -> CliResult {
         }
     }
     Ok(())
+}
+
+/// `show --dem`: every row's ground and height above it; returns the walk's findings.
+fn show_heights(
+    args: &ShowArgs,
+    dem_path: &Path,
+    set: &MissionSet,
+) -> Result<Vec<String>, Failure> {
+    for (name, v) in [
+        ("--altitude", args.altitude),
+        ("--tolerance", Some(args.tolerance)),
+    ] {
+        if let Some(v) = v.filter(|v| !v.is_finite() || *v < 0.0) {
+            return Err(bad_input(anyhow!("{name} {v}: expected metres, 0 or more")));
+        }
+    }
+    let dem = super::terrain_cmd::read_dem(dem_path)?;
+    let h = heights::file_heights(set, &dem, args.altitude, args.tolerance)
+        .map_err(|e| bad_input(anyhow!("{}: {e}", args.file.display())))?;
+    say!(
+        "heights over {} (home's ground {:.1} m AMSL{}):",
+        dem_path.display(),
+        h.home_ground,
+        match h.spray_height {
+            Some((a, from)) => format!(
+                "; spray height {a:.1} m ± {:.1} m above the ground, {from}",
+                h.tolerance
+            ),
+            None => String::new(),
+        }
+    );
+    say!(
+        "{:>5}  {:>7}  {:>5}  {:>12}  {:>12}",
+        "row",
+        "command",
+        "frame",
+        "ground AMSL",
+        "above ground"
+    );
+    for (i, (it, row)) in set.mission.iter().zip(&h.rows).enumerate() {
+        let Some(r) = row else { continue };
+        let m = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.2} m"));
+        say!(
+            "{i:>5}  {:>7}  {:>5}  {:>12}  {:>12}",
+            it.command,
+            it.frame,
+            m(r.ground),
+            m(r.above)
+        );
+    }
+    Ok(h.findings)
 }
 
 pub fn convert(args: ConvertArgs) -> CliResult {

@@ -7,6 +7,7 @@
 use super::fsio::{read_text, write_atomic};
 use super::link_cmds::{link_failure, options, runtime, LinkArgs};
 use super::plan_cmd::{self, OutputArgs};
+use super::terrain_cmd::{self, AltFrameArg};
 use super::{bad_input, failure, CliResult, Failure};
 use anyhow::anyhow;
 use clap::Args;
@@ -58,9 +59,76 @@ pub struct ResumeArgs {
     /// Longest wait for the vehicle's heartbeat, seconds.
     #[arg(long, value_name = "S", default_value_t = 5.0)]
     pub heartbeat_timeout: f64,
+    /// DEM (GeoTIFF or SRTM .hgt) the new sorties are lifted over, as `plan
+    /// --dem` does (wins over the scenario's terrain.dem, which is beside the
+    /// scenario file the job was planned from).
+    #[arg(long, value_name = "FILE")]
+    pub dem: Option<PathBuf>,
+    /// Altitude frame of the new sorties over the DEM (default: the
+    /// scenario's terrain.frame, else the frame of the job's sortie files).
+    #[arg(long, value_enum)]
+    pub alt_frame: Option<AltFrameArg>,
     /// Print nothing but errors.
     #[arg(short, long)]
     pub quiet: bool,
+}
+
+/// How the job's own sortie files hold their heights: over a DEM in the
+/// terrain frame or AMSL, or None (relative to home, or no file to read).
+fn job_frame(job_path: &Path, job: &Job) -> Option<AltFrameArg> {
+    let f = job.sorties.iter().flat_map(|s| s.files.iter()).next()?;
+    let path = plan_cmd::resolve_job_path(job_path, &f.path);
+    let text = read_text(&path).ok()?;
+    let set = sprayplan::formats::read_mission(&text, MissionFormat::from_path(&path)?).ok()?;
+    let navs: Vec<u8> = set
+        .mission
+        .iter()
+        .skip(1)
+        .filter(|it| sprayplan::mission::check::is_nav(it.command) && (it.x != 0 || it.y != 0))
+        .map(|it| it.frame)
+        .collect();
+    if navs.iter().any(|f| matches!(f, 10 | 11)) {
+        Some(AltFrameArg::Terrain)
+    } else if navs.iter().any(|f| matches!(f, 0 | 5)) {
+        Some(AltFrameArg::Amsl)
+    } else {
+        None
+    }
+}
+
+/// Lifts the sorties `resume` planned over the DEM as `plan` does: `--dem`,
+/// else the scenario's `terrain.dem`; refused when the job's sorties were
+/// lifted over a DEM and none is given now (the new sorties would hold
+/// their heights above home, not above the ground).
+fn lift_resumed(
+    args: &ResumeArgs,
+    job: &Job,
+    planned: &mut plan_cmd::Planned,
+) -> Result<Option<sprayplan::terrain::Dem>, Failure> {
+    let scenario = PathBuf::from(&job.scenario.file);
+    let own = job_frame(&args.job, job);
+    let frame = args.alt_frame.or(match planned.problem.terrain.frame {
+        Some(_) => None,
+        None => own,
+    });
+    let has_dem = args.dem.is_some() || planned.problem.terrain.dem.is_some();
+    if let (Some(f), false) = (own, has_dem) {
+        return Err(bad_input(anyhow!(
+            "{}: the job's sorties are {} over a DEM (planned with --dem); give resume --dem FILE so the new sorties hold the spray height over the ground too",
+            args.job.display(),
+            match f {
+                AltFrameArg::Terrain => "in the terrain frame",
+                AltFrameArg::Amsl => "AMSL",
+            }
+        )));
+    }
+    terrain_cmd::apply(
+        &scenario,
+        planned,
+        args.dem.as_deref(),
+        frame,
+        job.settings.max_items,
+    )
 }
 
 fn read_job(path: &Path) -> Result<Job, Failure> {
@@ -373,7 +441,8 @@ pub fn resume(args: ResumeArgs) -> CliResult {
     for s in &mut planned.sorties.sorties {
         s.index += first_new - 1;
     }
-    let outputs = write_replanned(&args, &mut job, &planned, index)?;
+    let dem = lift_resumed(&args, &job, &mut planned)?;
+    let outputs = write_replanned(&args, &mut job, &planned, index, dem.as_ref())?;
     if !args.quiet {
         say!(
             "{}: {} points left, planned into sorties {}..={}",
@@ -400,6 +469,7 @@ fn write_replanned(
     job: &mut Job,
     planned: &plan_cmd::Planned,
     index: Option<usize>,
+    dem: Option<&sprayplan::terrain::Dem>,
 ) -> Result<Vec<(PathBuf, String)>, Failure> {
     let base = args
         .output
@@ -423,6 +493,7 @@ fn write_replanned(
             convergence: None,
             dose_svg: None,
             always_suffix: true,
+            dem,
         },
     )?;
     let new = plan_cmd::job_sorties(planned, &args.job, &outputs, &files);
@@ -598,7 +669,7 @@ fn resume_area(
         .map_err(|e| bad_input(anyhow!("{}: {e}", args.job.display())))?;
     problem.spray_points.retain(|p| left.contains(&p.id));
     let first_new = job.next_index();
-    let planned = match plan_cmd::plan_area_from(
+    let mut planned = match plan_cmd::plan_area_from(
         &args.job,
         problem,
         job.settings.max_items,
@@ -624,7 +695,8 @@ fn resume_area(
             return Ok(());
         }
     };
-    let outputs = write_replanned(args, &mut job, &planned, index)?;
+    let dem = lift_resumed(args, &job, &mut planned)?;
+    let outputs = write_replanned(args, &mut job, &planned, index, dem.as_ref())?;
     if !args.quiet {
         let area_n = planned.area.as_ref().map_or(0, |a| a.sorties.len());
         let n = planned.sorties.sorties.len();

@@ -1,6 +1,7 @@
 //! `sprayplan plan`: scenario in, route, mission and exports out.
 
 use super::fsio::{read_text, write_atomic};
+use super::terrain_cmd;
 use super::{bad_input, failure, CliResult, Failure};
 use anyhow::anyhow;
 use clap::{Args, ValueEnum};
@@ -971,6 +972,9 @@ pub(crate) struct OutputArgs<'a> {
     pub(crate) dose_svg: Option<&'a Path>,
     /// Name sortie files `-sK` even when there is one (resume continues a job).
     pub(crate) always_suffix: bool,
+    /// The DEM the sorties were lifted over (their `.plan` and GeoJSON carry
+    /// its heights).
+    pub(crate) dem: Option<&'a sprayplan::terrain::Dem>,
 }
 
 /// Renders every output (nothing is written): the texts by path, and the
@@ -994,8 +998,10 @@ pub(crate) fn render_outputs(
         {
             let path = sortie_path(out, s.index, named);
             let text = match fmt {
-                MissionFormat::Plan => formats::write_plan_file(&s.problem, built),
-                MissionFormat::GeoJson => formats::write_geojson(&s.problem, &s.plan),
+                MissionFormat::Plan => terrain_cmd::plan_text(&s.problem, built, o.dem),
+                MissionFormat::GeoJson => {
+                    terrain_cmd::geojson_text(&s.problem, &s.plan, built, o.dem)
+                }
                 MissionFormat::Waypoints => formats::write_mission(&built.set, fmt)
                     .map_err(|e| failure(anyhow!("{}: {e}", path.display())))?,
             };
@@ -1015,14 +1021,14 @@ pub(crate) fn render_outputs(
         {
             let path = sortie_path(plan_file, s.index, named);
             files[k].push(path.clone());
-            outputs.push((path, formats::write_plan_file(&s.problem, built)));
+            outputs.push((path, terrain_cmd::plan_text(&s.problem, built, o.dem)));
         }
     }
     if let Some(geo) = o.geojson {
-        for s in &planned.sorties.sorties {
+        for (s, built) in planned.sorties.sorties.iter().zip(&planned.built) {
             outputs.push((
                 sortie_path(geo, s.index, named),
-                formats::write_geojson(&s.problem, &s.plan),
+                terrain_cmd::geojson_text(&s.problem, &s.plan, built, o.dem),
             ));
         }
     }
@@ -1105,7 +1111,7 @@ pub fn run(args: PlanArgs) -> CliResult {
     } else {
         plan_scenario(&args.scenario, &overrides, args.max_items, !args.quiet)?
     };
-    super::terrain_cmd::apply(
+    let dem = super::terrain_cmd::apply(
         &args.scenario,
         &mut planned,
         args.dem.as_deref(),
@@ -1136,6 +1142,7 @@ pub fn run(args: PlanArgs) -> CliResult {
             convergence: args.convergence.as_deref(),
             dose_svg: args.dose_svg.as_deref(),
             always_suffix: false,
+            dem: dem.as_ref(),
         },
     )?;
     if let Some(path) = &args.job {
@@ -1419,7 +1426,7 @@ fn print_notes_params_files(p: &Planned, outputs: &[(PathBuf, String)]) {
 /// SCENARIO` follows is what `plan` writes.
 pub fn mission_from_scenario(path: &Path, dem: Option<&Path>) -> Result<MissionSet, Failure> {
     let mut planned = plan_scenario(path, &Overrides::default(), None, false)?;
-    super::terrain_cmd::apply(path, &mut planned, dem, None, None)?;
+    terrain_cmd::apply(path, &mut planned, dem, None, None)?;
     if planned.built.len() != 1 {
         return Err(bad_input(anyhow!(
             "{}: the job needs {} sorties; plan it with `sprayplan plan {} --job JOB.json` and upload each with `sprayplan upload --job JOB.json --connect URL`",

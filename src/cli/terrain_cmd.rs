@@ -6,7 +6,9 @@ use super::plan_cmd::Planned;
 use super::{bad_input, Failure};
 use anyhow::anyhow;
 use clap::ValueEnum;
-use sprayplan::mission::item_limit;
+use sprayplan::formats;
+use sprayplan::mission::{item_limit, BuiltMission};
+use sprayplan::plan::Plan;
 use sprayplan::scenario::{AltFrame, Problem};
 use sprayplan::terrain::{lift, Dem, TerrainError};
 use std::path::{Path, PathBuf};
@@ -39,13 +41,15 @@ pub(crate) fn read_dem(path: &Path) -> Result<Dem, Failure> {
 
 /// Lifts every sortie of `planned` over the DEM given by `--dem` or the
 /// scenario; nothing changes without one (and no terrain frame asked).
+/// Returns the DEM the sorties were lifted over (the files written from
+/// them carry its heights).
 pub(crate) fn apply(
     scenario: &Path,
     planned: &mut Planned,
     dem_flag: Option<&Path>,
     frame_flag: Option<AltFrameArg>,
     max_items: Option<usize>,
-) -> Result<(), Failure> {
+) -> Result<Option<Dem>, Failure> {
     let frame = match frame_flag {
         Some(AltFrameArg::Amsl) => Some(AltFrame::Amsl),
         Some(AltFrameArg::Terrain) => Some(AltFrame::Terrain),
@@ -55,7 +59,7 @@ pub(crate) fn apply(
     let Some(path) = dem_path(scenario, &planned.problem, dem_flag) else {
         return match frame {
             Some(AltFrame::Terrain) => Err(named(TerrainError::TerrainFrameWithoutDem)),
-            _ => Ok(()),
+            _ => Ok(None),
         };
     };
     let dem = read_dem(&path)?;
@@ -84,5 +88,27 @@ pub(crate) fn apply(
     for (s, b) in planned.sorties.sorties.iter_mut().zip(&planned.built) {
         s.items = b.set.mission.len();
     }
-    Ok(())
+    Ok(Some(dem))
+}
+
+/// A sortie's `.plan`: over the DEM it was lifted over, in QGroundControl's
+/// terrain modes.
+pub(crate) fn plan_text(problem: &Problem, built: &BuiltMission, dem: Option<&Dem>) -> String {
+    match dem {
+        Some(d) => formats::write_plan_file_over(problem, built, d),
+        None => formats::write_plan_file(problem, built),
+    }
+}
+
+/// A sortie's GeoJSON: over the DEM it was lifted over, with altitudes.
+pub(crate) fn geojson_text(
+    problem: &Problem,
+    plan: &Plan,
+    built: &BuiltMission,
+    dem: Option<&Dem>,
+) -> String {
+    match dem {
+        Some(d) => formats::geojson::write_geojson_over(problem, plan, built, d),
+        None => formats::write_geojson(problem, plan),
+    }
 }

@@ -20,6 +20,7 @@
 pub mod dose_svg;
 pub mod geojson;
 pub mod num;
+pub mod qgc_alt;
 pub mod qgc_plan;
 pub mod svg;
 pub mod table;
@@ -29,7 +30,7 @@ use crate::mission::MissionSet;
 use thiserror::Error;
 
 pub use geojson::write_geojson;
-pub use qgc_plan::write_plan_file;
+pub use qgc_plan::{write_plan_file, write_plan_file_over};
 pub use table::mission_table;
 
 /// Errors reading or writing a mission file: one line, naming the line,

@@ -2,12 +2,15 @@
 //!
 //! - `mission` (version 2): `firmwareType` (3 ArduPilot, 12 PX4, 0 generic),
 //!   `vehicleType` 2 (quadrotor), `cruiseSpeed`, `hoverSpeed`,
-//!   `globalPlanAltitudeMode` 1 (relative), `plannedHomePosition`
+//!   `globalPlanAltitudeMode` (1 relative; over a DEM the items' shared
+//!   terrain mode, see [`super::qgc_alt`]), `plannedHomePosition`
 //!   `[lat, lon, alt AMSL]` (row 0: QGC keeps home out of `items`), and
 //!   `items`: one `SimpleItem` per item from row 1, with `autoContinue`,
 //!   `command`, `doJumpId` (= seq), `frame`, `params` (7: p1-p4, lat, lon,
-//!   alt; NaN as `null`), and for NAV items with a position `Altitude`,
-//!   `AltitudeMode` (1 relative, 2 AMSL) and `AMSLAltAboveTerrain` `null`.
+//!   alt; NaN as `null`), and for NAV items with a position QGroundControl's
+//!   `AltitudeMode`, `Altitude` and `AMSLAltAboveTerrain` ([`super::qgc_alt`]:
+//!   relative, absolute, and over a DEM calculated above terrain or terrain
+//!   frame), checked against the frame on reading.
 //! - `geoFence` (version 2): `polygons` `[{inclusion, polygon: [[lat, lon]...], version 1}]`,
 //!   `circles` `[{circle: {center: [lat, lon], radius}, inclusion, version 1}]`
 //!   and, when the fence has one, `breachReturn` `[lat, lon, alt]` (the
@@ -19,6 +22,7 @@
 //! Keys are written sorted (as QGroundControl writes them), indented by 4.
 
 use super::num::{param_to_xy, xy_text, xy_to_param};
+use super::qgc_alt;
 use super::waypoints::FENCE_RETURN_POINT;
 use super::FormatError;
 use crate::mission::build::BuiltMission;
@@ -26,6 +30,7 @@ use crate::mission::check::is_nav;
 use crate::mission::pump::INT_UNSET;
 use crate::mission::{cmd, frame, MissionItem, MissionSet};
 use crate::scenario::model::{Autopilot, Problem};
+use crate::terrain::Dem;
 use serde::Serialize;
 use serde_json::{json, Map, Value};
 
@@ -33,9 +38,6 @@ const QGC_ARDUPILOT: u64 = 3;
 const QGC_PX4: u64 = 12;
 const QGC_GENERIC: u64 = 0;
 const VEHICLE_QUADROTOR: u64 = 2;
-const ALT_MODE_RELATIVE: u64 = 1;
-const ALT_MODE_ABSOLUTE: u64 = 2;
-const ALT_MODE_TERRAIN_FRAME: u64 = 4;
 /// QGroundControl's default cruise speed for a multicopter plan with none given.
 const DEFAULT_SPEED: f64 = 5.0;
 
@@ -55,7 +57,10 @@ fn deg(v: i32) -> Value {
     }
 }
 
-fn item_json(it: &MissionItem) -> Value {
+/// An item's JSON; `ground` is the DEM's height under it (a mission lifted
+/// over a DEM), for QGroundControl's terrain modes ([`super::qgc_alt`]).
+/// Returns the item's altitude mode too, when it has one.
+fn item_json(it: &MissionItem, ground: Option<f64>) -> (Value, Option<u64>) {
     let mut m = Map::new();
     m.insert("autoContinue".into(), Value::Bool(it.autocontinue != 0));
     m.insert("command".into(), json!(it.command));
@@ -74,18 +79,12 @@ fn item_json(it: &MissionItem) -> Value {
         ]),
     );
     m.insert("type".into(), json!("SimpleItem"));
-    let mode = match it.frame {
-        frame::GLOBAL | frame::GLOBAL_INT => Some(ALT_MODE_ABSOLUTE),
-        frame::GLOBAL_RELATIVE_ALT | frame::GLOBAL_RELATIVE_ALT_INT => Some(ALT_MODE_RELATIVE),
-        10 | 11 => Some(ALT_MODE_TERRAIN_FRAME),
-        _ => None,
+    let mode = if is_nav(it.command) && it.x != INT_UNSET {
+        qgc_alt::insert(&mut m, it, ground)
+    } else {
+        None
     };
-    if let Some(mode) = mode.filter(|_| is_nav(it.command) && it.x != INT_UNSET) {
-        m.insert("AMSLAltAboveTerrain".into(), Value::Null);
-        m.insert("Altitude".into(), num32(it.z));
-        m.insert("AltitudeMode".into(), json!(mode));
-    }
-    Value::Object(m)
+    (Value::Object(m), mode)
 }
 
 fn fence_json(fence: &[MissionItem]) -> Value {
@@ -210,12 +209,26 @@ fn firmware(a: Option<Autopilot>) -> u64 {
     }
 }
 
-fn render(set: &MissionSet, cruise: f64, hover: f64) -> Result<String, FormatError> {
+/// The `.plan` text; `dem`: the DEM the mission was lifted over, for
+/// QGroundControl's terrain modes ([`super::qgc_alt`]).
+fn render(
+    set: &MissionSet,
+    cruise: f64,
+    hover: f64,
+    dem: Option<&Dem>,
+) -> Result<String, FormatError> {
     let home = set.mission.first().ok_or_else(|| FormatError::Unwritable {
         seq: 0,
         msg: "the mission has no row 0 (home) for `plannedHomePosition`".to_string(),
     })?;
-    let items: Vec<Value> = set.mission.iter().skip(1).map(item_json).collect();
+    let mut modes = Vec::new();
+    let mut items: Vec<Value> = Vec::with_capacity(set.mission.len());
+    for it in set.mission.iter().skip(1) {
+        let ground = dem.and_then(|d| qgc_alt::ground_under(d, it));
+        let (v, mode) = item_json(it, ground);
+        modes.extend(mode);
+        items.push(v);
+    }
     let rally: Vec<Value> = set
         .rally
         .iter()
@@ -228,7 +241,7 @@ fn render(set: &MissionSet, cruise: f64, hover: f64) -> Result<String, FormatErr
         "mission": {
             "cruiseSpeed": num(cruise),
             "firmwareType": firmware(set.autopilot),
-            "globalPlanAltitudeMode": ALT_MODE_RELATIVE,
+            "globalPlanAltitudeMode": qgc_alt::global_mode(&modes, dem.is_some()),
             "hoverSpeed": num(hover),
             "items": items,
             "plannedHomePosition": [deg(home.x), deg(home.y), num32(home.z)],
@@ -317,9 +330,9 @@ pub fn write_noted(set: &MissionSet) -> Result<(String, Vec<String>), FormatErro
                 mission: vec![home],
                 ..set.clone()
             };
-            render(&with_home, speed, speed)?
+            render(&with_home, speed, speed, None)?
         }
-        _ => render(set, speed, speed)?,
+        _ => render(set, speed, speed, None)?,
     };
     Ok((text, notes))
 }
@@ -327,8 +340,19 @@ pub fn write_noted(set: &MissionSet) -> Result<(String, Vec<String>), FormatErro
 /// The full `.plan` for `sprayplan plan --plan`: mission, fence and rally of
 /// the built mission, speeds from the vehicle.
 pub fn write_plan_file(problem: &Problem, built: &BuiltMission) -> String {
+    plan_file(problem, built, None)
+}
+
+/// [`write_plan_file`] for a mission lifted over `dem`: its items in
+/// QGroundControl's terrain modes (calculated above terrain for AMSL items,
+/// terrain frame for frame 10), with the DEM's ground under each.
+pub fn write_plan_file_over(problem: &Problem, built: &BuiltMission, dem: &Dem) -> String {
+    plan_file(problem, built, Some(dem))
+}
+
+fn plan_file(problem: &Problem, built: &BuiltMission, dem: Option<&Dem>) -> String {
     let speed = problem.vehicle.speed;
-    match render(&built.set, speed, speed) {
+    match render(&built.set, speed, speed, dem) {
         Ok(s) => s,
         // only an empty mission fails, and build() never makes one
         Err(e) => format!("{{\"error\": {}}}\n", Value::String(e.to_string())),
@@ -470,7 +494,7 @@ fn read_item(c: &Cursor, seq: usize) -> Result<MissionItem, FormatError> {
         params.get(i).ok_or_else(|| pc.bad("expected 7 params"))
     };
     let seq = u16::try_from(seq).map_err(|_| c.bad("more than 65535 items"))?;
-    Ok(MissionItem {
+    let mut it = MissionItem {
         seq,
         frame,
         command,
@@ -483,7 +507,11 @@ fn read_item(c: &Cursor, seq: usize) -> Result<MissionItem, FormatError> {
         x: p(4)?.coord(frame, p(4)?.number()?)?,
         y: p(5)?.coord(frame, p(5)?.number()?)?,
         z: f32_of(p(6)?)?,
-    })
+    };
+    if let Value::Object(obj) = c.v {
+        qgc_alt::read(obj, &c.path, &mut it)?;
+    }
+    Ok(it)
 }
 
 fn latlon(c: &Cursor, want: usize) -> Result<Vec<f64>, FormatError> {
