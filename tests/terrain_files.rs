@@ -180,7 +180,7 @@ fn the_plan_reader_refuses_a_mode_that_disagrees_with_the_frame_and_fills_a_miss
     let p = edited_plan(dir.path(), |v| v["AltitudeMode"] = 4.into());
     show_refused(
         &p,
-        "AltitudeMode: 4 (terrain frame) goes with frame 10, but the item's frame is 0",
+        "AltitudeMode`: 4 (terrain frame) goes with frame 10, but the item's frame is 0",
     );
     // the two AMSL altitudes of a calculated-above-terrain item disagree
     let p = edited_plan(dir.path(), |v| v["AMSLAltAboveTerrain"] = 1.0.into());

@@ -28,7 +28,8 @@
 //! each spray point, RTL when the route ends at home; and the fence (field
 //! as inclusion polygon, margins as exclusion polygons). A 3D route reads
 //! back in `MAV_FRAME_GLOBAL` at its altitudes: a take-off where it first
-//! climbs above home, a waypoint per vertex, a loiter at each spray point,
+//! climbs above home, a waypoint per vertex, a loiter where it arrives at
+//! each spray point,
 //! and a `NAV_LAND` where it ends coming down onto home.
 
 use super::num::param_to_xy;
@@ -522,6 +523,7 @@ fn route_3d_items(
         return out;
     };
     let last = route.len().saturating_sub(1);
+    let mut dwelt: Vec<usize> = Vec::new();
     for (k, (p, z)) in route.iter().zip(alts).enumerate().skip(1) {
         let z = *z as f32;
         let prev = route.get(k - 1).copied();
@@ -535,9 +537,14 @@ fn route_3d_items(
             cmd::NAV_WAYPOINT
         };
         out.push(item(command, frame::GLOBAL, *p, 0.0, z));
-        if command == cmd::NAV_WAYPOINT {
-            if let Some((_, hover)) = sprays.iter().find(|(at, _)| at == p) {
-                out.push(item(cmd::NAV_LOITER_TIME, frame::GLOBAL, *p, *hover, z));
+        // a loiter where the route arrives at a spray point (not where it
+        // climbs or comes down there), once per point
+        if command == cmd::NAV_WAYPOINT && prev != Some(*p) {
+            if let Some(k) = sprays.iter().position(|(at, _)| at == p) {
+                if !dwelt.contains(&k) {
+                    dwelt.push(k);
+                    out.push(item(cmd::NAV_LOITER_TIME, frame::GLOBAL, *p, sprays[k].1, z));
+                }
             }
         }
     }
