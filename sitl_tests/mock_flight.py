@@ -13,7 +13,9 @@ Enabled with --fly (mock_autopilot.py calls the hooks here). Both personalities:
   runs --speedup times faster than the wall clock (as SITL's --speedup: the
   stream rates are in vehicle time too). NAV_TAKEOFF climbs at 2.5 m/s;
   NAV_WAYPOINT flies straight at the DO_CHANGE_SPEED ground speed (default
-  WPNAV_SPEED / MPC_XY_CRUISE), climbing at 2.5 m/s, descending at 1.5 m/s,
+  WPNAV_SPEED / MPC_XY_CRUISE), climbing at 2.5 m/s, descending at 1.5 m/s
+  (ArduPilot: on the straight 3D line, slower over the ground where the
+  climb or descent would pass those, as AC_WPNav's track does),
   then holds param1 s; NAV_LOITER_TIME holds param1 s at its position;
   NAV_RETURN_TO_LAUNCH and RTL mode climb to RTL_ALT (15 m) when lower, fly
   home, loiter RTL_LOIT_TIME (5 s), descend, land at 0.5 m/s below 10 m and
@@ -52,7 +54,9 @@ Enabled with --fly (mock_autopilot.py calls the hooks here). Both personalities:
   "current", "seq"}, {"event": "landed"}; every 0.2 s in the air
   {"event": "track", "lat", "lon", "alt", "speed", "seq"} (ground speed,
   m/s; output lines carry "speed" too); with --ground, "amsl" / "agl" (above
-  the --ground model) on the track, output, move and stop events.
+  the --ground model) on the track, output, move and stop events, and
+  "db_ground" (the ground its terrain database holds there) while it flies a
+  terrain-frame item.
 - Altitude frames: relative (3, 6) is above home, AMSL (0, 5) above sea level
   (home's altitude taken off); terrain (10, 11, ArduPilot) above the ground
   the vehicle's terrain database holds under it, followed as it flies (the
@@ -145,6 +149,24 @@ def add_arguments(p):
 
 
 # ---------------------------------------------------------------- several links
+
+
+def kinematic_limit(de, dn, dz, max_xy, max_up, max_down):
+    """The fastest speed along the direction (de, dn, dz) whose horizontal part
+    is at most max_xy and vertical part at most max_up / max_down (AP_Math)."""
+    length = math.sqrt(de * de + dn * dn + dz * dz)
+    if length <= 0.0:
+        return 0.0
+    xy = math.hypot(de, dn) / length
+    z = dz / length
+    if abs(z) < 1e-9:
+        return max_xy
+    if xy < 1e-9:
+        return max_up if z > 0 else max_down
+    vmax = max_up if z > 0 else max_down
+    if abs(z / xy) < vmax / max_xy:
+        return max_xy / xy
+    return abs(vmax / z)
 
 class Tagged(bytes):
     """A packet that knows the link it is for (None: every link)."""
@@ -482,6 +504,11 @@ class Flight:
             lat, lon = self.latlon()
             rec["amsl"] = round(self.amsl(), 3)
             rec["agl"] = round(self.amsl() - g(lat, lon), 3)
+            if self.plan and self.plan[0][0] in ("tgo", "tclimb"):
+                # flying in the terrain frame: the ground its database holds here
+                under = self.db_ground()
+                if under is not None:
+                    rec["db_ground"] = round(under, 3)
         return rec
 
     def rel_alt(self, frame, z):
@@ -680,13 +707,16 @@ class Flight:
                 self.pos = [e, n, z]
                 self.plan.pop(0)
             else:
+                # along the straight 3D line, at the fastest speed whose
+                # horizontal and vertical parts keep within the limits (AC_WPNav's
+                # S-curve track with AP_Math's kinematic_limit)
                 self.landed = False
-                h = min(dist, self.speed * dt)
-                if dist > 0:
-                    self.pos[0] += de / dist * h
-                    self.pos[1] += dn / dist * h
-                vs = CLIMB_MS if dz > 0 else DESCENT_MS
-                self.pos[2] += max(-vs * dt, min(vs * dt, dz))
+                length = math.sqrt(dist * dist + dz * dz)
+                v = kinematic_limit(de, dn, dz, self.speed, CLIMB_MS, DESCENT_MS)
+                h = min(length, v * dt)
+                self.pos[0] += de / length * h
+                self.pos[1] += dn / length * h
+                self.pos[2] += dz / length * h
                 moved = True
         elif kind == "tgo":
             # height above the database's ground, held as the ground moves under it

@@ -130,7 +130,14 @@ def test_a_planned_terrain_frame_job_holds_the_spray_height_over_the_hills(spray
     assert held_terrain(store)["pending"] == 0
     assert not [e for e in log if e["event"] == "terrain_failsafe"]
     lo, hi, lowest = check_heights(log, rows, "terrain frame")
-    print(f"terrain frame: pump on {SPRAY_AGL + lo:.2f}..{SPRAY_AGL + hi:.2f} m, lowest {lowest:.2f} m")
+    # what the vehicle's terrain costs: its database (whole metres at TERRAIN_SPACING
+    # points, bilinear between) against the true ground, where it flies
+    held = [e for e in log if e["event"] == "track" and "db_ground" in e]
+    assert len(held) > 100, len(held)
+    err = [e["db_ground"] - (e["amsl"] - e["agl"]) for e in held]
+    assert max(abs(x) for x in err) <= BAND, f"the database is {min(err):+.2f}..{max(err):+.2f} m off the ground"
+    print(f"terrain frame: pump on {SPRAY_AGL + lo:.2f}..{SPRAY_AGL + hi:.2f} m, lowest {lowest:.2f} m, "
+          f"database ground {min(err):+.2f}..{max(err):+.2f} m off the true ground ({len(held)} samples)")
 
 
 def test_a_planned_amsl_job_holds_the_spray_height_over_the_hills(sprayplan_bin, mock, tmp_path):
