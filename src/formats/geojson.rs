@@ -543,7 +543,13 @@ fn route_3d_items(
             if let Some(k) = sprays.iter().position(|(at, _)| at == p) {
                 if !dwelt.contains(&k) {
                     dwelt.push(k);
-                    out.push(item(cmd::NAV_LOITER_TIME, frame::GLOBAL, *p, sprays[k].1, z));
+                    out.push(item(
+                        cmd::NAV_LOITER_TIME,
+                        frame::GLOBAL,
+                        *p,
+                        sprays[k].1,
+                        z,
+                    ));
                 }
             }
         }

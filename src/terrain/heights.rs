@@ -11,8 +11,8 @@
 //!   held above the ground along the leg), `NAV_LAND` level to its position
 //!   then straight down. The pump's state comes from the file's own pump
 //!   commands ([`PumpModel::infer`]).
-//! - Findings: a leg that passes below the ground, and, where the pump is
-//!   on, a height further than the tolerance from the spray height (the
+//! - Findings: a leg that passes below the ground, or else, where the pump
+//!   is on, a height further than the tolerance from the spray height (the
 //!   take-off's height above the ground unless given). Each names the rows
 //!   and the worst place. RTL is not walked: its height is the vehicle's
 //!   `RTL_ALT`, not the file's.
@@ -296,7 +296,7 @@ fn walk_leg(
         format!("({lat:.7}, {lon:.7})")
     };
     let rows = if leg.a == leg.b {
-        format!("row {} (at row {}'s place)", leg.to_row, leg.from_row)
+        format!("row {} (in place)", leg.to_row)
     } else {
         format!("the leg from row {} to row {}", leg.from_row, leg.to_row)
     };
@@ -308,7 +308,8 @@ fn walk_leg(
             place(w)
         ));
     }
-    if let (Some((off, above, w)), Some((h, from))) = (worst_off, spray) {
+    // below the ground says it all; otherwise how far off the spray height
+    if let (Some((off, above, w)), Some((h, from)), true) = (worst_off, spray, out.is_empty()) {
         out.push(format!(
             "{rows}, pump on: {above:.1} m above the ground at {}, {:.1} m {} the spray height {h:.1} m (tolerance {tol:.1} m; {from})",
             place(w),
