@@ -52,6 +52,30 @@ pub fn jerk_time_s(autopilot: crate::scenario::model::Autopilot) -> f64 {
     }
 }
 
+/// The most a straight 3D move may reach along its line, as both
+/// autopilots limit it (ArduPilot's `kinematic_limit`, which `SCurve` applies
+/// to the speed and the acceleration of every leg; PX4 scales its velocity
+/// setpoint the same way to respect `MPC_Z_V_AUTO_UP` / `_DN`): the
+/// horizontal limit `max_xy` holds for the horizontal part as long as the
+/// vertical part stays within `max_up` (climbing) or `max_down`
+/// (descending); steeper, the vertical limit decides. `h` and `dz` are the
+/// move's horizontal and vertical extents (m, `dz` > 0 up).
+pub fn kinematic_limit(h: f64, dz: f64, max_xy: f64, max_up: f64, max_down: f64) -> f64 {
+    let len = h.hypot(dz);
+    if !pos(len) {
+        return 0.0;
+    }
+    let max_z = if dz > 0.0 { max_up } else { max_down };
+    let (cos, sin) = (h / len, dz.abs() / len);
+    if !(cos > 0.0) {
+        return max_z;
+    }
+    if !(sin > 0.0) {
+        return max_xy;
+    }
+    (max_xy / cos).min(max_z / sin)
+}
+
 /// Metres flown while the speed changes from `v0` to `v1` (m/s) as fast as
 /// `lim` allows (its `speed` is not used): the ramp's shape is that of a
 /// ramp from rest to `|v1 - v0|`, symmetric about its middle, so the mean

@@ -316,6 +316,9 @@ pub(crate) struct Planned {
     /// An area job's predicted application map (the flown-spray model on
     /// its built missions) and its figures.
     pub(crate) dose: Option<(dose::DoseMap, dose::DoseFigures)>,
+    /// An area job over a DEM: its sprayable region's ground (3D surface)
+    /// area, hectares (`terrain_cmd`).
+    pub(crate) ground_ha: Option<f64>,
 }
 
 /// Reads, validates, plans, builds and checks; writes nothing.
@@ -394,6 +397,7 @@ pub(crate) fn plan_problem(
     }
     Ok(Planned {
         dose: None,
+        ground_ha: None,
         problem,
         plan: sorties.whole.clone(),
         sorties,
@@ -545,6 +549,7 @@ pub(crate) fn plan_area_from(
     let dose = dose::predict_job(&area_problem, area_built, cov.spray_speed);
     Ok(AreaRest::Planned(Box::new(Planned {
         dose,
+        ground_ha: None,
         problem,
         plan,
         sorties,
@@ -798,7 +803,12 @@ fn report_json(p: &Planned, files: &SortieFiles) -> String {
     });
     let mut report = report;
     if let (Some(c), Some(obj)) = (&p.coverage, report.as_object_mut()) {
-        obj.insert("area".to_string(), area_json(c));
+        let mut area = area_json(c);
+        if let (Some(g), Some(a)) = (p.ground_ha, area.as_object_mut()) {
+            // over a DEM: the sprayable region's ground (3D surface) area
+            a.insert("ground_ha".to_string(), json!(r3(g)));
+        }
+        obj.insert("area".to_string(), area);
         if let Some((_, f)) = &p.dose {
             obj.insert("dose".to_string(), dose_json(f));
         }
@@ -1296,6 +1306,13 @@ fn print_area_summary(p: &Planned, c: &Coverage, outputs: &[(PathBuf, String)]) 
         p.built.iter().map(|b| b.set.mission.len()).sum::<usize>(),
         p.planning_ms.round()
     );
+    if let Some(g) = p.ground_ha {
+        say!(
+            "ground area over the DEM {g:.3} ha ({:.3} ha on the map, {:+.2} %)",
+            f.sprayable_ha,
+            100.0 * (g / f.sprayable_ha - 1.0)
+        );
+    }
     if f.covered_pct < LOW_COVER_PCT {
         say!("warning: {}", low_cover_hint(&p.problem, c));
     }

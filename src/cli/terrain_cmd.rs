@@ -6,8 +6,10 @@ use super::plan_cmd::Planned;
 use super::{bad_input, Failure};
 use anyhow::anyhow;
 use clap::ValueEnum;
-use sprayplan::mission::item_limit;
+use sprayplan::mission::{item_limit, BuiltMission};
 use sprayplan::scenario::{AltFrame, Problem};
+use sprayplan::sortie::stage::{ITEMS_PER_POINT, ITEMS_PER_SORTIE};
+use sprayplan::sortie::time::{predict, TimeModel};
 use sprayplan::terrain::{lift, Dem, TerrainError};
 use std::path::{Path, PathBuf};
 
@@ -37,8 +39,18 @@ pub(crate) fn read_dem(path: &Path) -> Result<Dem, Failure> {
     Dem::from_bytes(&path.display().to_string(), &bytes).map_err(|e| bad_input(anyhow!("{e}")))
 }
 
+/// Re-cuts after a lift that overflows a sortie: at most this many.
+const MAX_RECUTS: usize = 6;
+
 /// Lifts every sortie of `planned` over the DEM given by `--dem` or the
 /// scenario; nothing changes without one (and no terrain frame asked).
+///
+/// The sorties were cut on the flat missions. When a lifted sortie needs
+/// more items than the vehicle keeps (its interstitials) or its 3D flight
+/// time exceeds `endurance_s` (climbs and descents), the job is cut again
+/// with the item budget and the endurance tightened by the worst overshoot,
+/// and lifted again, until every sortie fits (a bounded number of times):
+/// a job over hills gets more sorties by the existing limits.
 pub(crate) fn apply(
     scenario: &Path,
     planned: &mut Planned,
@@ -59,30 +71,198 @@ pub(crate) fn apply(
         };
     };
     let dem = read_dem(&path)?;
+    let (limit, _) = item_limit(planned.problem.vehicle.autopilot, max_items);
     let settings = lift::Settings {
         frame: frame.unwrap_or(AltFrame::Amsl),
         tolerance: planned.problem.terrain.tolerance,
-        item_limit: item_limit(planned.problem.vehicle.autopilot, max_items).0,
+        // the item limit is checked below, where a sortie over it is cut again
+        item_limit: usize::MAX,
     };
     lift::check_problem(&planned.problem, &dem, &settings).map_err(named)?;
-    let many = planned.built.len() > 1;
-    for (i, b) in planned.built.iter_mut().enumerate() {
-        let sub = planned
-            .sorties
-            .sorties
-            .get(i)
-            .map_or(&planned.problem, |s| &s.problem);
-        *b = lift::lift(sub, b, &dem, &settings).map_err(|e| {
-            if many {
-                bad_input(anyhow!("{}: sortie {}: {e}", scenario.display(), i + 1))
+    let endurance = planned.problem.vehicle.endurance_s;
+    let mut budget_items = limit;
+    let mut budget_endurance = endurance;
+    let mut round = 0;
+    loop {
+        round += 1;
+        let lifted = lift_all(scenario, planned, &dem, &settings)?;
+        let tm = TimeModel::new(&planned.problem.vehicle);
+        let times: Vec<f64> = lifted
+            .iter()
+            .map(|b| predict(&tm, &b.set.mission, &b.enu).total_s)
+            .collect();
+        let over_items = lifted
+            .iter()
+            .map(|b| b.set.mission.len().saturating_sub(limit))
+            .max()
+            .unwrap_or(0);
+        let over_s = endurance.map_or(0.0, |e| times.iter().map(|t| t - e).fold(0.0f64, f64::max));
+        if over_items == 0 && over_s <= 0.0 {
+            commit(planned, lifted, &times);
+            planned.ground_ha = ground_ha(planned, &dem);
+            return Ok(());
+        }
+        // the worst sortie, for the refusal
+        let refusal = || {
+            let (k, b) = lifted
+                .iter()
+                .enumerate()
+                .max_by_key(|(_, b)| b.set.mission.len())
+                .map_or((0, 0), |(k, b)| (k, b.set.mission.len()));
+            if over_items > 0 {
+                anyhow!(
+                    "{}: sortie {}: {}",
+                    scenario.display(),
+                    k + 1,
+                    TerrainError::TooManyItems { needed: b, limit }
+                )
             } else {
-                named(e)
+                let (k, t) = times
+                    .iter()
+                    .enumerate()
+                    .max_by(|a, b| a.1.total_cmp(b.1))
+                    .map_or((0, 0.0), |(k, t)| (k, *t));
+                anyhow!(
+                    "{}: sortie {}: over the terrain (climbs and descents at \
+                     kinematics.climb_speed / descent_speed) it is predicted at {t:.1} s, over \
+                     endurance_s {} s, and cutting the job into more sorties did not make it fit",
+                    scenario.display(),
+                    k + 1,
+                    endurance.unwrap_or(0.0)
+                )
             }
+        };
+        if round >= MAX_RECUTS {
+            return Err(bad_input(refusal()));
+        }
+        // cut again with the budgets tightened by the worst overshoot
+        budget_items = budget_items.saturating_sub(over_items);
+        if over_s > 0.0 {
+            budget_endurance = budget_endurance.map(|e| e - over_s - 1.0);
+        }
+        if budget_items < ITEMS_PER_SORTIE + ITEMS_PER_POINT
+            || budget_endurance.is_some_and(|e| e <= 0.0)
+        {
+            return Err(bad_input(refusal()));
+        }
+        let mut problem = planned.problem.clone();
+        problem.vehicle.endurance_s = budget_endurance;
+        let started = planned.planning_ms;
+        let mut again = super::plan_cmd::plan_problem(
+            scenario,
+            problem,
+            Some(budget_items),
+            false,
+            planned.text.clone(),
+            planned.kind,
+        )
+        .map_err(|e| {
+            bad_input(anyhow!(
+                "{}; cutting it into more sorties: {}",
+                refusal(),
+                e.error
+            ))
         })?;
+        // the job's own limits, not the budgets the cut was given
+        again.problem.vehicle.endurance_s = endurance;
+        for s in &mut again.sorties.sorties {
+            s.problem.vehicle.endurance_s = endurance;
+        }
+        again.sorties.item_limit = limit;
+        if let Some(a) = &mut again.area {
+            a.item_limit = limit;
+        }
+        again.planning_ms += started;
+        *planned = again;
     }
-    // the sortie table and the job file count the items written
-    for (s, b) in planned.sorties.sorties.iter_mut().zip(&planned.built) {
+}
+
+/// Every sortie of `planned` lifted over the DEM (none changed yet).
+fn lift_all(
+    scenario: &Path,
+    planned: &Planned,
+    dem: &Dem,
+    settings: &lift::Settings,
+) -> Result<Vec<BuiltMission>, Failure> {
+    let many = planned.built.len() > 1;
+    planned
+        .built
+        .iter()
+        .enumerate()
+        .map(|(i, b)| {
+            let sub = planned
+                .sorties
+                .sorties
+                .get(i)
+                .map_or(&planned.problem, |s| &s.problem);
+            lift::lift(sub, b, dem, settings).map_err(|e| {
+                if many {
+                    bad_input(anyhow!("{}: sortie {}: {e}", scenario.display(), i + 1))
+                } else {
+                    bad_input(anyhow!("{}: {e}", scenario.display()))
+                }
+            })
+        })
+        .collect()
+}
+
+/// The lifted missions become the job's: the sortie table and the job file
+/// count their items and give their 3D predicted times.
+fn commit(planned: &mut Planned, lifted: Vec<BuiltMission>, times: &[f64]) {
+    planned.built = lifted;
+    for ((s, b), t) in planned
+        .sorties
+        .sorties
+        .iter_mut()
+        .zip(&planned.built)
+        .zip(times)
+    {
         s.items = b.set.mission.len();
+        s.predicted_s = *t;
     }
-    Ok(())
+    if let Some(a) = &mut planned.area {
+        for (s, t) in a.sorties.iter_mut().zip(times) {
+            s.predicted_s = *t;
+        }
+        a.job_time_s = job_time(
+            times[..a.sorties.len().min(times.len())].iter(),
+            &planned.problem,
+        );
+    }
+    planned.sorties.job_time_s = job_time(times.iter(), &planned.problem);
+}
+
+/// Σ flight times + `turnaround_s` between sorties.
+fn job_time<'a>(times: impl Iterator<Item = &'a f64>, problem: &Problem) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for t in times {
+        sum += t;
+        n += 1;
+    }
+    sum + problem.vehicle.turnaround_s * n.saturating_sub(1) as f64
+}
+
+/// An area job's sprayable region over the DEM: its ground (3D surface)
+/// area, hectares (the map area times the DEM's ground ratio there).
+fn ground_ha(planned: &Planned, dem: &Dem) -> Option<f64> {
+    use geo::Contains;
+    let c = planned.coverage.as_ref()?;
+    let problem = &planned.problem;
+    let world = sprayplan::plan::world::World::new(problem).ok()?;
+    let region = sprayplan::coverage::region::Region::new(problem, &world);
+    let inside =
+        |p: sprayplan::scenario::model::Pt| region.sprayable.contains(&geo::Point::new(p.x, p.y));
+    let xs = problem.field.iter().map(|p| p.x);
+    let ys = problem.field.iter().map(|p| p.y);
+    let lo = sprayplan::scenario::model::Pt {
+        x: xs.clone().fold(f64::INFINITY, f64::min),
+        y: ys.clone().fold(f64::INFINITY, f64::min),
+    };
+    let hi = sprayplan::scenario::model::Pt {
+        x: xs.fold(f64::NEG_INFINITY, f64::max),
+        y: ys.fold(f64::NEG_INFINITY, f64::max),
+    };
+    let frame = sprayplan::geodesy::LocalFrame::new(problem.origin);
+    let ratio = sprayplan::terrain::surface::ground_ratio(dem, &frame, &inside, lo, hi)?;
+    Some(c.figures.sprayable_ha * ratio)
 }

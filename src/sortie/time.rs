@@ -29,9 +29,9 @@
 //! reference with the ArduPilot-fitted overheads (no PX4 flight yet).
 
 use crate::geom::dist;
-use crate::mission::item::{cmd, MissionItem};
+use crate::mission::item::{cmd, frame, MissionItem};
 use crate::scenario::model::{Autopilot, Finish, Kinematics, Pt, Vehicle};
-use crate::scurve::{corner_overlap, Blend, Limits, Move};
+use crate::scurve::{corner_overlap, kinematic_limit, Blend, Limits, Move};
 
 /// `v > 0` (false for NaN).
 fn positive(v: f64) -> bool {
@@ -209,6 +209,32 @@ impl TimeModel {
         }
     }
 
+    /// A straight move `from → to` that climbs `dz` m (down: negative) as
+    /// the firmware flies it: along the 3D line, its speed and acceleration
+    /// limited so the vertical part keeps within `kinematics.climb_speed` /
+    /// `descent_speed` (ArduPilot `WPNAV_SPEED_UP` / `_DN`, PX4
+    /// `MPC_Z_V_AUTO_UP` / `_DN`) and the vertical acceleration
+    /// ([`kinematic_limit`]); a level move is [`TimeModel::leg`].
+    fn leg3(&self, from: Pt, to: Pt, dz: f64, speed: f64) -> Leg {
+        if dz == 0.0 || !dz.is_finite() {
+            return self.leg(from, to, speed);
+        }
+        let h = dist(from, to);
+        let h = if h.is_finite() { h } else { 0.0 };
+        let len = h.hypot(dz);
+        let k = &self.kin;
+        let lim = Limits {
+            speed: kinematic_limit(h, dz, speed, k.climb_speed, k.descent_speed),
+            accel: kinematic_limit(h, dz, k.accel, self.fw.accel_up, self.fw.accel_down),
+            jerk: k.jerk,
+            jerk_time: self.fw.jerk_time_s,
+        };
+        Leg {
+            mv: Move::new(len, &lim),
+            dir: [(to.x - from.x) / len, (to.y - from.y) / len, dz / len],
+        }
+    }
+
     /// The overlap of two legs at a pass-through corner, s.
     fn corner(&self, a: &Leg, b: &Leg) -> f64 {
         let blend = Blend {
@@ -307,8 +333,8 @@ impl TimeModel {
     /// is, `home` the home position, s.
     pub fn finish_s(&self, from: Pt, home: Pt) -> f64 {
         let (landed, _) = match self.finish {
-            Finish::Rtl => self.rtl_phases(from, home),
-            Finish::Land => self.land_phases(from, home, self.speed),
+            Finish::Rtl => self.rtl_phases(from, home, self.altitude),
+            Finish::Land => self.land_phases(from, home, self.speed, self.altitude),
         };
         landed + self.fw.disarm_s
     }
@@ -328,9 +354,9 @@ impl TimeModel {
         }
     }
 
-    /// RTL from `from` at spray altitude: (to landed, the return altitude).
-    fn rtl_phases(&self, from: Pt, home: Pt) -> (f64, f64) {
-        let alt = self.altitude;
+    /// RTL from `from` at `alt` m above home (the spray altitude over flat
+    /// ground): (to landed, the return altitude).
+    fn rtl_phases(&self, from: Pt, home: Pt, alt: f64) -> (f64, f64) {
         let d = dist(from, home);
         let d = if d.is_finite() { d } else { 0.0 };
         let mut ret_alt = alt.max(self.kin.rtl_alt);
@@ -358,15 +384,12 @@ impl TimeModel {
         (t, ret_alt)
     }
 
-    /// `NAV_LAND` at `at` from `from` at spray altitude: (to landed, the
-    /// horizontal part).
-    fn land_phases(&self, from: Pt, at: Pt, speed: f64) -> (f64, f64) {
+    /// `NAV_LAND` at `at` from `from` at spray altitude (`above` m above
+    /// the ground there): (to landed, the horizontal part).
+    fn land_phases(&self, from: Pt, at: Pt, speed: f64, above: f64) -> (f64, f64) {
         let leg = self.leg(from, at, speed);
         let fly = self.leg_share(&leg, 0.0, 0.0, true);
-        (
-            fly + self.descent_s(self.altitude) + self.fw.land_detect_s,
-            fly,
-        )
+        (fly + self.descent_s(above) + self.fw.land_detect_s, fly)
     }
 
     /// The landing descent from `h` m above home to touchdown, s: the
@@ -493,6 +516,71 @@ pub struct Prediction {
     pub items: Vec<ItemTime>,
 }
 
+/// The height of a navigation item above home's row, m, in the frames that
+/// give one: AMSL (`MAV_FRAME_GLOBAL`, a mission lifted over a DEM: less
+/// the home row's AMSL height) and above home (`GLOBAL_RELATIVE_ALT`).
+/// None in other frames (the terrain frame: the vehicle's own terrain data
+/// sets its height), where legs are priced level.
+fn height_of(items: &[MissionItem], i: usize) -> Option<f64> {
+    let it = items.get(i)?;
+    match it.frame {
+        frame::GLOBAL | frame::GLOBAL_INT => Some(f64::from(it.z) - f64::from(items.first()?.z)),
+        frame::GLOBAL_RELATIVE_ALT | frame::GLOBAL_RELATIVE_ALT_INT => Some(f64::from(it.z)),
+        _ => None,
+    }
+}
+
+/// Where the vehicle is in height along a mission: the take-off's height
+/// (the spray altitude over home) and the last navigation item's.
+#[derive(Clone, Copy, Debug, Default)]
+struct Heights {
+    takeoff: Option<f64>,
+    now: Option<f64>,
+}
+
+impl Heights {
+    /// The climb (m, down negative) from here to item `i`; 0 where a
+    /// height is unknown.
+    fn dz_to(&self, items: &[MissionItem], i: usize) -> f64 {
+        self.dz(self.now, height_of(items, i))
+    }
+
+    fn dz(&self, from: Option<f64>, to: Option<f64>) -> f64 {
+        match (from, to) {
+            (Some(a), Some(b)) => b - a,
+            _ => 0.0,
+        }
+    }
+
+    /// The climb from item `i` to item `k`.
+    fn dz_between(&self, items: &[MissionItem], i: usize, k: usize) -> f64 {
+        self.dz(height_of(items, i), height_of(items, k))
+    }
+
+    /// The vehicle's height above home now: the spray altitude, less what
+    /// it went down since the take-off.
+    fn above_home(&self, altitude: f64) -> f64 {
+        match (self.takeoff, self.now) {
+            (Some(t), Some(n)) if n != t => altitude + (n - t),
+            _ => altitude,
+        }
+    }
+
+    /// The vehicle's height above the ground of a `NAV_LAND` at item `i`
+    /// (AMSL: its height is the ground's there).
+    fn above_land(&self, items: &[MissionItem], i: usize, altitude: f64) -> f64 {
+        let now = self.above_home(altitude);
+        match items.get(i).map(|it| it.frame) {
+            Some(frame::GLOBAL | frame::GLOBAL_INT) => now - height_of(items, i).unwrap_or(0.0),
+            _ => now,
+        }
+    }
+
+    fn reach(&mut self, items: &[MissionItem], i: usize) {
+        self.now = height_of(items, i);
+    }
+}
+
 /// The next navigation item after `i` and the speed in effect when it
 /// starts (the DO_CHANGE_SPEED items in between applied).
 fn next_nav(
@@ -541,6 +629,7 @@ pub fn predict(model: &TimeModel, items: &[MissionItem], enu: &[Option<Pt>]) -> 
     let mut t = 0.0;
     let mut tau_in = 0.0;
     let mut landed = false;
+    let mut hz = Heights::default();
     let mut out = Vec::with_capacity(items.len());
     for (i, it) in items.iter().enumerate() {
         let started = t;
@@ -550,36 +639,43 @@ pub fn predict(model: &TimeModel, items: &[MissionItem], enu: &[Option<Pt>]) -> 
                     t += model.takeoff_s();
                     pos = at(i).or(pos);
                     tau_in = 0.0;
+                    hz.reach(items, i);
+                    hz.takeoff = hz.now;
                 }
                 cmd::NAV_WAYPOINT => {
                     if let (Some(from), Some(to)) = (pos, at(i)) {
-                        let leg = model.leg(from, to, speed);
+                        let leg = model.leg3(from, to, hz.dz_to(items, i), speed);
                         let hold = model.loiter_item_s(it.param1);
                         let next = next_nav(items, i, speed, model).and_then(|(k, v)| {
                             let pass = hold == 0.0
                                 && items[k].command == cmd::NAV_WAYPOINT
                                 && at(k).is_some_and(|p| dist(p, to) > SAME_PLACE_M);
-                            pass.then(|| at(k).map(|p| model.leg(to, p, v))).flatten()
+                            pass.then(|| {
+                                at(k).map(|p| model.leg3(to, p, hz.dz_between(items, i, k), v))
+                            })
+                            .flatten()
                         });
                         let tau_out = next.as_ref().map_or(0.0, |n| model.corner(&leg, n));
                         t += model.leg_share(&leg, tau_in, tau_out, next.is_none()) + hold;
                         tau_in = tau_out;
                         pos = Some(to);
+                        hz.reach(items, i);
                     }
                 }
                 cmd::NAV_LOITER_TIME => {
                     if let (Some(from), Some(to)) = (pos, at(i)) {
                         // fly there first if the loiter is elsewhere
-                        let leg = model.leg(from, to, speed);
+                        let leg = model.leg3(from, to, hz.dz_to(items, i), speed);
                         t += model.leg_share(&leg, tau_in, 0.0, true);
                         pos = Some(to);
+                        hz.reach(items, i);
                     }
                     tau_in = 0.0;
                     t += model.loiter_item_s(it.param1);
                 }
                 cmd::NAV_RETURN_TO_LAUNCH => {
                     if let (Some(from), Some(h)) = (pos, home) {
-                        t += model.rtl_phases(from, h).0;
+                        t += model.rtl_phases(from, h, hz.above_home(model.altitude)).0;
                         pos = Some(h);
                     }
                     landed = true;
@@ -587,7 +683,8 @@ pub fn predict(model: &TimeModel, items: &[MissionItem], enu: &[Option<Pt>]) -> 
                 cmd::NAV_LAND => {
                     if let Some(from) = pos {
                         let to = at(i).unwrap_or(from);
-                        t += model.land_phases(from, to, speed).0;
+                        let above = hz.above_land(items, i, model.altitude);
+                        t += model.land_phases(from, to, speed, above).0;
                         pos = Some(to);
                     }
                     landed = true;
@@ -618,6 +715,8 @@ pub struct FlownLeg {
     pub from: Pt,
     pub to: Pt,
     mv: Move,
+    /// The horizontal share of the move's length (1 on a level leg).
+    level: f64,
 }
 
 impl FlownLeg {
@@ -625,8 +724,19 @@ impl FlownLeg {
         self.start_s + self.mv.duration()
     }
 
-    /// (metres from `from`, speed) `dt` seconds after the start.
+    /// (horizontal metres from `from`, horizontal speed) `dt` seconds after
+    /// the start.
     fn at(&self, dt: f64) -> (f64, f64) {
+        let (x, v) = self.along(dt);
+        if self.level == 1.0 {
+            (x, v)
+        } else {
+            (x * self.level, v * self.level)
+        }
+    }
+
+    /// (metres along the 3D move, speed along it) `dt` seconds after the start.
+    fn along(&self, dt: f64) -> (f64, f64) {
         let r = &self.mv.ramp;
         let (rd, d) = (r.duration(), self.mv.duration());
         let len = 2.0 * r.distance() + r.peak * self.mv.cruise;
@@ -729,6 +839,15 @@ impl Flown {
     }
 }
 
+/// The horizontal share of a leg's length: 1 on a level leg.
+fn level_share(leg: &Leg) -> f64 {
+    if leg.dir[2] == 0.0 {
+        1.0
+    } else {
+        leg.dir[0].hypot(leg.dir[1])
+    }
+}
+
 /// The track [`predict`] times (see [`Flown`]); the total to the end of the
 /// horizontal flight equals `predict`'s time there.
 pub fn flown(model: &TimeModel, items: &[MissionItem], enu: &[Option<Pt>]) -> Flown {
@@ -741,22 +860,28 @@ pub fn flown(model: &TimeModel, items: &[MissionItem], enu: &[Option<Pt>]) -> Fl
     let mut legs = Vec::new();
     let mut done = Vec::with_capacity(items.len());
     let mut end = None;
+    let mut hz = Heights::default();
     for (i, it) in items.iter().enumerate() {
         if i > 0 && end.is_none() {
             match it.command {
                 cmd::NAV_TAKEOFF => {
                     t += model.takeoff_s();
                     pos = at(i).or(pos);
+                    hz.reach(items, i);
+                    hz.takeoff = hz.now;
                 }
                 cmd::NAV_WAYPOINT => {
                     if let (Some(from), Some(to)) = (pos, at(i)) {
-                        let leg = model.leg(from, to, speed);
+                        let leg = model.leg3(from, to, hz.dz_to(items, i), speed);
                         let hold = model.loiter_item_s(it.param1);
                         let next = next_nav(items, i, speed, model).and_then(|(k, v)| {
                             let pass = hold == 0.0
                                 && items[k].command == cmd::NAV_WAYPOINT
                                 && at(k).is_some_and(|p| dist(p, to) > SAME_PLACE_M);
-                            pass.then(|| at(k).map(|p| model.leg(to, p, v))).flatten()
+                            pass.then(|| {
+                                at(k).map(|p| model.leg3(to, p, hz.dz_between(items, i, k), v))
+                            })
+                            .flatten()
                         });
                         let d = leg.mv.duration();
                         if d > 0.0 {
@@ -766,6 +891,7 @@ pub fn flown(model: &TimeModel, items: &[MissionItem], enu: &[Option<Pt>]) -> Fl
                                 from,
                                 to,
                                 mv: leg.mv,
+                                level: level_share(&leg),
                             });
                         }
                         t += match &next {
@@ -773,11 +899,12 @@ pub fn flown(model: &TimeModel, items: &[MissionItem], enu: &[Option<Pt>]) -> Fl
                             None => model.leg_share(&leg, 0.0, 0.0, true) + hold,
                         };
                         pos = Some(to);
+                        hz.reach(items, i);
                     }
                 }
                 cmd::NAV_LOITER_TIME => {
                     if let (Some(from), Some(to)) = (pos, at(i)) {
-                        let leg = model.leg(from, to, speed);
+                        let leg = model.leg3(from, to, hz.dz_to(items, i), speed);
                         if leg.mv.duration() > 0.0 {
                             legs.push(FlownLeg {
                                 seq: i,
@@ -785,10 +912,12 @@ pub fn flown(model: &TimeModel, items: &[MissionItem], enu: &[Option<Pt>]) -> Fl
                                 from,
                                 to,
                                 mv: leg.mv,
+                                level: level_share(&leg),
                             });
                         }
                         t += model.leg_share(&leg, 0.0, 0.0, true);
                         pos = Some(to);
+                        hz.reach(items, i);
                     }
                     t += model.loiter_item_s(it.param1);
                 }

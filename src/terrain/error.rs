@@ -87,6 +87,23 @@ pub enum TerrainError {
         tol: f64,
         spraying: bool,
     },
+    /// A sprayed leg too steep for the vertical speed limits to keep the
+    /// planned rate (docs/terrain.md, "Slopes").
+    #[error(
+        "{leg} {verb} at a {slope_pct:.1} % slope: with {key} {limit:.2} m/s the firmware flies \
+         it at {ground:.2} m/s over the ground instead of the spraying speed {speed:.2} m/s, and \
+         {why}"
+    )]
+    TooSteep {
+        leg: String,
+        verb: &'static str,
+        slope_pct: f64,
+        limit: f64,
+        key: &'static str,
+        ground: f64,
+        speed: f64,
+        why: String,
+    },
     #[error("{leg} passes {clearance:.2} m over obstacle {obstacle}; at least 1 m is needed")]
     ObstacleTooClose {
         leg: String,

@@ -333,9 +333,132 @@ pub fn lift(
         params: built.params.clone(),
         enu,
     };
+    let mut lifted = lifted;
+    let slowed = slopes(problem, &lifted)?;
+    if slowed > 0 {
+        lifted.notes.push(format!(
+            "{slowed} sprayed leg(s) climb or descend steeper than the vertical speed limits let \
+             the firmware keep the spraying speed: it flies them slower over the ground and \
+             AC_Sprayer lowers the pump with the ground speed, so the rate per hectare holds \
+             (priced in the flight time)"
+        ));
+    }
     walk(problem, &lifted, dem, s)?;
     Ok(lifted)
 }
+
+/// The slope check of the lifted mission's sprayed legs (docs/terrain.md,
+/// "Slopes"): where the 3D line is steeper than the vertical limit lets the
+/// firmware fly at the spraying speed (ArduPilot's and PX4's
+/// [`crate::scurve::kinematic_limit`]: the horizontal speed falls to
+/// `climb_speed / slope` climbing, `descent_speed / slope` descending), a
+/// constant-flow pump would put more on each metre, so the leg is refused;
+/// ArduPilot's sprayer (`DO_SPRAYER`, AC_Sprayer) scales its pump with the
+/// ground speed, so the leg is flown slower at the planned rate, as long as
+/// the ground speed stays above `SPRAY_SPEED_MIN` (where it stops) and the
+/// scaled output above `SPRAY_PUMP_MIN` (where it would over-apply).
+/// Returns how many sprayed legs the firmware flies slower.
+pub fn slopes(problem: &Problem, m: &BuiltMission) -> Result<usize, TerrainError> {
+    let v = &problem.vehicle;
+    let k = &v.kinematics;
+    let pump = PumpModel::Known(v.pump.clone());
+    let items = &m.set.mission;
+    let mut speed = v.speed;
+    let mut on = false;
+    let mut last: Option<(usize, Pt, f64)> = None;
+    let mut slowed = 0;
+    for (i, it) in items.iter().enumerate().skip(1) {
+        match it.command {
+            cmd::NAV_TAKEOFF | cmd::NAV_WAYPOINT | cmd::NAV_LOITER_TIME => {
+                let Some(p) = m.enu.get(i).copied().flatten() else {
+                    continue;
+                };
+                let z = f64::from(it.z);
+                if let (Some((j, q, zq)), true, frame::GLOBAL) = (last, on, it.frame) {
+                    let h = dist(q, p);
+                    let dz = z - zq;
+                    if h > 0.01 && dz.abs() > 1e-3 {
+                        let len = h.hypot(dz);
+                        let along = crate::scurve::kinematic_limit(
+                            h,
+                            dz,
+                            speed,
+                            k.climb_speed,
+                            k.descent_speed,
+                        );
+                        let ground = along * h / len;
+                        if ground < speed * (1.0 - SLOW_SHARE) {
+                            let leg = format!("the sprayed leg from item {j} to item {i}");
+                            let (verb, limit, key) = if dz > 0.0 {
+                                ("climbs", k.climb_speed, "kinematics.climb_speed")
+                            } else {
+                                ("descends", k.descent_speed, "kinematics.descent_speed")
+                            };
+                            let steep = |why: String| TerrainError::TooSteep {
+                                leg: leg.clone(),
+                                verb,
+                                slope_pct: 100.0 * dz.abs() / h,
+                                limit,
+                                key,
+                                ground,
+                                speed,
+                                why,
+                            };
+                            match &v.pump {
+                                crate::scenario::model::Pump::Sprayer => {
+                                    let sp = &v.sprayer;
+                                    let min_speed = sp.speed_min_cms.unwrap_or(100.0) / 100.0;
+                                    let rate = sp.pump_rate.unwrap_or(10.0);
+                                    let pump_min = sp.pump_min.unwrap_or(0.0);
+                                    if ground < min_speed {
+                                        return Err(steep(format!(
+                                            "under SPRAY_SPEED_MIN {min_speed:.2} m/s the \
+                                             sprayer stops"
+                                        )));
+                                    }
+                                    if rate * ground < pump_min {
+                                        return Err(steep(format!(
+                                            "the sprayer's output would stop at SPRAY_PUMP_MIN \
+                                             {pump_min:.0} % and over-apply"
+                                        )));
+                                    }
+                                    slowed += 1;
+                                }
+                                _ => {
+                                    return Err(steep(format!(
+                                        "a constant-flow pump would put {:.0} % more on each \
+                                         metre; no speed the vertical limit allows holds the \
+                                         planned rate (ArduPilot's sprayer, DO_SPRAYER, scales \
+                                         its flow with the ground speed)",
+                                        100.0 * (speed / ground - 1.0)
+                                    )));
+                                }
+                            }
+                        }
+                    }
+                }
+                last = Some((i, p, z));
+            }
+            cmd::NAV_LAND | cmd::NAV_RETURN_TO_LAUNCH => break,
+            cmd::DO_CHANGE_SPEED => {
+                let sp = f64::from(it.param2);
+                if sp > 0.0 && sp.is_finite() {
+                    speed = sp;
+                }
+            }
+            _ => match pump.effect(it) {
+                PumpEffect::On => on = true,
+                PumpEffect::Off => on = false,
+                _ => {}
+            },
+        }
+    }
+    Ok(slowed)
+}
+
+/// A sprayed leg flown this share slower than the spraying speed (or less)
+/// is at the spraying speed.
+const SLOW_SHARE: f64 = 0.005;
 
 /// A pass-through waypoint (hold 0, the autopilot's acceptance radius) in
 /// `MAV_FRAME_GLOBAL`.

@@ -13,6 +13,7 @@ pub mod lift;
 #[cfg(test)]
 mod lift_tests;
 pub mod profile;
+pub mod surface;
 #[cfg(test)]
 mod tests;
 
