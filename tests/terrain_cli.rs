@@ -214,3 +214,133 @@ fn bad_dems_and_scenarios_are_refused_with_one_line() {
     let o = run(&["plan", p.to_str().unwrap(), "-o", &o_arg]);
     refused(&o, &out, "datum");
 }
+
+/// The report of `plan SCENARIO --report` with more flags (exit 0).
+fn report(scenario: &Path, dir: &Path, more: &[&str]) -> serde_json::Value {
+    let out = dir.join("m.waypoints");
+    let rep = dir.join("r.json");
+    let mut args = vec![
+        "plan",
+        scenario.to_str().unwrap(),
+        "-o",
+        out.to_str().unwrap(),
+        "--report",
+        rep.to_str().unwrap(),
+        "--quiet",
+    ];
+    args.extend_from_slice(more);
+    let o = run(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_str(&std::fs::read_to_string(rep).unwrap()).unwrap()
+}
+
+/// The hilly scenario without its DEM: the same job planned flat.
+fn flat_copy(dir: &Path) -> PathBuf {
+    edited(dir, |v| {
+        v.as_object_mut().unwrap().remove("terrain");
+    })
+}
+
+#[test]
+fn climbs_and_descents_over_the_hills_cost_flight_time() {
+    let dir = tempfile::tempdir().unwrap();
+    let flat = report(&flat_copy(dir.path()), dir.path(), &[]);
+    let hilly = report(&repo("missions/hilly-field.json"), dir.path(), &[]);
+    let t = |r: &serde_json::Value| r["sorties"][0]["predicted_s"].as_f64().unwrap();
+    // the same route: over the DEM its legs climb and descend
+    assert_eq!(flat["order"], hilly["order"]);
+    assert!(t(&hilly) > t(&flat) + 1.0, "{} vs {}", t(&hilly), t(&flat));
+    assert_eq!(hilly["job_time_s"].as_f64(), Some(t(&hilly)));
+}
+
+#[test]
+fn interstitial_items_go_to_more_sorties_by_the_item_limit() {
+    let dir = tempfile::tempdir().unwrap();
+    let limit = 24;
+    let l = limit.to_string();
+    let more = ["--max-items", l.as_str()];
+    let flat = report(&flat_copy(dir.path()), dir.path(), &more);
+    let sub = tempfile::tempdir().unwrap();
+    let hilly = report(&repo("missions/hilly-field.json"), sub.path(), &more);
+    let n = |r: &serde_json::Value| r["sorties"].as_array().unwrap().len();
+    assert!(
+        n(&hilly) > n(&flat),
+        "{} sorties over the DEM, {} flat",
+        n(&hilly),
+        n(&flat)
+    );
+    let mut points = 0;
+    for s in hilly["sorties"].as_array().unwrap() {
+        let items = s["items"].as_u64().unwrap() as usize;
+        assert!(items <= limit, "{s}");
+        points += s["points"].as_array().unwrap().len();
+        // the file written holds those items, AMSL
+        let file = PathBuf::from(s["files"][0].as_str().unwrap());
+        let set = read_mission(
+            &std::fs::read_to_string(&file).unwrap(),
+            MissionFormat::Waypoints,
+        )
+        .unwrap();
+        assert_eq!(set.mission.len(), items, "{}", file.display());
+        assert!(set.mission.iter().skip(1).any(|it| it.frame == 0));
+    }
+    assert_eq!(points, 10);
+}
+
+#[test]
+fn area_jobs_over_the_dem_follow_the_ground_and_report_its_area() {
+    let dem = hilly_dem();
+    for ap in ["ardupilot", "px4"] {
+        let dir = tempfile::tempdir().unwrap();
+        let p = edited(dir.path(), |v| {
+            let o = v.as_object_mut().unwrap();
+            o.remove("spray_points");
+            o.insert("obstacles".into(), serde_json::json!([]));
+            o["field"]["boundary"] = serde_json::json!([[0, 0], [200, 0], [200, 120], [0, 120]]);
+            o["vehicle"]["flow_lpm"] = serde_json::json!(6.0);
+            o.insert(
+                "area".into(),
+                serde_json::json!({"swath_m": 6.0, "rate_l_ha": 50.0, "headland_passes": 1}),
+            );
+        });
+        let mut more = vec!["--autopilot", ap];
+        if ap == "px4" {
+            more.extend(["--pump", "actuator"]);
+        }
+        let r = report(&p, dir.path(), &more);
+        let area = &r["area"];
+        let (map, ground) = (
+            area["sprayable_ha"].as_f64().unwrap(),
+            area["ground_ha"].as_f64().unwrap(),
+        );
+        // the hills make the ground larger than its map, by under 5 %
+        assert!(
+            ground > map && ground < 1.05 * map,
+            "{ap}: {ground} vs {map}"
+        );
+        assert!(
+            area["covered_pct"].as_f64().unwrap() >= 98.5,
+            "{ap}: {area}"
+        );
+        let set = read_mission(
+            &std::fs::read_to_string(dir.path().join("m.waypoints")).unwrap(),
+            MissionFormat::Waypoints,
+        )
+        .unwrap();
+        // every navigation vertex at the spray height over its ground
+        let mut vertices = 0;
+        for it in &set.mission[1..] {
+            if matches!(it.command, cmd::NAV_WAYPOINT | cmd::NAV_TAKEOFF) {
+                assert_eq!(it.frame, 0, "{ap}: {it:?}");
+                let g = dem
+                    .elevation(f64::from(it.x) / 1e7, f64::from(it.y) / 1e7)
+                    .unwrap();
+                assert!((f64::from(it.z) - g - 6.0).abs() < 0.01, "{ap}: {it:?}");
+                vertices += 1;
+            }
+        }
+        assert!(vertices > 40, "{ap}: {vertices}");
+        let notes = r["notes"].to_string();
+        assert!(notes.contains("interstitial waypoint"), "{ap}: {notes}");
+    }
+}

@@ -135,10 +135,24 @@ pub(crate) fn apply(
         if round >= MAX_RECUTS {
             return Err(bad_input(refusal()));
         }
-        // cut again with the budgets tightened by the worst overshoot
-        budget_items = budget_items.saturating_sub(over_items);
-        if over_s > 0.0 {
-            budget_endurance = budget_endurance.map(|e| e - over_s - 1.0);
+        // cut again with the budgets tightened as the worst sortie needs:
+        // its flat share of what the lift added
+        let flat_tm = TimeModel::new(&planned.problem.vehicle);
+        for (b, l) in planned.built.iter().zip(&lifted) {
+            let (f, n) = (b.set.mission.len(), l.set.mission.len());
+            if n > limit {
+                let fits = f * limit / n;
+                budget_items = budget_items.min(fits.saturating_sub(1));
+            }
+        }
+        if let Some(e) = endurance {
+            for (b, t) in planned.built.iter().zip(&times) {
+                if *t > e {
+                    let flat = predict(&flat_tm, &b.set.mission, &b.enu).total_s;
+                    let fits = flat * e / t - 1.0;
+                    budget_endurance = budget_endurance.map(|x| x.min(fits));
+                }
+            }
         }
         if budget_items < ITEMS_PER_SORTIE + ITEMS_PER_POINT
             || budget_endurance.is_some_and(|e| e <= 0.0)

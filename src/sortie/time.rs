@@ -943,6 +943,99 @@ mod tests {
     use crate::plan::testutil;
     use proptest::prelude::*;
 
+    /// Home, the take-off and one waypoint 100 m east, `dz` m above the
+    /// take-off, in AMSL (frame 0) over ground at 50 m: (items, positions).
+    fn sloped(dz: f64) -> (Vec<MissionItem>, Vec<Option<Pt>>) {
+        let alt = 6.0;
+        let mut items = vec![
+            MissionItem {
+                z: 50.0,
+                ..MissionItem::new(frame::GLOBAL, cmd::NAV_WAYPOINT)
+            },
+            MissionItem {
+                z: (50.0 + alt) as f32,
+                ..MissionItem::new(frame::GLOBAL, cmd::NAV_TAKEOFF)
+            },
+            MissionItem {
+                z: (50.0 + alt + dz) as f32,
+                ..MissionItem::new(frame::GLOBAL, cmd::NAV_WAYPOINT)
+            },
+        ];
+        for (k, it) in items.iter_mut().enumerate() {
+            it.seq = k as u16;
+        }
+        let enu = vec![Some(pt(0.0, 0.0)), Some(pt(0.0, 0.0)), Some(pt(100.0, 0.0))];
+        (items, enu)
+    }
+
+    /// Seconds from the take-off done to the waypoint reached.
+    fn leg_s(m: &TimeModel, dz: f64) -> f64 {
+        let (items, enu) = sloped(dz);
+        let p = predict(m, &items, &enu);
+        p.items[2].reached_s - p.items[1].reached_s
+    }
+
+    #[test]
+    fn sloped_legs_fly_at_the_speed_the_vertical_limits_leave() {
+        for autopilot in [Autopilot::ArduPilot, Autopilot::Px4] {
+            let m = model_at(autopilot, 6.0, Finish::Rtl);
+            let k = m.kin;
+            let level = leg_s(&m, 0.0);
+            // a gentle slope (10 %) keeps the horizontal speed: about the level time
+            let gentle = leg_s(&m, 10.0);
+            assert!(
+                (gentle - level).abs() < 0.5,
+                "{autopilot:?}: {gentle} vs {level}"
+            );
+            // 60 %: the climb limit holds the horizontal speed at climb / 0.6,
+            // the descent limit at descent / 0.6
+            let up = leg_s(&m, 60.0);
+            let down = leg_s(&m, -60.0);
+            let (v_up, v_down) = (k.climb_speed / 0.6, k.descent_speed / 0.6);
+            assert!(v_up < 6.0 && v_down < v_up, "{autopilot:?}");
+            assert!(
+                up >= 100.0 / v_up && up < 100.0 / v_up + 4.0,
+                "{autopilot:?}: {up}"
+            );
+            assert!(
+                down >= 100.0 / v_down && down < 100.0 / v_down + 4.0,
+                "{autopilot:?}: {down}"
+            );
+            assert!(
+                level < 100.0 / 6.0 + 4.0 && up > level + 5.0,
+                "{autopilot:?}"
+            );
+            // the flown track's horizontal part ends on the waypoint
+            let (items, enu) = sloped(60.0);
+            let f = flown(&m, &items, &enu);
+            let (end, v) = f.at(f.end_s + 1.0);
+            assert!(dist(end, pt(100.0, 0.0)) < 1e-6, "{autopilot:?}: {end:?}");
+            assert_eq!(v, 0.0);
+            let (_, cruise) = f.at(f.legs[0].start_s + 0.5 * f.legs[0].mv.duration());
+            assert!(
+                (cruise - v_up).abs() < 1e-6,
+                "{autopilot:?}: {cruise} vs {v_up}"
+            );
+        }
+    }
+
+    #[test]
+    fn relative_frame_missions_are_priced_level() {
+        // the flat missions' frame: the same heights, no climb
+        let m = model_at(Autopilot::ArduPilot, 6.0, Finish::Rtl);
+        let (mut items, enu) = sloped(0.0);
+        let amsl = predict(&m, &items, &enu).total_s;
+        for it in &mut items {
+            it.frame = frame::GLOBAL_RELATIVE_ALT;
+            it.z = if it.command == cmd::NAV_WAYPOINT && it.seq == 0 {
+                0.0
+            } else {
+                6.0
+            };
+        }
+        assert_eq!(predict(&m, &items, &enu).total_s, amsl);
+    }
+
     fn model(autopilot: Autopilot) -> TimeModel {
         let mut v = testutil::barn_problem().vehicle;
         v.autopilot = autopilot;

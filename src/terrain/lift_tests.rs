@@ -270,3 +270,217 @@ fn a_wrong_origin_alt_or_an_uncovered_point_is_refused_by_name() {
     p.spray_points[1].at = crate::geom::pt(100.0, 280.0);
     assert!(check_problem(&p, &dem, &settings(AltFrame::Amsl)).is_ok());
 }
+
+/// A DEM over the test problems' area (as [`smooth_dem`]) of any ground.
+fn dem_of(base: f64, ground: impl Fn(f64, f64) -> f64) -> Dem {
+    let flat = smooth_dem(base, &[]);
+    let l = flat.layout();
+    let f = LocalFrame::new(crate::scenario::model::Geodetic {
+        lat: 47.0,
+        lon: 8.0,
+        alt: base,
+    });
+    let mut values = Vec::with_capacity(l.width * l.height);
+    for r in 0..l.height {
+        for c in 0..l.width {
+            let p = f.latlon_to_pt(l.y0 + r as f64 * l.dy, l.x0 + c as f64 * l.dx);
+            values.push(ground(p.x, p.y) as f32);
+        }
+    }
+    Dem::from_grid("ground.tif", l, values).unwrap()
+}
+
+#[test]
+fn a_nodata_hole_under_a_leg_is_refused_naming_the_leg() {
+    // home (10, 10) → (50, 50) → (250, 250) → home: every leg on the diagonal
+    let p = problem(
+        &[(50.0, 50.0), (250.0, 250.0)],
+        Autopilot::ArduPilot,
+        Finish::Rtl,
+    );
+    let hole = |x: f64, y: f64| (x - 150.0).hypot(y - 150.0) < 8.0;
+    let dem = dem_of(p.origin.alt, |x, y| {
+        if hole(x, y) {
+            f64::NAN
+        } else {
+            p.origin.alt + 0.01 * x
+        }
+    });
+    let s = settings(AltFrame::Amsl);
+    // every place the job names has data; the leg between the points does not
+    check_problem(&p, &dem, &s).unwrap();
+    let err = lift(&p, &built(&p), &dem, &s).unwrap_err();
+    let TerrainError::NoData { what, .. } = &err else {
+        panic!("{err}");
+    };
+    assert!(what.starts_with("the leg into item"), "{err}");
+    assert!(err
+        .to_string()
+        .starts_with("ground.tif: the DEM has no data under the leg into item"));
+    // and a hole under a spray point names the point
+    let dem = dem_of(p.origin.alt, |x, y| {
+        if (x - 250.0).hypot(y - 250.0) < 6.0 {
+            f64::NAN
+        } else {
+            p.origin.alt
+        }
+    });
+    let err = check_problem(&p, &dem, &s).unwrap_err();
+    assert!(
+        err.to_string().contains("no data under spray point"),
+        "{err}"
+    );
+}
+
+/// Home, take-off, a sprayed leg from (0, 0) to (h, 0) climbing `dz` m at
+/// `speed` (AMSL over ground at 100 m), pump ON before and OFF after it.
+fn sprayed_leg(p: &Problem, h: f64, dz: f64) -> BuiltMission {
+    use crate::mission::item::MissionItem;
+    use crate::mission::pump::switch_item;
+    let z = 100.0 + p.vehicle.altitude;
+    let nav = |c: u16, z: f64| MissionItem {
+        z: z as f32,
+        ..MissionItem::new(frame::GLOBAL, c)
+    };
+    let mut items = vec![
+        nav(cmd::NAV_WAYPOINT, 100.0),
+        nav(cmd::NAV_TAKEOFF, z),
+        switch_item(&p.vehicle.pump, true),
+        nav(cmd::NAV_WAYPOINT, z + dz),
+        switch_item(&p.vehicle.pump, false),
+    ];
+    for (k, it) in items.iter_mut().enumerate() {
+        it.seq = k as u16;
+    }
+    let o = Some(Pt { x: 0.0, y: 0.0 });
+    let mut m = built(&problem(&[(50.0, 50.0)], Autopilot::ArduPilot, Finish::Rtl));
+    m.set.mission = items;
+    m.enu = vec![o, o, None, Some(Pt { x: h, y: 0.0 }), None];
+    m
+}
+
+#[test]
+fn a_slope_the_vertical_limits_slow_is_flown_slower_by_the_sprayer_and_refused_otherwise() {
+    let mut p = problem(&[(50.0, 50.0)], Autopilot::ArduPilot, Finish::Rtl);
+    p.vehicle.speed = 6.0;
+    // WPNAV_SPEED_UP 2.5 m/s, _DN 1.5 m/s: at 6 m/s a climb steeper than
+    // 41.7 % or a descent steeper than 25 % is flown slower
+    let k = p.vehicle.kinematics;
+    assert_eq!((k.climb_speed, k.descent_speed), (2.5, 1.5));
+    // a constant-flow pump (the test problems' servo): 20 % down is fine,
+    // 30 % down is refused naming the leg and the slope
+    assert_eq!(
+        super::lift::slopes(&p, &sprayed_leg(&p, 100.0, -20.0)),
+        Ok(0)
+    );
+    assert_eq!(
+        super::lift::slopes(&p, &sprayed_leg(&p, 100.0, 40.0)),
+        Ok(0)
+    );
+    let err = super::lift::slopes(&p, &sprayed_leg(&p, 100.0, -30.0)).unwrap_err();
+    let line = err.to_string();
+    assert!(
+        line.starts_with("the sprayed leg from item 1 to item 3 descends at a 30.0 % slope"),
+        "{line}"
+    );
+    assert!(line.contains("kinematics.descent_speed 1.50 m/s"), "{line}");
+    assert!(line.contains("at 5.00 m/s over the ground"), "{line}");
+    // ArduPilot's sprayer scales its flow with the ground speed: flown slower
+    p.vehicle.pump = crate::scenario::model::Pump::Sprayer;
+    assert_eq!(
+        super::lift::slopes(&p, &sprayed_leg(&p, 100.0, -30.0)),
+        Ok(1)
+    );
+    // until the ground speed falls under SPRAY_SPEED_MIN (1 m/s): 160 % down
+    let err = super::lift::slopes(&p, &sprayed_leg(&p, 100.0, -160.0)).unwrap_err();
+    assert!(
+        err.to_string().contains("under SPRAY_SPEED_MIN 1.00 m/s"),
+        "{err}"
+    );
+}
+
+#[test]
+fn the_ground_ratio_of_a_plane_is_its_slope_factor() {
+    let base = 500.0;
+    let dem = dem_of(base, |x, y| base + 0.3 * x - 0.1 * y);
+    let f = LocalFrame::new(crate::scenario::model::Geodetic {
+        lat: 47.0,
+        lon: 8.0,
+        alt: base,
+    });
+    let inside = |q: Pt| q.x.hypot(q.y - 100.0) < 80.0;
+    let lo = Pt { x: -90.0, y: 10.0 };
+    let hi = Pt { x: 90.0, y: 190.0 };
+    let r = super::surface::ground_ratio(&dem, &f, &inside, lo, hi).unwrap();
+    let want = (1.0f64 + 0.09 + 0.01).sqrt();
+    assert!((r - want).abs() < 2e-3, "{r} vs {want}");
+    let flat = dem_of(base, |_, _| base);
+    let r = super::surface::ground_ratio(&flat, &f, &inside, lo, hi).unwrap();
+    assert!((r - 1.0).abs() < 1e-9, "{r}");
+}
+
+/// The sprayable share the pump-on legs of a mission cover (flat-ended
+/// strips from waypoint to waypoint, as `tests/cover_walk.rs`).
+fn walked_share(p: &Problem, m: &BuiltMission, swath: f64) -> f64 {
+    use geo::{Area as _, BooleanOps as _, Polygon};
+    let model = PumpModel::Known(p.vehicle.pump.clone());
+    let (mut on, mut here) = (false, p.home);
+    let mut strips = Vec::new();
+    for (seq, it) in m.set.mission.iter().enumerate() {
+        match model.effect(it) {
+            PumpEffect::On => on = true,
+            PumpEffect::Off => on = false,
+            _ => {}
+        }
+        if let Some(Some(at)) = m.enu.get(seq) {
+            if on && it.command < 100 {
+                strips.push(crate::coverage::figures::strip(&[here, *at], swath));
+            }
+            here = *at;
+        }
+    }
+    let polys: Vec<&Polygon<f64>> = strips.iter().flat_map(|s| s.0.iter()).collect();
+    let u = geo::unary_union(polys);
+    let world = crate::plan::world::World::new(p).unwrap();
+    let region = crate::coverage::region::Region::new(p, &world);
+    u.intersection(&region.sprayable).unsigned_area() / region.sprayable_m2()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 6, ..ProptestConfig::default() })]
+    #[test]
+    fn lifted_area_missions_follow_random_smooth_ground_and_cover_as_the_flat_one(
+        w in 80.0f64..200.0,
+        h in 50.0f64..140.0,
+        skew in -20.0f64..20.0,
+        bumps in proptest::collection::vec(
+            (0.5f64..2.5, 0.01f64..0.03, 0.01f64..0.03, 0.0f64..3.0), 1..4),
+        px4 in any::<bool>(),
+    ) {
+        let autopilot = if px4 { Autopilot::Px4 } else { Autopilot::ArduPilot };
+        let mut p = crate::plan::testutil::area_problem(autopilot);
+        p.vehicle.kinematics = crate::scenario::model::Kinematics::defaults(autopilot);
+        let x0 = 20.0;
+        p.field = vec![
+            Pt { x: x0, y: 20.0 },
+            Pt { x: x0 + w, y: 20.0 },
+            Pt { x: x0 + w + skew, y: 20.0 + h },
+            Pt { x: x0 + skew.max(0.0), y: 20.0 + h },
+        ];
+        p.home = Pt { x: x0 + 3.0, y: 23.0 };
+        if let Some(a) = &mut p.area {
+            a.no_spray.clear();
+        }
+        let dem = smooth_dem(p.origin.alt, &bumps);
+        let s = Settings { item_limit: 5000, ..settings(AltFrame::Amsl) };
+        check_problem(&p, &dem, &s).unwrap();
+        let cov = crate::coverage::plan_area(&p).unwrap();
+        let flat = crate::mission::area::build_area(&p, &cov, Some(5000)).unwrap();
+        let m = lift(&p, &flat, &dem, &s).unwrap();
+        let (low, off) = dense_walk(&p, &m, &dem);
+        prop_assert!(low <= 0.3 + 1e-6, "flies {low:.3} m under the spray height");
+        prop_assert!(off <= 0.3 + 1e-6, "sprays {off:.3} m off the spray height");
+        let (a, b) = (walked_share(&p, &flat, cov.swath_m), walked_share(&p, &m, cov.swath_m));
+        prop_assert!(b >= 0.99 * a, "covers {b:.4} over the DEM, {a:.4} flat");
+    }
+}
