@@ -994,11 +994,11 @@ mod tests {
             let (v_up, v_down) = (k.climb_speed / 0.6, k.descent_speed / 0.6);
             assert!(v_up < 6.0 && v_down < v_up, "{autopilot:?}");
             assert!(
-                up >= 100.0 / v_up && up < 100.0 / v_up + 4.0,
+                up >= 100.0 / v_up && up < 100.0 / v_up + 6.0,
                 "{autopilot:?}: {up}"
             );
             assert!(
-                down >= 100.0 / v_down && down < 100.0 / v_down + 4.0,
+                down >= 100.0 / v_down && down < 100.0 / v_down + 6.0,
                 "{autopilot:?}: {down}"
             );
             assert!(

@@ -363,11 +363,16 @@ fn sprayed_leg(p: &Problem, h: f64, dz: f64) -> BuiltMission {
 fn a_slope_the_vertical_limits_slow_is_flown_slower_by_the_sprayer_and_refused_otherwise() {
     let mut p = problem(&[(50.0, 50.0)], Autopilot::ArduPilot, Finish::Rtl);
     p.vehicle.speed = 6.0;
+    p.vehicle.pump = crate::scenario::model::Pump::Servo {
+        channel: 9,
+        on_pwm: 1900,
+        off_pwm: 1100,
+    };
     // WPNAV_SPEED_UP 2.5 m/s, _DN 1.5 m/s: at 6 m/s a climb steeper than
     // 41.7 % or a descent steeper than 25 % is flown slower
     let k = p.vehicle.kinematics;
     assert_eq!((k.climb_speed, k.descent_speed), (2.5, 1.5));
-    // a constant-flow pump (the test problems' servo): 20 % down is fine,
+    // a constant-flow pump (a servo): 20 % down is fine,
     // 30 % down is refused naming the leg and the slope
     assert_eq!(
         super::lift::slopes(&p, &sprayed_leg(&p, 100.0, -20.0)),
