@@ -67,10 +67,10 @@ pub fn kinematic_limit(h: f64, dz: f64, max_xy: f64, max_up: f64, max_down: f64)
     }
     let max_z = if dz > 0.0 { max_up } else { max_down };
     let (cos, sin) = (h / len, dz.abs() / len);
-    if !(cos > 0.0) {
+    if cos <= 0.0 {
         return max_z;
     }
-    if !(sin > 0.0) {
+    if sin <= 0.0 {
         return max_xy;
     }
     (max_xy / cos).min(max_z / sin)

@@ -137,7 +137,6 @@ pub(crate) fn apply(
         }
         // cut again with the budgets tightened as the worst sortie needs:
         // its flat share of what the lift added
-        let flat_tm = TimeModel::new(&planned.problem.vehicle);
         for (b, l) in planned.built.iter().zip(&lifted) {
             let (f, n) = (b.set.mission.len(), l.set.mission.len());
             if n > limit {
@@ -148,7 +147,7 @@ pub(crate) fn apply(
         if let Some(e) = endurance {
             for (b, t) in planned.built.iter().zip(&times) {
                 if *t > e {
-                    let flat = predict(&flat_tm, &b.set.mission, &b.enu).total_s;
+                    let flat = predict(&tm, &b.set.mission, &b.enu).total_s;
                     let fits = flat * e / t - 1.0;
                     budget_endurance = budget_endurance.map(|x| x.min(fits));
                 }

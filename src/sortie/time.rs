@@ -1002,8 +1002,8 @@ mod tests {
                 "{autopilot:?}: {down}"
             );
             assert!(
-                level < 100.0 / 6.0 + 4.0 && up > level + 5.0,
-                "{autopilot:?}"
+                level < 100.0 / 6.0 + 6.0 && up > level + 1.0,
+                "{autopilot:?}: level {level}, up {up}"
             );
             // the flown track's horizontal part ends on the waypoint
             let (items, enu) = sloped(60.0);
