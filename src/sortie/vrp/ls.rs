@@ -129,6 +129,9 @@ struct Route {
     /// `pre[p]` for p in 0..=len (`pre[len]` closes the node sums).
     pre: Vec<Prefix>,
     value: f64,
+    /// [`LocalSearch::side_bound`] of the whole route: `value - base` is
+    /// what its penalties add (the slack of the arc pre-filter).
+    base: f64,
     /// Polar sector of the customers (SWAP*; default without coordinates).
     sector: Sector,
 }
@@ -165,6 +168,8 @@ pub(super) struct LocalSearch<'a> {
     pub star_moves: u64,
     pub evals: u64,
     pub full: u64,
+    pub runs: u64,
+    pub passes: u64,
 }
 
 impl<'a> LocalSearch<'a> {
@@ -205,6 +210,8 @@ impl<'a> LocalSearch<'a> {
             star_moves: 0,
             evals: 0,
             full: 0,
+            runs: 0,
+            passes: 0,
         }
     }
 
@@ -219,7 +226,9 @@ impl<'a> LocalSearch<'a> {
         self.load(routes);
         self.order.shuffle(rng);
         let mut loop_id = 0usize;
+        self.runs += 1;
         loop {
+            self.passes += 1;
             let mut improved = false;
             for k in 0..self.order.len() {
                 let u = self.order[k];
@@ -305,6 +314,7 @@ impl<'a> LocalSearch<'a> {
         self.routes[r] = route;
         let whole = self.seg(pc(r, 0, len - 1));
         self.routes[r].value = self.value(&whole);
+        self.routes[r].base = self.side_bound(&[pc(r, 0, len - 1)]);
         self.when_mod[r] = self.clock;
         self.clock += 1;
     }
@@ -496,6 +506,20 @@ impl<'a> LocalSearch<'a> {
         }
     }
 
+    /// Penalties of route `r` on top of its arcs, service and gap.
+    #[inline(always)]
+    fn slack(&self, r: usize) -> f64 {
+        self.routes[r].value - self.routes[r].base
+    }
+
+    /// Reversing positions `i..=j` of route `r` changes its inner arcs by
+    /// this much (0 on symmetric costs).
+    #[inline(always)]
+    fn rev_diff(&self, r: usize, i: usize, j: usize) -> f64 {
+        let pre = &self.routes[r].pre;
+        (pre[j].cb - pre[i].cb) - (pre[j].cf - pre[i].cf)
+    }
+
     /// Index of the last position (the closing depot) of route `r`.
     fn end(&self, r: usize) -> usize {
         self.routes[r].nodes.len() - 1
@@ -578,8 +602,29 @@ impl<'a> LocalSearch<'a> {
                 }
                 self.removal_key = key;
             }
+            // The arc pre-filter: a move whose arcs alone add at least the
+            // penalties of both routes (plus a margin over float noise)
+            // fails the bound of `attempt` too, so the search is the same.
+            // Only where no side can be left empty (4 customers or more in
+            // the route of u).
+            let thr = if eu >= 5 {
+                self.slack(ru) + self.slack(rv) + self.eps
+            } else {
+                f64::INFINITY
+            };
+            let inst = self.inst;
+            let c = |i: usize, j: usize| inst.c(i, j);
+            let (a, b1, x, y1) = {
+                let (nu, nv) = (&self.routes[ru].nodes, &self.routes[rv].nodes);
+                (nu[pu - 1], nu[pu + 1], nv[pv - 1], nv[pv + 1])
+            };
+            let rem1 = c(a, b1) - c(a, u) - c(u, b1);
             // Relocate u after v, before v.
             for q in [pv, pv - 1] {
+                let (before, after) = if q == pv { (v, y1) } else { (x, v) };
+                if rem1 + c(before, u) + c(u, after) - c(before, after) >= thr {
+                    continue;
+                }
                 if self.attempt_with(
                     ru,
                     [pc(ru, 0, pu - 1), pc(ru, pu + 1, eu)],
@@ -593,6 +638,19 @@ impl<'a> LocalSearch<'a> {
             // Relocate (u, x) after v, forward and reversed; (u, x, x') forward.
             for (len, rev) in [(2usize, false), (2, true), (3, false)] {
                 if xu + 1 < len || pu + len - 1 > eu - 1 {
+                    continue;
+                }
+                let d = {
+                    let nu = &self.routes[ru].nodes;
+                    let (e, after) = (nu[pu + len - 1], nu[pu + len]);
+                    let rem = c(a, after) - c(a, u) - c(e, after);
+                    if rev {
+                        rem + c(v, e) + c(u, y1) - c(v, y1) + self.rev_diff(ru, pu, pu + len - 1)
+                    } else {
+                        rem + c(v, u) + c(e, y1) - c(v, y1)
+                    }
+                };
+                if d >= thr {
                     continue;
                 }
                 let s = Piece {
@@ -616,6 +674,17 @@ impl<'a> LocalSearch<'a> {
                 if xu + 1 < lu || xv + 1 < lv {
                     continue;
                 }
+                let d = {
+                    let (nu, nv) = (&self.routes[ru].nodes, &self.routes[rv].nodes);
+                    let (ue, ua) = (nu[pu + lu - 1], nu[pu + lu]);
+                    let (ve, va) = (nv[pv + lv - 1], nv[pv + lv]);
+                    c(a, v) + c(ve, ua) - c(a, u) - c(ue, ua) + c(x, u) + c(ue, va)
+                        - c(x, v)
+                        - c(ve, va)
+                };
+                if d >= thr {
+                    continue;
+                }
                 if self.attempt(
                     ru,
                     [
@@ -634,21 +703,28 @@ impl<'a> LocalSearch<'a> {
                 }
             }
             // 2-opt*: u -> succ v and v -> succ u.
-            if self.attempt(
-                ru,
-                [pc(ru, 0, pu), pc(rv, pv + 1, ev)],
-                rv,
-                [pc(rv, 0, pv), pc(ru, pu + 1, eu)],
-            ) {
+            if c(u, y1) + c(v, b1) - c(u, b1) - c(v, y1) < thr
+                && self.attempt(
+                    ru,
+                    [pc(ru, 0, pu), pc(rv, pv + 1, ev)],
+                    rv,
+                    [pc(rv, 0, pv), pc(ru, pu + 1, eu)],
+                )
+            {
                 return true;
             }
             // 2-opt*: u -> v (v's head reversed), succ u's tail reversed -> succ v.
-            if self.attempt(
-                ru,
-                [pc(ru, 0, pu), pr(rv, 0, pv)],
-                rv,
-                [pr(ru, pu + 1, eu), pc(rv, pv + 1, ev)],
-            ) {
+            let d = c(u, v) + c(b1, y1) - c(u, b1) - c(v, y1)
+                + self.rev_diff(rv, 0, pv)
+                + self.rev_diff(ru, pu + 1, eu);
+            if d < thr
+                && self.attempt(
+                    ru,
+                    [pc(ru, 0, pu), pr(rv, 0, pv)],
+                    rv,
+                    [pr(ru, pu + 1, eu), pc(rv, pv + 1, ev)],
+                )
+            {
                 return true;
             }
             return false;
@@ -656,6 +732,10 @@ impl<'a> LocalSearch<'a> {
         // Same route.
         let r = ru;
         let e = eu;
+        // The arc pre-filter (see above); the route keeps its customers.
+        let thr = self.slack(r) + self.eps;
+        let inst = self.inst;
+        let c = |i: usize, j: usize| inst.c(i, j);
         // Relocate a piece of 1-3 nodes starting at u after position q.
         for (len, rev, q) in [
             (1usize, false, pv),
@@ -668,6 +748,25 @@ impl<'a> LocalSearch<'a> {
                 continue;
             }
             let (s0, s1) = (pu, pu + len - 1);
+            if q + 1 >= s0 && q <= s1 {
+                continue;
+            }
+            let d = {
+                let n = &self.routes[r].nodes;
+                let (f, l, rd) = if rev {
+                    (n[s1], n[s0], self.rev_diff(r, s0, s1))
+                } else {
+                    (n[s0], n[s1], 0.0)
+                };
+                c(n[s0 - 1], n[s1 + 1]) - c(n[s0 - 1], n[s0]) - c(n[s1], n[s1 + 1])
+                    + c(n[q], f)
+                    + c(l, n[q + 1])
+                    - c(n[q], n[q + 1])
+                    + rd
+            };
+            if d >= thr {
+                continue;
+            }
             let s = Piece {
                 r,
                 i: s0,
@@ -715,10 +814,19 @@ impl<'a> LocalSearch<'a> {
         // 2-opt: reverse the path between u and v so that they meet.
         let (a, b) = if pu < pv { (pu, pv) } else { (pv, pu) };
         if b > a + 1 {
-            if self.attempt_in(r, [pc(r, 0, a), pr(r, a + 1, b), pc(r, b + 1, e)]) {
+            let (d1, d2) = {
+                let n = &self.routes[r].nodes;
+                (
+                    c(n[a], n[b]) + c(n[a + 1], n[b + 1]) - c(n[a], n[a + 1]) - c(n[b], n[b + 1])
+                        + self.rev_diff(r, a + 1, b),
+                    c(n[a - 1], n[b - 1]) + c(n[a], n[b]) - c(n[a - 1], n[a]) - c(n[b - 1], n[b])
+                        + self.rev_diff(r, a, b - 1),
+                )
+            };
+            if d1 < thr && self.attempt_in(r, [pc(r, 0, a), pr(r, a + 1, b), pc(r, b + 1, e)]) {
                 return true;
             }
-            if self.attempt_in(r, [pc(r, 0, a - 1), pr(r, a, b - 1), pc(r, b, e)]) {
+            if d2 < thr && self.attempt_in(r, [pc(r, 0, a - 1), pr(r, a, b - 1), pc(r, b, e)]) {
                 return true;
             }
         }
