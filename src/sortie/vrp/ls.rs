@@ -168,8 +168,6 @@ pub(super) struct LocalSearch<'a> {
     pub star_moves: u64,
     pub evals: u64,
     pub full: u64,
-    pub runs: u64,
-    pub passes: u64,
 }
 
 impl<'a> LocalSearch<'a> {
@@ -210,8 +208,6 @@ impl<'a> LocalSearch<'a> {
             star_moves: 0,
             evals: 0,
             full: 0,
-            runs: 0,
-            passes: 0,
         }
     }
 
@@ -226,9 +222,7 @@ impl<'a> LocalSearch<'a> {
         self.load(routes);
         self.order.shuffle(rng);
         let mut loop_id = 0usize;
-        self.runs += 1;
         loop {
-            self.passes += 1;
             let mut improved = false;
             for k in 0..self.order.len() {
                 let u = self.order[k];
