@@ -20,6 +20,11 @@
 //! - after each pass over the customers, SWAP* between routes whose polar
 //!   sectors overlap ([`swapstar`], when the instance has coordinates).
 //!
+//! Before a move's bound, an arc pre-filter prices only the arcs it
+//! changes (O(1), a few matrix reads): a move whose arcs alone add at least
+//! the two routes' penalties, plus a margin well over float noise, is one
+//! the bound refuses too, so the search makes the same moves, faster.
+//!
 //! The first improving move is applied. Capacity, route cost and items are
 //! soft: their excess is charged with the weights in [`Penalty`]. A pair
 //! `(u, v)` is skipped when neither route changed since `u` was last tried.
@@ -168,6 +173,9 @@ pub(super) struct LocalSearch<'a> {
     pub star_moves: u64,
     pub evals: u64,
     pub full: u64,
+    /// The arc pre-filter before each move's bound (on by default; off
+    /// only to test that it keeps the same moves).
+    pub(super) prefilter: bool,
 }
 
 impl<'a> LocalSearch<'a> {
@@ -208,6 +216,7 @@ impl<'a> LocalSearch<'a> {
             star_moves: 0,
             evals: 0,
             full: 0,
+            prefilter: true,
         }
     }
 
@@ -601,7 +610,7 @@ impl<'a> LocalSearch<'a> {
             // fails the bound of `attempt` too, so the search is the same.
             // Only where no side can be left empty (4 customers or more in
             // the route of u).
-            let thr = if eu >= 5 {
+            let thr = if eu >= 5 && self.prefilter {
                 self.slack(ru) + self.slack(rv) + self.eps
             } else {
                 f64::INFINITY
@@ -727,7 +736,11 @@ impl<'a> LocalSearch<'a> {
         let r = ru;
         let e = eu;
         // The arc pre-filter (see above); the route keeps its customers.
-        let thr = self.slack(r) + self.eps;
+        let thr = if self.prefilter {
+            self.slack(r) + self.eps
+        } else {
+            f64::INFINITY
+        };
         let inst = self.inst;
         let c = |i: usize, j: usize| inst.c(i, j);
         // Relocate a piece of 1-3 nodes starting at u after position q.

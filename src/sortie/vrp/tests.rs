@@ -1,5 +1,6 @@
 use super::*;
 use proptest::prelude::*;
+use rand::seq::SliceRandom;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
@@ -276,6 +277,54 @@ fn same_seed_same_solution() {
     let b = solve(&inst, &cfg(7), &mut |_, _| {}).expect("solvable");
     assert_eq!(a, b);
     assert_valid(&inst, &a);
+}
+
+/// The local search's arc pre-filter only skips moves the bound refuses:
+/// from the same start, with the same penalties and random order, the
+/// local optimum is the same with and without it (depot arcs asymmetric,
+/// and on some instances the arcs between customers too, so that reversed
+/// pieces cost other arcs), and it skips bounds.
+#[test]
+fn the_arc_prefilter_keeps_the_same_local_optimum() {
+    let mut skipped = 0;
+    for seed in 0..40u64 {
+        let mut inst = random_instance(40, seed);
+        if seed % 2 == 1 {
+            let n = inst.n;
+            let mut rng = ChaCha8Rng::seed_from_u64(seed + 1000);
+            for i in 1..n {
+                for j in 1..n {
+                    if i != j {
+                        inst.cost[i * n + j] += rng.random_range(0.0..15.0);
+                    }
+                }
+            }
+        }
+        let neigh = search::neighbours(&inst, 10);
+        let mut order: Vec<usize> = (1..inst.n).collect();
+        order.shuffle(&mut ChaCha8Rng::seed_from_u64(seed));
+        let start: Vec<Vec<usize>> = order.chunks(4).map(<[usize]>::to_vec).collect();
+        let pen = ls::Penalty {
+            load: 5.0,
+            cost: 2.0,
+            items: 3.0,
+        };
+        let mut run = |prefilter: bool| {
+            let mut search = ls::LocalSearch::new(&inst, &neigh);
+            search.prefilter = prefilter;
+            let routes = search.run(&start, pen, &mut ChaCha8Rng::seed_from_u64(seed));
+            (routes, search.evals, search.moves)
+        };
+        let (with, evals_with, moves) = run(true);
+        let (without, evals_without, _) = run(false);
+        assert_eq!(with, without, "seed {seed}");
+        assert!(moves > 0, "seed {seed}: no move made");
+        skipped += evals_without - evals_with;
+    }
+    assert!(
+        skipped > 10_000,
+        "the pre-filter skipped only {skipped} bounds"
+    );
 }
 
 #[test]
