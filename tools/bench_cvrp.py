@@ -22,6 +22,9 @@ Usage (any python with ``pyvrp`` and ``ortools``, see
 ``tools/requirements-bench.txt``)::
 
     python tools/bench_cvrp.py [--quick] [--seeds N] [--json FILE]... [--random N]
+        [--bin PATH]
+
+``--bin PATH`` runs a built ``bench_cvrp`` binary instead of ``cargo run``.
 """
 
 from __future__ import annotations
@@ -230,8 +233,11 @@ def solve_ortools(inst, seconds):
     return (objective(inst, routes) if feasible(inst, routes) else None), elapsed
 
 
-def run_rust(args):
-    cmd = ["cargo", "run", "--quiet", "--release", "--example", "bench_cvrp", "--", *args]
+def run_rust(args, binary=None):
+    if binary:
+        cmd = [os.path.abspath(binary), *args]
+    else:
+        cmd = ["cargo", "run", "--quiet", "--release", "--example", "bench_cvrp", "--", *args]
     out = subprocess.run(cmd, cwd=REPO, check=True, stdout=subprocess.PIPE, text=True)
     return [json.loads(line) for line in out.stdout.splitlines() if line.startswith("{")]
 
@@ -263,6 +269,8 @@ def main():
     ap.add_argument("--json", action="append", default=[], help="generic instance file")
     ap.add_argument("--random", type=int, help="write and run a random instance of N customers")
     ap.add_argument("--no-ortools", action="store_true")
+    ap.add_argument("--bin", help="a built bench_cvrp binary to run instead of cargo run "
+                    "(e.g. another checkout's, to compare two versions on one machine)")
     args = ap.parse_args()
 
     t0 = time.perf_counter()
@@ -282,7 +290,7 @@ def main():
             p = vrp_path(name)
             rust_args += ["--vrp", p]
             instances[name] = read_vrp(p)
-    ours = run_rust(rust_args)
+    ours = run_rust(rust_args, args.bin)
     print(f"# ours done ({time.perf_counter() - t0:.0f} s)", file=sys.stderr)
 
     rows = []

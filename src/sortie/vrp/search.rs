@@ -50,14 +50,18 @@ const CROSSOVER_SHARE: f64 = 0.8;
 /// about 1.5 ms of CPU per education at n = 100.
 const EDUCATION_WORK: usize = 50_000;
 /// Up to `WIDE_BUDGET_N` nodes the budget is `WIDE_EDUCATION_WORK / n`
-/// (calibrated on the 2-core machine at load 12-13: 2.2-2.7 s of CPU at
+/// (about 1 s of CPU at n = 120 on the loaded 2-core machine); above
+/// `LARGE_BUDGET_N` and up to `WIDE_BUDGET_N`, `LARGE_EDUCATION_WORK / n`
+/// (calibrated on the 2-core machine at load 12-14: 2.2-2.7 s of CPU at
 /// n = 261, 2.0-2.6 s at n = 209, within the 3 s for 300 points; with the
 /// local search's arc pre-filter, CVRPLIB X-n209-k16 +0.88 % on the mean of
 /// seeds 1-6 against +1.27 % with 75 000 / n, X-n261-k13 +1.77 % against
-/// +2.15 %). Up to n = 156 it is the `MAX_EDUCATIONS` cap. Above
-/// `WIDE_BUDGET_N`, the bundled 1000-point job keeps its 50 educations.
+/// +2.15 %). Above `WIDE_BUDGET_N`, the bundled 1000-point job keeps its
+/// 50 educations.
 const WIDE_BUDGET_N: usize = 300;
-const WIDE_EDUCATION_WORK: usize = 125_000;
+const WIDE_EDUCATION_WORK: usize = 75_000;
+const LARGE_BUDGET_N: usize = 150;
+const LARGE_EDUCATION_WORK: usize = 125_000;
 const MIN_EDUCATIONS: usize = 50;
 const MAX_EDUCATIONS: usize = 800;
 /// Granular neighbourhood of the last local search on the best solution
@@ -384,8 +388,10 @@ pub(super) fn run(
     progress(0, iterations);
     // The work: `budget` educations after initialisation, spread evenly
     // over the iterations, particles taken in turn.
-    let work = if inst.n <= WIDE_BUDGET_N {
+    let work = if inst.n <= LARGE_BUDGET_N {
         WIDE_EDUCATION_WORK
+    } else if inst.n <= WIDE_BUDGET_N {
+        LARGE_EDUCATION_WORK
     } else {
         EDUCATION_WORK
     };
