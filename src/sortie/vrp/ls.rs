@@ -717,10 +717,13 @@ impl<'a> LocalSearch<'a> {
                 return true;
             }
             // 2-opt*: u -> v (v's head reversed), succ u's tail reversed -> succ v.
+            // (With u and v both last, the second route is left empty: no
+            // pre-filter.)
             let d = c(u, v) + c(b1, y1) - c(u, b1) - c(v, y1)
                 + self.rev_diff(rv, 0, pv)
                 + self.rev_diff(ru, pu + 1, eu);
-            if d < thr
+            let empties = pu + 1 == eu && pv + 1 == ev;
+            if (empties || d < thr)
                 && self.attempt(
                     ru,
                     [pc(ru, 0, pu), pr(rv, 0, pv)],

@@ -287,8 +287,12 @@ fn same_seed_same_solution() {
 #[test]
 fn the_arc_prefilter_keeps_the_same_local_optimum() {
     let mut skipped = 0;
-    for seed in 0..40u64 {
+    for seed in 0..80u64 {
         let mut inst = random_instance(40, seed);
+        if seed % 4 == 0 {
+            // A turnaround dear enough that emptying a route pays.
+            inst.route_gap *= 8.0;
+        }
         if seed % 2 == 1 {
             let n = inst.n;
             let mut rng = ChaCha8Rng::seed_from_u64(seed + 1000);
