@@ -313,7 +313,7 @@ fn the_arc_prefilter_keeps_the_same_local_optimum() {
             cost: 2.0,
             items: 3.0,
         };
-        let mut run = |prefilter: bool| {
+        let run = |prefilter: bool| {
             let mut search = ls::LocalSearch::new(&inst, &neigh);
             search.prefilter = prefilter;
             let routes = search.run(&start, pen, &mut ChaCha8Rng::seed_from_u64(seed));
