@@ -13,6 +13,7 @@ pub(crate) fn area(swath: f64) -> Area {
         overlap: 0.0,
         no_spray: vec![],
         spray_speed: 4.0,
+        rate_zones: Vec::new(),
     }
 }
 

@@ -18,6 +18,7 @@ fn field() -> Problem {
         overlap: 0.0,
         no_spray: Vec::new(),
         spray_speed: 2.5,
+        rate_zones: Vec::new(),
     });
     p
 }

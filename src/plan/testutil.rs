@@ -49,6 +49,7 @@ pub(crate) fn test_problem(
             turnaround_s: 180.0,
             kinematics: Kinematics::defaults(Autopilot::ArduPilot),
             sprayer: Default::default(),
+            flow_curve: None,
         },
         planner: PlannerConfig::default(),
         area: None,
@@ -151,6 +152,7 @@ pub(crate) fn area_problem(autopilot: Autopilot) -> Problem {
             ],
         }],
         spray_speed: 4.0,
+        rate_zones: Vec::new(),
     });
     p
 }

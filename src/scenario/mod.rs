@@ -28,6 +28,8 @@
 //! | `vehicle.waypoint_radius` | no | metres, in (0, 1000] (default 2) |
 //! | `vehicle.flow_lpm`, `vehicle.max_speed` | no | pump flow L/min in (0, 1000] (an `area` needs it); highest speed m/s in (0, 100] (default 10) |
 //! | `area` `{swath_m, rate_l_ha, headland_passes, angle_deg, overlap, no_spray[] {id, polygon}}` | no | whole-field spraying: `swath_m` in (0, 100], `rate_l_ha` in (0, 10000] (its spraying speed `flow_lpm / (rate_l_ha * swath_m) * 10000 / 60` must lie in 0.5..=`vehicle.max_speed`), `headland_passes` 0..=20 (default 1), `angle_deg` a bearing or `"auto"` (default), `overlap` 0..=0.5 (default 0), no-spray zones inside the field with unique ids |
+//! | `area.rate_zones[]` `{id, polygon, rate_l_ha}` | no | variable rate (issue 18, docs/variable-rate.md): disjoint zones inside the field (`id` default `zone-N`), each with a rate in (0, 10000] L/ha the pump can give (by the speed within 0.5..=`vehicle.max_speed`, or with `vehicle.pump.flow_curve` by a level on it); outside every zone `rate_l_ha` |
+//! | `vehicle.pump.flow_curve` | no | servo or actuator: `[[level, L/min], ...]`, at least 2, both increasing, the off level outside it |
 //! | `planner.*` | no | every [`PlannerConfig`] field by name: `seed`, `safety_margin` (metres, 0..=1000), `particles` (1..=100000), `iterations` (0..=100000), `c1`, `c2`, `w_max`, `w_min` (<= `w_max`), `alpha`, `beta` (all >= 0), `clusters` (0 = automatic, at most the number of spray points), `mode` (`"full"`/`"paper"`), `leg_planner` (`"visibility"`/`"grid"`), `grid_resolution` (> 0; the grid over the field may have at most 25 million cells), `heuristic` (`"octile"`/`"manhattan"`), `smooth`, `phi` (3 numbers >= 0) |
 //!
 //! Unknown keys are errors (typos do not pass silently). Every position must
@@ -53,7 +55,9 @@ pub use model::*;
 pub use validate::MIN_SPRAY_SPACING_M;
 
 use raw::{RawObstacle, RawScenario};
-use validate::{Draft, DraftArea, DraftNoSpray, DraftObstacle, DraftRing, DraftShape, DraftSpray};
+use validate::{
+    Draft, DraftArea, DraftNoSpray, DraftObstacle, DraftRateZone, DraftRing, DraftShape, DraftSpray,
+};
 
 /// Which reader a scenario text needs.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -197,6 +201,25 @@ fn draft_from_raw(r: RawScenario) -> Result<Draft, ScenarioError> {
                         },
                         label,
                         id: z.id,
+                    }
+                })
+                .collect(),
+            rate_zones: a
+                .rate_zones
+                .into_iter()
+                .enumerate()
+                .map(|(i, z)| {
+                    let id = z.id.unwrap_or_else(|| format!("zone-{}", i + 1));
+                    let label = format!("area.rate_zones[{i}] ({id})");
+                    DraftRateZone {
+                        ring: DraftRing {
+                            name: format!("{label}: polygon"),
+                            vertex_prefix: format!("{label}: polygon"),
+                            vertices: z.polygon.iter().map(|p| p.0).collect(),
+                        },
+                        label,
+                        id,
+                        rate_l_ha: z.rate_l_ha,
                     }
                 })
                 .collect(),

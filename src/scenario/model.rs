@@ -89,6 +89,11 @@ pub struct Vehicle {
     /// ArduPilot's sprayer parameters as the vehicle has them (`sprayer`
     /// pump method); `None` keys: the values sprayplan advises.
     pub sprayer: SprayerParams,
+    /// `vehicle.pump.flow_curve` (issue 18, variable rate): the pump's
+    /// calibration, `(level, L/min)` pairs with both increasing, the level a
+    /// servo PWM (µs) or a PX4 actuator value; `None`: a constant-flow pump.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub flow_curve: Option<Vec<(f64, f64)>>,
 }
 
 /// ArduPilot `AC_Sprayer` parameters (`vehicle.spray_pump_rate`,
@@ -377,10 +382,51 @@ pub struct Area {
     pub no_spray: Vec<NoSprayZone>,
     /// Speed along the swaths that gives `rate_l_ha` at `vehicle.flow_lpm`, m/s.
     pub spray_speed: f64,
+    /// Prescription zones with their own rate (issue 18); outside every
+    /// zone `rate_l_ha` applies. Disjoint, inside the field.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub rate_zones: Vec<RateZone>,
+}
+
+/// A rate zone of an area job: `rate_l_ha` is sprayed inside `ring`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct RateZone {
+    /// The zone's `id`, or `zone-N` (N its place in `area.rate_zones`, from 1).
+    pub id: String,
+    /// Simple counter-clockwise ring (no closing duplicate), inside the field.
+    pub ring: Vec<Pt>,
+    /// Litres per hectare inside the zone.
+    pub rate_l_ha: f64,
 }
 
 /// The speed (m/s) at which `flow_lpm` litres a minute over a `swath_m`
 /// wide strip give `rate_l_ha` litres per hectare.
 pub fn spray_speed(flow_lpm: f64, rate_l_ha: f64, swath_m: f64) -> f64 {
     flow_lpm / (rate_l_ha * swath_m) * 10_000.0 / 60.0
+}
+
+/// The pump flow (L/min) that lays `rate_l_ha` over a `swath_m` wide strip
+/// flown at `speed` m/s (the inverse of [`spray_speed`]).
+pub fn flow_for_rate(rate_l_ha: f64, swath_m: f64, speed: f64) -> f64 {
+    rate_l_ha * swath_m * speed * 60.0 / 10_000.0
+}
+
+/// The level at which a pump calibrated by `curve` (`(level, L/min)`, both
+/// increasing) gives `lpm`, interpolated linearly; `None` outside the curve.
+pub fn level_for_flow(curve: &[(f64, f64)], lpm: f64) -> Option<f64> {
+    let w = curve
+        .windows(2)
+        .find(|w| (w[0].1..=w[1].1).contains(&lpm))?;
+    let (a, b) = (w[0], w[1]);
+    Some(a.0 + (b.0 - a.0) * (lpm - a.1) / (b.1 - a.1))
+}
+
+/// The flow (L/min) of a pump calibrated by `curve` at `level`,
+/// interpolated linearly; `None` outside the curve.
+pub fn flow_at_level(curve: &[(f64, f64)], level: f64) -> Option<f64> {
+    let w = curve
+        .windows(2)
+        .find(|w| (w[0].0..=w[1].0).contains(&level))?;
+    let (a, b) = (w[0], w[1]);
+    Some(a.1 + (b.1 - a.1) * (level - a.0) / (b.0 - a.0))
 }

@@ -74,6 +74,18 @@ pub struct RawArea {
     pub overlap: Option<f64>,
     #[serde(default)]
     pub no_spray: Vec<RawNoSpray>,
+    #[serde(default)]
+    pub rate_zones: Vec<RawRateZone>,
+}
+
+/// `area.rate_zones[]`: a prescription zone (issue 18).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRateZone {
+    #[serde(default)]
+    pub id: Option<String>,
+    pub polygon: Vec<P2>,
+    pub rate_l_ha: f64,
 }
 
 #[derive(Debug, Deserialize)]
@@ -241,6 +253,8 @@ pub enum RawPump {
         channel: i64,
         on_pwm: i64,
         off_pwm: i64,
+        #[serde(default)]
+        flow_curve: Option<Vec<Xy>>,
     },
     Relay {
         relay: i64,
@@ -252,6 +266,8 @@ pub enum RawPump {
         on_value: f64,
         #[serde(default = "minus_one")]
         off_value: f64,
+        #[serde(default)]
+        flow_curve: Option<Vec<Xy>>,
     },
 }
 

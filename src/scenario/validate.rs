@@ -98,6 +98,17 @@ pub struct DraftArea {
     pub angle_deg: Option<RawAngle>,
     pub overlap: Option<f64>,
     pub no_spray: Vec<DraftNoSpray>,
+    pub rate_zones: Vec<DraftRateZone>,
+}
+
+/// A rate zone as written (issue 18).
+#[derive(Clone, Debug)]
+pub struct DraftRateZone {
+    /// e.g. `area.rate_zones[0] (north)`.
+    pub label: String,
+    pub id: String,
+    pub ring: DraftRing,
+    pub rate_l_ha: f64,
 }
 
 /// Everything a file said, in its own frame, before any check.
@@ -268,6 +279,7 @@ pub fn geojson_vehicle_defaults() -> RawVehicle {
             channel: 9,
             on_pwm: 1900,
             off_pwm: 1100,
+            flow_curve: None,
         }),
         ..RawVehicle::default()
     }
@@ -370,9 +382,14 @@ fn vehicle(raw: &RawVehicle, o: &Overrides) -> Result<Vehicle, ScenarioError> {
         pump_min: ranged("vehicle.spray_pump_min", raw.spray_pump_min, 100.0)?,
         speed_min_cms: ranged("vehicle.spray_speed_min", raw.spray_speed_min, 1000.0)?,
     };
-    let pump = match &o.pump {
-        Some(p) => check_pump_model(p)?,
-        None => pump(raw.pump.as_ref().ok_or_else(|| missing("vehicle.pump"))?)?,
+    let (pump, flow_curve) = match &o.pump {
+        Some(p) => (check_pump_model(p)?, None),
+        None => {
+            let r = raw.pump.as_ref().ok_or_else(|| missing("vehicle.pump"))?;
+            let p = pump(r)?;
+            let curve = flow_curve(r, &p)?;
+            (p, curve)
+        }
     };
     let (method, supported) = match (&pump, autopilot) {
         (Pump::Servo { .. }, a) => ("servo", a == Autopilot::ArduPilot),
@@ -412,7 +429,77 @@ fn vehicle(raw: &RawVehicle, o: &Overrides) -> Result<Vehicle, ScenarioError> {
         turnaround_s,
         kinematics,
         sprayer,
+        flow_curve,
     })
+}
+
+/// `vehicle.pump.flow_curve`: at least two `[level, L/min]` pairs, both
+/// strictly increasing, levels in the method's range and the off level
+/// outside the curve (a level on it always means "pump on").
+fn flow_curve(raw: &RawPump, pump: &Pump) -> Result<Option<Vec<(f64, f64)>>, ScenarioError> {
+    let (given, lo, hi, off) = match (raw, pump) {
+        (RawPump::Servo { flow_curve, .. }, Pump::Servo { off_pwm, .. }) => {
+            (flow_curve, 800.0, 2200.0, f64::from(*off_pwm))
+        }
+        (RawPump::Actuator { flow_curve, .. }, Pump::Actuator { off_value, .. }) => {
+            (flow_curve, -1.0, 1.0, f64::from(*off_value))
+        }
+        _ => return Ok(None),
+    };
+    let Some(given) = given else {
+        return Ok(None);
+    };
+    let key = "vehicle.pump.flow_curve";
+    if given.len() < 2 {
+        return Err(ScenarioError::invalid(
+            key,
+            format!(
+                "needs at least 2 [level, L/min] pairs to interpolate, got {}",
+                given.len()
+            ),
+        ));
+    }
+    let mut out: Vec<(f64, f64)> = Vec::with_capacity(given.len());
+    for (i, &[level, lpm]) in given.iter().enumerate() {
+        let k = format!("{key}[{i}]");
+        if !(level.is_finite() && lpm.is_finite()) {
+            return Err(ScenarioError::invalid(
+                k,
+                format!("must be finite numbers, got [{level}, {lpm}]"),
+            ));
+        }
+        if !(lo..=hi).contains(&level) {
+            return Err(ScenarioError::invalid(
+                k,
+                format!("level {level} is outside {lo}..={hi}"),
+            ));
+        }
+        if !(0.0..=MAX_FLOW_LPM).contains(&lpm) {
+            return Err(ScenarioError::invalid(
+                k,
+                format!("flow {lpm} L/min is outside 0..={MAX_FLOW_LPM}"),
+            ));
+        }
+        if let Some(&(l0, f0)) = out.last() {
+            if level <= l0 || lpm <= f0 {
+                return Err(ScenarioError::invalid(
+                    k,
+                    format!(
+                        "[{level}, {lpm}] after [{l0}, {f0}]: levels and flows must both increase (a monotonic calibration)"
+                    ),
+                ));
+            }
+        }
+        out.push((level, lpm));
+    }
+    let (first, last) = (out[0].0, out[out.len() - 1].0);
+    if (first..=last).contains(&off) {
+        return Err(ScenarioError::invalid(
+            key,
+            format!("spans {first}..={last}, which holds the pump's off level {off}: the off level must lie outside the curve"),
+        ));
+    }
+    Ok(Some(out))
 }
 
 /// `vehicle.kinematics`: each key over the autopilot's default.
@@ -483,6 +570,7 @@ fn pump(raw: &RawPump) -> Result<Pump, ScenarioError> {
             channel,
             on_pwm,
             off_pwm,
+            ..
         } => Pump::Servo {
             channel: int_in("vehicle.pump.channel", channel, 1, 32)? as u8,
             on_pwm: int_in("vehicle.pump.on_pwm", on_pwm, 800, 2200)? as u16,
@@ -496,6 +584,7 @@ fn pump(raw: &RawPump) -> Result<Pump, ScenarioError> {
             index,
             on_value,
             off_value,
+            ..
         } => Pump::Actuator {
             index: int_in("vehicle.pump.index", index, 1, 6)? as u8,
             on_value: actuator_value("vehicle.pump.on_value", on_value)?,
@@ -515,6 +604,7 @@ fn check_pump_model(p: &Pump) -> Result<Pump, ScenarioError> {
             channel: channel.into(),
             on_pwm: on_pwm.into(),
             off_pwm: off_pwm.into(),
+            flow_curve: None,
         },
         Pump::Relay { relay } => RawPump::Relay {
             relay: relay.into(),
@@ -528,6 +618,7 @@ fn check_pump_model(p: &Pump) -> Result<Pump, ScenarioError> {
             index: index.into(),
             on_value: on_value.into(),
             off_value: off_value.into(),
+            flow_curve: None,
         },
     };
     pump(&raw)
@@ -927,12 +1018,13 @@ fn area(
             });
         }
         let ring = conv.ring(&z.ring)?;
-        check_zone_in_field(field, &ring, &z.label)?;
+        check_zone_in_field(field, &ring, &z.label, "a no-spray zone")?;
         no_spray.push(NoSprayZone {
             id: z.id.clone(),
             ring,
         });
     }
+    let rate_zones = rate_zones(a, vehicle, conv, field, swath_m, flow, speed)?;
     Ok(Area {
         swath_m,
         rate_l_ha,
@@ -941,19 +1033,124 @@ fn area(
         overlap,
         no_spray,
         spray_speed: speed,
+        rate_zones,
     })
 }
 
+/// `area.rate_zones` (issue 18): each a simple ring inside the field, none
+/// overlapping another, a finite rate in (0, 10000] L/ha that the pump can
+/// give: by the speed (a constant-flow pump and the sprayer: within
+/// 0.5..=`vehicle.max_speed`) or, with `vehicle.pump.flow_curve`, by a
+/// level on the curve at the area's spraying speed.
+fn rate_zones(
+    a: &DraftArea,
+    vehicle: &Vehicle,
+    conv: &Converter,
+    field: &[Pt],
+    swath_m: f64,
+    flow: f64,
+    speed: f64,
+) -> Result<Vec<RateZone>, ScenarioError> {
+    use geo::{Area as _, BooleanOps};
+    if let (Some(curve), false) = (&vehicle.flow_curve, a.rate_zones.is_empty()) {
+        let (f0, f1) = (curve[0].1, curve[curve.len() - 1].1);
+        if !(f0..=f1).contains(&flow) {
+            return Err(ScenarioError::invalid(
+                "vehicle.flow_lpm",
+                format!("{flow} L/min (the area's own rate) is outside vehicle.pump.flow_curve ({f0}..={f1} L/min)"),
+            ));
+        }
+    }
+    let mut seen: BTreeMap<String, String> = BTreeMap::new();
+    let mut out: Vec<RateZone> = Vec::with_capacity(a.rate_zones.len());
+    let mut polys: Vec<geo::Polygon<f64>> = Vec::new();
+    for z in &a.rate_zones {
+        if z.id.trim().is_empty() {
+            return Err(ScenarioError::invalid(
+                format!("{}: id", z.label),
+                "must not be empty",
+            ));
+        }
+        if seen.insert(z.id.clone(), z.label.clone()).is_some() {
+            return Err(ScenarioError::DuplicateId {
+                id: z.id.clone(),
+                item: z.label.clone(),
+            });
+        }
+        let key = format!("{}: rate_l_ha", z.label);
+        let rate = at_most(&key, positive(&key, z.rate_l_ha)?, MAX_RATE_L_HA)?;
+        let ring = conv.ring(&z.ring)?;
+        check_zone_in_field(field, &ring, &z.label, "a rate zone")?;
+        let poly = geo::Polygon::new(geo::LineString::from(ring.clone()), vec![]);
+        for (j, q) in polys.iter().enumerate() {
+            let common = poly.intersection(q).unsigned_area();
+            if common > ZONE_OVERLAP_TOL_M2 {
+                return Err(ScenarioError::invalid(
+                    z.label.clone(),
+                    format!(
+                        "overlaps {} by {common:.2} m²: rate zones must not overlap (which rate would apply?)",
+                        a.rate_zones[j].label
+                    ),
+                ));
+            }
+        }
+        match &vehicle.flow_curve {
+            Some(curve) => {
+                let need = flow_for_rate(rate, swath_m, speed);
+                let (f0, f1) = (curve[0].1, curve[curve.len() - 1].1);
+                if !(f0..=f1).contains(&need) {
+                    return Err(ScenarioError::invalid(
+                        key,
+                        format!(
+                            "of {rate} L/ha over a {swath_m} m swath at the spraying speed {speed:.3} m/s needs {need:.3} L/min, \
+                             outside vehicle.pump.flow_curve ({f0}..={f1} L/min)"
+                        ),
+                    ));
+                }
+            }
+            None => {
+                let v = spray_speed(flow, rate, swath_m);
+                if !(MIN_SPRAY_SPEED..=vehicle.max_speed).contains(&v) {
+                    return Err(ScenarioError::invalid(
+                        key,
+                        format!(
+                            "of {rate} L/ha over a {swath_m} m swath at vehicle.flow_lpm {flow} L/min needs a spraying speed of {v:.3} m/s, \
+                             outside {MIN_SPRAY_SPEED}..={} m/s (vehicle.max_speed; a constant-flow pump sets the rate by the speed)",
+                            vehicle.max_speed
+                        ),
+                    ));
+                }
+            }
+        }
+        polys.push(poly);
+        out.push(RateZone {
+            id: z.id.clone(),
+            ring,
+            rate_l_ha: rate,
+        });
+    }
+    Ok(out)
+}
+
+/// Rate zones sharing less than this (m²) only touch (the polygon
+/// arithmetic's noise on a shared border).
+pub const ZONE_OVERLAP_TOL_M2: f64 = 0.01;
+
 /// A no-spray zone must lie in the field: every vertex inside it or on its
 /// boundary (within 1 cm), and no zone edge may cross the boundary.
-fn check_zone_in_field(field: &[Pt], ring: &[Pt], label: &str) -> Result<(), ScenarioError> {
+fn check_zone_in_field(
+    field: &[Pt],
+    ring: &[Pt],
+    label: &str,
+    what: &str,
+) -> Result<(), ScenarioError> {
     const TOL: f64 = 0.01;
     for (i, &p) in ring.iter().enumerate() {
         if !inside_ring(p, field) && dist_to_ring(p, field) > TOL {
             return Err(ScenarioError::OutsideField {
                 item: format!("{label}: polygon[{i}]"),
                 where_: format!(
-                    "lies outside the field ({:.2} m beyond its boundary): a no-spray zone must be inside the field",
+                    "lies outside the field ({:.2} m beyond its boundary): {what} must be inside the field",
                     dist_to_ring(p, field)
                 ),
             });
@@ -965,7 +1162,7 @@ fn check_zone_in_field(field: &[Pt], ring: &[Pt], label: &str) -> Result<(), Sce
         if crate::geom::segment_leaves_ring(a, b, field, TOL) {
             return Err(ScenarioError::OutsideField {
                 item: format!("{label}: polygon edge {i}"),
-                where_: "leaves the field: a no-spray zone must be inside the field".to_string(),
+                where_: format!("leaves the field: {what} must be inside the field"),
             });
         }
     }
