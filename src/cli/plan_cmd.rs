@@ -452,7 +452,7 @@ pub(crate) fn plan_area_from(
     // the area first, on the job without its spots; the spots after it
     let mut area_problem = problem.clone();
     area_problem.spray_points.clear();
-    let cov = coverage::plan_area(&area_problem).map_err(|e| {
+    let mut cov = coverage::plan_area(&area_problem).map_err(|e| {
         let err = anyhow!("{}: {e}", path.display());
         if e.is_input_error() {
             bad_input(err)
@@ -460,6 +460,7 @@ pub(crate) fn plan_area_from(
             failure(err)
         }
     })?;
+    mission::rate::apply_figures(&area_problem, &mut cov);
     let area = match sortie::plan_area_sorties(&area_problem, &cov, max_items, from_m, first_index)
     {
         Ok(a) => a,
@@ -799,6 +800,27 @@ fn report_json(p: &Planned, files: &SortieFiles) -> String {
     let mut report = report;
     if let (Some(c), Some(obj)) = (&p.coverage, report.as_object_mut()) {
         obj.insert("area".to_string(), area_json(c));
+        let zones = mission::rate::zone_figures(problem, c);
+        if let (false, Some(a)) = (zones.is_empty(), obj.get_mut("area")) {
+            a["rate_method"] = json!(mission::rate::method(problem));
+            a["rate_zones"] = json!(zones
+                .iter()
+                .map(|z| {
+                    let mut v = json!({
+                        "zone": z.zone,
+                        "rate_l_ha": z.rate_l_ha,
+                        "strip_m": r3(z.strip_m),
+                        "ha": r3(z.ha),
+                        "litres": r3(z.litres),
+                        "speed_m_s": r3(z.speed_m_s),
+                    });
+                    if let Some(l) = z.level {
+                        v["level"] = json!(l);
+                    }
+                    v
+                })
+                .collect::<Vec<_>>());
+        }
         if let Some((_, f)) = &p.dose {
             obj.insert("dose".to_string(), dose_json(f));
         }
@@ -1315,6 +1337,17 @@ fn print_area_summary(p: &Planned, c: &Coverage, outputs: &[(PathBuf, String)]) 
         f.litres,
         fmt_duration(f.spray_s)
     );
+    for z in mission::rate::zone_figures(&p.problem, c) {
+        let level = z.level.map_or(String::new(), |l| format!(", pump level {l}"));
+        say!(
+            "rate zone {}: {} L/ha, {:.3} ha, {:.1} L at {:.3} m/s{level}",
+            z.zone.as_deref().unwrap_or("(outside every zone)"),
+            z.rate_l_ha,
+            z.ha,
+            z.litres,
+            z.speed_m_s
+        );
+    }
     if let Some((_, d)) = &p.dose {
         say!("dose as flown (flight model): {}", d.line());
     }

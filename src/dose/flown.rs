@@ -46,6 +46,8 @@ pub fn predict(problem: &Problem, built: &BuiltMission, spray_speed: f64) -> Vec
     let mut out = Vec::new();
     let mut k = 0;
     let mut on = false;
+    // the output the last pump item set, share of `vehicle.flow_lpm`
+    let mut share = 0.0;
     // AC_Sprayer's state
     let (mut spraying, mut over_since, mut under_since) = (false, None::<f64>, None::<f64>);
     let samples = track.samples(DT_S);
@@ -54,7 +56,8 @@ pub fn predict(problem: &Problem, built: &BuiltMission, spray_speed: f64) -> Vec
         // the speed the sprayer acts on
         let speed = samples[i.saturating_sub(lag)].2;
         while k < events.len() && events[k].0 <= t + 1e-9 {
-            on = events[k].1;
+            share = events[k].1;
+            on = share > 0.0;
             k += 1;
         }
         let level = match v.pump {
@@ -70,7 +73,7 @@ pub fn predict(problem: &Problem, built: &BuiltMission, spray_speed: f64) -> Vec
                 (spraying, over_since, under_since) = (false, None, None);
                 0.0
             }
-            _ if on => 1.0,
+            _ if on => share,
             _ => 0.0,
         };
         out.push(Sample { t, at: p, level });
@@ -151,15 +154,28 @@ fn sprayer_level(
     ((speed * rate).max(min) / 100.0).clamp(0.0, 1.0)
 }
 
-/// When the pump items act: (s from the mission start, on).
+/// The output a pump ON item sets, share of `vehicle.flow_lpm`: with a
+/// `flow_curve` its level's flow (variable rate), else full flow.
+fn on_share(v: &crate::scenario::model::Vehicle, it: &MissionItem) -> f64 {
+    let (Some(curve), Some(flow)) = (v.flow_curve.as_deref(), v.flow_lpm) else {
+        return 1.0;
+    };
+    crate::mission::pump::level_value(&v.pump, it)
+        .and_then(|l| crate::scenario::model::flow_at_level(curve, f64::from(l)))
+        .filter(|_| flow > 0.0)
+        .map_or(1.0, |f| f / flow)
+}
+
+/// When the pump items act: (s from the mission start, the output set:
+/// 0 off, else the share of `vehicle.flow_lpm`).
 fn pump_events(
     problem: &Problem,
     items: &[MissionItem],
     enu: &[Option<crate::scenario::model::Pt>],
     track: &Flown,
-) -> Vec<(f64, bool)> {
+) -> Vec<(f64, f64)> {
     let v = &problem.vehicle;
-    let model = PumpModel::Known(v.pump.clone());
+    let model = PumpModel::of_vehicle(v);
     let mut out = Vec::new();
     let mut last_nav: Option<usize> = None;
     for (i, it) in items.iter().enumerate() {
@@ -168,8 +184,8 @@ fn pump_events(
             continue;
         }
         let on = match model.effect(it) {
-            PumpEffect::On => true,
-            PumpEffect::Off => false,
+            PumpEffect::On => on_share(v, it),
+            PumpEffect::Off => 0.0,
             _ => continue,
         };
         let t = match (v.autopilot, last_nav) {

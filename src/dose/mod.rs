@@ -58,6 +58,10 @@ pub struct DoseMap {
     pub sprayable: Vec<bool>,
     /// The planned rate, L/m².
     pub planned_l_m2: f64,
+    /// With rate zones (issue 18): each cell's own planned rate, L/m² (its
+    /// zone's, or `planned_l_m2` outside every zone); empty: `planned_l_m2`
+    /// everywhere.
+    pub planned_cell_l_m2: Vec<f64>,
 }
 
 /// What a [`DoseMap`] says of a job (shares of the sprayable area, 0..=1).
@@ -140,10 +144,22 @@ pub fn predict_job(
     let region = Region::new(problem, &world);
     let tracks: Vec<Vec<Sample>> = built
         .iter()
-        .map(|b| flown::predict(problem, b, spray_speed))
+        .map(|b| {
+            let full = crate::mission::rate::full_output_speed(problem, spray_speed);
+            flown::predict(problem, b, full)
+        })
         .collect();
     let refs: Vec<&[Sample]> = tracks.iter().map(Vec::as_slice).collect();
-    let map = lay_all(&refs, &region, a.swath_m, flow, a.rate_l_ha);
+    let mut map = lay_all(&refs, &region, a.swath_m, flow, a.rate_l_ha);
+    if !a.rate_zones.is_empty() {
+        // each cell measured against its own zone's rate
+        map.planned_cell_l_m2 = (0..map.l_m2.len())
+            .map(|i| {
+                let z = crate::mission::rate::zone_at(a, map.centre(i));
+                crate::mission::rate::rate_of(a, z) / 10_000.0
+            })
+            .collect();
+    }
     let f = map.figures();
     Some((map, f))
 }
@@ -178,7 +194,7 @@ pub fn spot_litres(
     let items = &built.set.mission;
     let track =
         crate::sortie::time::flown(&crate::sortie::time::TimeModel::new(v), items, &built.enu);
-    let model = PumpModel::Known(v.pump.clone());
+    let model = PumpModel::of_vehicle(v);
     let mut out = Vec::new();
     let (mut last_nav, mut on_at): (Option<usize>, Option<f64>) = (None, None);
     for (i, it) in items.iter().enumerate() {
@@ -320,6 +336,7 @@ pub fn lay_all(
         l_m2,
         sprayable,
         planned_l_m2: planned_l_ha / 10_000.0,
+        planned_cell_l_m2: Vec::new(),
     }
 }
 
@@ -341,8 +358,13 @@ fn mask(mp: &MultiPolygon<f64>, x0: f64, y0: f64, cell: f64, nx: usize, ny: usiz
 impl DoseMap {
     /// Litres per square metre over the planned rate at cell `i`.
     pub fn ratio(&self, i: usize) -> f64 {
-        if self.planned_l_m2 > 0.0 {
-            self.l_m2[i] / self.planned_l_m2
+        let planned = self
+            .planned_cell_l_m2
+            .get(i)
+            .copied()
+            .unwrap_or(self.planned_l_m2);
+        if planned > 0.0 {
+            self.l_m2[i] / planned
         } else {
             0.0
         }

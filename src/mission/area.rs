@@ -42,6 +42,7 @@ use super::build::{assemble, speed_item, Builder, BuiltMission, Parts};
 use super::error::MissionError;
 use super::item::{cmd, MissionItem, ParamRequirement, ParamRule};
 use super::pump::{self, PumpEffect, PumpModel};
+use super::rate;
 use crate::coverage::figures::strip;
 use crate::coverage::region::Region;
 use crate::coverage::Coverage;
@@ -138,7 +139,8 @@ pub fn build_area(
     )?;
     let mut built = built;
     if v.pump == Pump::Sprayer {
-        built.params = area_sprayer_params(&built.params, &v.sprayer, cov.spray_speed);
+        let full = super::rate::full_output_speed(problem, cov.spray_speed);
+        built.params = area_sprayer_params(&built.params, &v.sprayer, full);
     }
     check_area(problem, &built, Some(cov))?;
     Ok(built)
@@ -238,20 +240,21 @@ fn items_of<'a>(
                 at = *p;
             }
             // slow to the spraying speed early enough to spray at it
+            let start = next.map_or(cov.spray_speed, |t| rate::start_speed(problem, cov, t));
             let slow = match next {
                 Some(t) => {
-                    let d = slow_down_m(problem, b.want, cov.spray_speed, cov.lead_m);
+                    let d = slow_down_m(problem, b.want, start, cov.lead_m);
                     slow_after(&mut route, here, t, d)
                 }
                 None => Slow::Never,
             };
             if slow == Slow::AtStart {
-                b.speed(cov.spray_speed);
+                b.speed(start);
             }
             for (i, &(p, accept)) in route.iter().enumerate() {
                 b.wp(p, accept)?;
                 if slow == Slow::After(i) {
-                    b.speed(cov.spray_speed);
+                    b.speed(start);
                 }
             }
             here = route.last().map_or(here, |r| r.0);
@@ -260,12 +263,18 @@ fn items_of<'a>(
         if geom::dist(here, s.lead_in) > 1e-6 && !lead_on_the_way(here, s) {
             b.wp(s.lead_in, true)?;
         }
-        b.speed(cov.spray_speed);
+        b.speed(rate::start_speed(problem, cov, s));
         let first = s.path.first().copied().unwrap_or(s.lead_in);
         b.wp(first, true)?;
-        b.b.push(pump::switch_item(&v.pump, true), None);
-        for p in s.path.iter().skip(1) {
-            b.wp(*p, false)?;
+        // the rate zones' hook (issue 18): the ON at the first zone's level,
+        // the path's vertices and each border's change of speed or level
+        b.b.push(rate::on_item(problem, cov, s), None);
+        for e in rate::stretch_events(problem, cov, s) {
+            match e {
+                rate::Event::Wp(p, accept) => b.wp(p, accept)?,
+                rate::Event::Speed(v) => b.speed(v),
+                rate::Event::Item(it) => b.b.push(it, None),
+            }
         }
         b.wp(s.lead_out, true)?;
         b.b.push(pump::switch_item(&v.pump, false), None);
@@ -387,7 +396,7 @@ fn walk(
     lead: f64,
 ) -> Result<(Sprayed, Paths), MissionError> {
     let items = &built.set.mission;
-    let model = PumpModel::Known(problem.vehicle.pump.clone());
+    let model = PumpModel::of_vehicle(&problem.vehicle);
     let home = problem.home;
     let mut here = home;
     let mut prev = home;
@@ -399,8 +408,9 @@ fn walk(
         if !super::check::is_nav(it.command) {
             match model.effect(it) {
                 PumpEffect::On => {
+                    // a level change while on (rate zones) starts no strip
+                    just_on = !on;
                     on = true;
-                    just_on = true;
                 }
                 PumpEffect::Off => on = false,
                 PumpEffect::None => {}

@@ -414,7 +414,7 @@ pub fn check_built(problem: &Problem, built: &BuiltMission) -> Result<(), Missio
         return super::area::check_area(problem, built, None);
     }
     let world = World::new(problem).map_err(|e| fail(0, e.to_string()))?;
-    let model = PumpModel::Known(problem.vehicle.pump.clone());
+    let model = PumpModel::of_vehicle(&problem.vehicle);
     let items = &built.set.mission;
     if built.enu.len() != items.len() {
         return Err(fail(0, "positions do not match the items"));

@@ -7,6 +7,7 @@
 //! - [`pump`]: pump commands per autopilot, the vehicle parameters they need.
 //! - [`check`]: the pre-write checks (a walk of the items as an autopilot runs them).
 //! - [`names`]: command and frame names for tables.
+//! - [`rate`]: variable rate, an area's rate zones along its sprayed stretches.
 
 pub mod area;
 pub mod build;
@@ -16,6 +17,7 @@ pub mod fence;
 pub mod item;
 pub mod names;
 pub mod pump;
+pub mod rate;
 pub mod reach;
 
 pub use build::{build, item_limit, BuiltMission, ARDUPILOT_MAX_ITEMS, PX4_MAX_ITEMS};

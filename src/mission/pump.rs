@@ -364,6 +364,9 @@ fn switches(it: &MissionItem) -> Vec<(SwitchKey, f32)> {
 pub enum PumpModel {
     /// The scenario's pump: exact.
     Known(Pump),
+    /// The scenario's pump with a flow curve (variable rate): its on and off
+    /// values, and any level within `lo..=hi` is on too.
+    Levels { pump: Pump, lo: f32, hi: f32 },
     /// From a mission file alone: for each switch (servo channel, relay,
     /// sprayer, actuator), the value its last command sets is "off" (a
     /// mission ends with the pump off); any other value is "on". Relays and
@@ -394,10 +397,30 @@ impl PumpModel {
         PumpModel::Inferred(off)
     }
 
+    /// The scenario vehicle's pump: [`PumpModel::Known`], or with a
+    /// `vehicle.pump.flow_curve` [`PumpModel::Levels`] over the curve.
+    pub fn of_vehicle(v: &crate::scenario::model::Vehicle) -> PumpModel {
+        match v.flow_curve.as_deref() {
+            Some([first, .., last]) => PumpModel::Levels {
+                pump: v.pump.clone(),
+                lo: first.0 as f32,
+                hi: last.0 as f32,
+            },
+            _ => PumpModel::Known(v.pump.clone()),
+        }
+    }
+
     /// What `it` does to the pump.
     pub fn effect(&self, it: &MissionItem) -> PumpEffect {
         match self {
             PumpModel::Known(pump) => known_effect(pump, it),
+            PumpModel::Levels { pump, lo, hi } => match known_effect(pump, it) {
+                PumpEffect::Unknown => match level_value(pump, it) {
+                    Some(v) if (*lo..=*hi).contains(&v) => PumpEffect::On,
+                    _ => PumpEffect::Unknown,
+                },
+                e => e,
+            },
             PumpModel::Inferred(off) => {
                 let sw = switches(it);
                 if sw.is_empty() {
@@ -426,6 +449,20 @@ impl PumpModel {
                 }
             }
         }
+    }
+}
+
+/// The value a servo or actuator pump item sets (its PWM, its actuator's value).
+pub fn level_value(pump: &Pump, it: &MissionItem) -> Option<f32> {
+    match (pump, it.command) {
+        (&Pump::Servo { channel, .. }, cmd::DO_SET_SERVO) if it.param1 == f32::from(channel) => {
+            Some(it.param2)
+        }
+        (&Pump::Actuator { index, .. }, cmd::DO_SET_ACTUATOR) if it.z == 0.0 => actuator_values(it)
+            .get(usize::from(index).wrapping_sub(1))
+            .copied()
+            .flatten(),
+        _ => None,
     }
 }
 

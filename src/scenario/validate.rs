@@ -382,10 +382,21 @@ fn vehicle(raw: &RawVehicle, o: &Overrides) -> Result<Vehicle, ScenarioError> {
         pump_min: ranged("vehicle.spray_pump_min", raw.spray_pump_min, 100.0)?,
         speed_min_cms: ranged("vehicle.spray_speed_min", raw.spray_speed_min, 1000.0)?,
     };
-    let (pump, flow_curve) = match &o.pump {
-        Some(p) => (check_pump_model(p)?, None),
-        None => {
-            let r = raw.pump.as_ref().ok_or_else(|| missing("vehicle.pump"))?;
+    // the file's flow curve is the pump's calibration: it stays with a
+    // pump given on the command line of the same method
+    let (pump, flow_curve) = match (&o.pump, raw.pump.as_ref()) {
+        (Some(p), r) => {
+            let p = check_pump_model(p)?;
+            let curve = match r {
+                Some(r) if std::mem::discriminant(&pump(r)?) == std::mem::discriminant(&p) => {
+                    flow_curve(r, &p)?
+                }
+                _ => None,
+            };
+            (p, curve)
+        }
+        (None, r) => {
+            let r = r.ok_or_else(|| missing("vehicle.pump"))?;
             let p = pump(r)?;
             let curve = flow_curve(r, &p)?;
             (p, curve)

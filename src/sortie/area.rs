@@ -456,7 +456,14 @@ pub fn plan_area_sorties(
             from_m: from_strip_m,
         });
     }
-    let litres_per_m = v.flow_lpm.map_or(0.0, |f| f / 60.0 / cov.spray_speed);
+    // with rate zones (issue 18) the tank holds the most strip at the
+    // lowest rate, and each cut is held to the litres of its zones' rates
+    let zones = crate::mission::rate::has_zones(problem);
+    let litres_per_m = if zones {
+        crate::mission::rate::min_litres_per_m(problem).unwrap_or(0.0)
+    } else {
+        v.flow_lpm.map_or(0.0, |f| f / 60.0 / cov.spray_speed)
+    };
     let tank_m = match v.tank_l {
         Some(t) if litres_per_m > 0.0 => t / litres_per_m,
         _ => f64::INFINITY,
@@ -479,7 +486,13 @@ pub fn plan_area_sorties(
         measure(line.sortie_cov(problem, &world, s0, s1)?)
     };
     let fits = |e: &Eval, s0: f64, s1: f64| {
-        s1 - s0 <= tank_m + EPS && e.items <= limit && e.predicted_s <= endurance
+        s1 - s0 <= tank_m + EPS
+            && e.items <= limit
+            && e.predicted_s <= endurance
+            && (!zones
+                || v.tank_l.is_none_or(|t| {
+                    crate::mission::rate::litres(problem, &e.cov) <= t + 1e-9
+                }))
     };
     let mut cuts: Vec<(f64, f64, Eval)> = Vec::new();
     let mut s0 = s_start;
@@ -541,6 +554,7 @@ pub fn plan_area_sorties(
                 c.spray_speed,
             );
         }
+        crate::mission::rate::apply_figures(problem, &mut c);
         let built = build_area(problem, &c, max_items)?;
         let predicted_s = predict(&tm, &built.set.mission, &built.enu).total_s;
         if predicted_s > endurance || built.set.mission.len() > limit {

@@ -134,7 +134,7 @@ pub fn lift(
     let alt = v.altitude;
     let home = problem.home;
     let home_ground = g.at(home, "home")?;
-    let pump = PumpModel::Known(v.pump.clone());
+    let pump = PumpModel::of_vehicle(v);
     let step = (dem.resolution_m(problem.origin.lat) / 4.0).clamp(0.05, 1.0);
     let yaw = match v.autopilot {
         Autopilot::Px4 => f32::NAN,
@@ -442,7 +442,7 @@ pub fn walk(
     let alt = v.altitude;
     let tol = s.tolerance;
     let step = (dem.resolution_m(problem.origin.lat) / 8.0).clamp(0.05, 0.5);
-    let pump = PumpModel::Known(v.pump.clone());
+    let pump = PumpModel::of_vehicle(v);
     let items = &m.set.mission;
     // the navigation points after take-off
     let mut nodes: Vec<Node> = Vec::new();
