@@ -1338,7 +1338,9 @@ fn print_area_summary(p: &Planned, c: &Coverage, outputs: &[(PathBuf, String)]) 
         fmt_duration(f.spray_s)
     );
     for z in mission::rate::zone_figures(&p.problem, c) {
-        let level = z.level.map_or(String::new(), |l| format!(", pump level {l}"));
+        let level = z
+            .level
+            .map_or(String::new(), |l| format!(", pump level {l}"));
         say!(
             "rate zone {}: {} L/ha, {:.3} ha, {:.1} L at {:.3} m/s{level}",
             z.zone.as_deref().unwrap_or("(outside every zone)"),

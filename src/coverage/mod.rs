@@ -147,7 +147,13 @@ pub fn lead_m(problem: &Problem) -> f64 {
     match problem.vehicle.autopilot {
         Autopilot::ArduPilot => problem.vehicle.waypoint_radius,
         Autopilot::Px4 => {
-            let spray = problem.area.as_ref().map_or(0.0, |a| a.spray_speed);
+            // the fastest strip: a rate zone flown faster (issue 18) too
+            let spray = problem.area.as_ref().map_or(0.0, |a| {
+                a.fastest_spray_speed(
+                    problem.vehicle.flow_lpm,
+                    problem.vehicle.flow_curve.is_some(),
+                )
+            });
             problem
                 .vehicle
                 .point_accept_radius

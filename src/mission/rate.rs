@@ -37,9 +37,7 @@ use super::item::{cmd, frame, MissionItem};
 use super::pump;
 use crate::coverage::{Coverage, Stretch};
 use crate::geom;
-use crate::scenario::model::{
-    flow_for_rate, level_for_flow, spray_speed, Area, Problem, Pt, Pump,
-};
+use crate::scenario::model::{flow_for_rate, level_for_flow, spray_speed, Area, Problem, Pt, Pump};
 use serde::Serialize;
 
 /// A piece of sprayed path shorter than this (metres) takes its
@@ -69,7 +67,10 @@ pub fn method(problem: &Problem) -> Method {
 
 /// True when the problem's area has rate zones.
 pub fn has_zones(problem: &Problem) -> bool {
-    problem.area.as_ref().is_some_and(|a| !a.rate_zones.is_empty())
+    problem
+        .area
+        .as_ref()
+        .is_some_and(|a| !a.rate_zones.is_empty())
 }
 
 /// A part of a sprayed path at one rate: metres `s0..s1` along it, in
@@ -179,7 +180,12 @@ pub fn rate_of(area: &Area, zone: Option<usize>) -> f64 {
 /// outside every zone and with the level method, else the speed at which
 /// `vehicle.flow_lpm` lays the zone's rate.
 pub fn speed_of(problem: &Problem, cov: &Coverage, zone: Option<usize>) -> f64 {
-    match (problem.area.as_ref(), zone, method(problem), problem.vehicle.flow_lpm) {
+    match (
+        problem.area.as_ref(),
+        zone,
+        method(problem),
+        problem.vehicle.flow_lpm,
+    ) {
         (Some(a), Some(z), Method::Speed, Some(flow)) => {
             spray_speed(flow, a.rate_zones[z].rate_l_ha, a.swath_m)
         }
@@ -227,19 +233,38 @@ pub fn level_item(pump: &Pump, level: f32) -> MissionItem {
     }
 }
 
-/// The zone of the first piece of sprayed stretch `s`.
-fn first_zone(problem: &Problem, s: &Stretch) -> Option<usize> {
+/// The zone whose rate sprayed stretch `s` starts at: its first piece's,
+/// or with the speed method the second's when the first is shorter than
+/// the change between their speeds (the strip is then entered at the
+/// second's speed: the first piece is sprayed at the next zone's rate
+/// rather than that zone too late).
+fn first_zone(problem: &Problem, cov: &Coverage, s: &Stretch) -> Option<usize> {
     let a = problem.area.as_ref()?;
     if a.rate_zones.is_empty() {
         return None;
     }
-    pieces(a, &s.path).first().and_then(|p| p.zone)
+    let ps = pieces(a, &s.path);
+    match (ps.first(), ps.get(1), method(problem)) {
+        (Some(p0), Some(p1), Method::Speed) => {
+            let (v0, v1) = (
+                speed_of(problem, cov, p0.zone),
+                speed_of(problem, cov, p1.zone),
+            );
+            let d = super::area::slow_down_m(problem, v0, v1, cov.lead_m);
+            if p0.s1 - p0.s0 < d {
+                p1.zone
+            } else {
+                p0.zone
+            }
+        }
+        (p0, _, _) => p0.and_then(|p| p.zone),
+    }
 }
 
 /// The speed sprayed stretch `s` starts at (the builder slows to it before
 /// the strip, as to the spraying speed).
 pub fn start_speed(problem: &Problem, cov: &Coverage, s: &Stretch) -> f64 {
-    speed_of(problem, cov, first_zone(problem, s))
+    speed_of(problem, cov, first_zone(problem, cov, s))
 }
 
 /// The pump ON item of sprayed stretch `s`: with the level method, at its
@@ -249,7 +274,7 @@ pub fn on_item(problem: &Problem, cov: &Coverage, s: &Stretch) -> MissionItem {
     if !has_zones(problem) {
         return pump::switch_item(pump, true);
     }
-    match level_of(problem, cov, first_zone(problem, s)) {
+    match level_of(problem, cov, first_zone(problem, cov, s)) {
         Some(level) => level_item(pump, level),
         None => pump::switch_item(pump, true),
     }
@@ -272,7 +297,13 @@ pub enum Event {
 /// vertices, and with rate zones the change of speed or level at each
 /// zone border (see the module docs).
 pub fn stretch_events(problem: &Problem, cov: &Coverage, s: &Stretch) -> Vec<Event> {
-    let vertices = || s.path.iter().skip(1).map(|p| Event::Wp(*p, false)).collect();
+    let vertices = || {
+        s.path
+            .iter()
+            .skip(1)
+            .map(|p| Event::Wp(*p, false))
+            .collect()
+    };
     let Some(a) = problem.area.as_ref().filter(|a| !a.rate_zones.is_empty()) else {
         return vertices();
     };
@@ -301,7 +332,7 @@ pub fn stretch_events(problem: &Problem, cov: &Coverage, s: &Stretch) -> Vec<Eve
         }
         Method::Speed => {
             let mut prev = 0.0_f64;
-            let mut v0 = speed_of(problem, cov, ps[0].zone);
+            let mut v0 = start_speed(problem, cov, s);
             for p in &ps[1..] {
                 let v1 = speed_of(problem, cov, p.zone);
                 if (v1 - v0).abs() < 1e-9 {
@@ -468,3 +499,6 @@ pub fn apply_figures(problem: &Problem, cov: &mut Coverage) {
         cov.figures.spray_s = spray_s(problem, cov);
     }
 }
+
+#[cfg(test)]
+mod tests;

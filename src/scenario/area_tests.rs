@@ -260,3 +260,158 @@ fn no_spray_zones_must_be_inside_the_field_simple_and_unique() {
     );
     check(l, "area.no_spray[0] (pond): polygon edge");
 }
+
+/// `area_base` with two rate zones (issue 18).
+fn zoned() -> Value {
+    set(
+        area_base(),
+        "/area/rate_zones",
+        json!([
+            {"id": "wet", "polygon": [[10, 10], [40, 10], [40, 90], [10, 90]], "rate_l_ha": 80.0},
+            {"polygon": [[120, 10], [190, 10], [190, 90], [120, 90]], "rate_l_ha": 30.0}
+        ]),
+    )
+}
+
+#[test]
+fn rate_zones_parse_with_their_rates_and_ids() {
+    let p = parse_json(&zoned()).unwrap();
+    let a = p.area.unwrap();
+    assert_eq!(a.rate_zones.len(), 2);
+    assert_eq!(a.rate_zones[0].id, "wet");
+    assert_eq!(a.rate_zones[1].id, "zone-2");
+    assert_eq!(a.rate_zones[1].rate_l_ha, 30.0);
+    // counter-clockwise like every ring
+    assert!(crate::geom::signed_area2(&a.rate_zones[0].ring) > 0.0);
+    // zones sharing a border only touch
+    let touching = set(
+        zoned(),
+        "/area/rate_zones/1/polygon",
+        json!([[40, 10], [80, 10], [80, 90], [40, 90]]),
+    );
+    assert!(parse_json(&touching).is_ok());
+}
+
+#[test]
+fn bad_rate_zones_get_one_line_naming_the_zone() {
+    check(
+        set(
+            zoned(),
+            "/area/rate_zones/1/polygon",
+            json!([[30, 20], [80, 20], [80, 60], [30, 60]]),
+        ),
+        "area.rate_zones[1] (zone-2): overlaps area.rate_zones[0] (wet) by 400.00 m²",
+    );
+    check(
+        set(
+            zoned(),
+            "/area/rate_zones/0/polygon",
+            json!([[10, 10], [240, 10], [240, 90], [10, 90]]),
+        ),
+        "area.rate_zones[0] (wet): polygon[1] lies outside the field (40.00 m beyond its boundary): a rate zone must be inside the field",
+    );
+    check(
+        set(zoned(), "/area/rate_zones/0/rate_l_ha", json!(-5.0)),
+        "area.rate_zones[0] (wet): rate_l_ha",
+    );
+    check(
+        set(zoned(), "/area/rate_zones/1/rate_l_ha", json!(0.0)),
+        "area.rate_zones[1] (zone-2): rate_l_ha",
+    );
+    // a constant-flow pump cannot fly 6 L/min slowly enough for 500 L/ha
+    check(
+        set(zoned(), "/area/rate_zones/0/rate_l_ha", json!(500.0)),
+        "area.rate_zones[0] (wet): rate_l_ha of 500 L/ha over a 5 m swath at vehicle.flow_lpm 6 L/min needs a spraying speed of 0.400 m/s, outside 0.5..=10 m/s",
+    );
+    check(
+        set(zoned(), "/area/rate_zones/1/rate_l_ha", json!(5.0)),
+        "area.rate_zones[1] (zone-2): rate_l_ha of 5 L/ha",
+    );
+    check(
+        set(zoned(), "/area/rate_zones/0/colour", json!("blue")),
+        "unknown key `colour` in area.rate_zones[0]",
+    );
+    check(
+        set(zoned(), "/area/rate_zones/1/id", json!("wet")),
+        "duplicate id `wet` (area.rate_zones[1] (wet))",
+    );
+    // NaN can be written in TOML
+    let toml_text = r#"
+name = "t"
+frame = "enu"
+home = [3.0, 3.0]
+origin = { lat = 47.0, lon = 8.0 }
+field = { boundary = [[0.0, 0.0], [200.0, 0.0], [200.0, 100.0], [0.0, 100.0]] }
+[vehicle]
+autopilot = "ardupilot"
+altitude = 5.0
+speed = 5.0
+flow_lpm = 6.0
+pump = { method = "relay", relay = 0 }
+[area]
+swath_m = 5.0
+rate_l_ha = 50.0
+rate_zones = [{ id = "wet", polygon = [[10.0, 10.0], [40.0, 10.0], [40.0, 90.0]], rate_l_ha = nan }]
+"#;
+    let e = parse(toml_text, SourceKind::Toml, &Overrides::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("area.rate_zones[0] (wet): rate_l_ha"), "{e}");
+    assert!(!e.contains('\n'), "{e}");
+}
+
+#[test]
+fn a_flow_curve_is_a_monotonic_calibration_covering_every_rate() {
+    let curve = |c: Value| set(zoned(), "/vehicle/pump/flow_curve", c);
+    let good = curve(json!([[1200, 2.0], [1500, 5.0], [2000, 11.0]]));
+    let p = parse_json(&good).unwrap();
+    assert_eq!(
+        p.vehicle.flow_curve,
+        Some(vec![(1200.0, 2.0), (1500.0, 5.0), (2000.0, 11.0)])
+    );
+    // the same method on the command line keeps the calibration; another drops it
+    let o = Overrides {
+        pump: Some(Pump::Servo {
+            channel: 10,
+            on_pwm: 1900,
+            off_pwm: 1000,
+        }),
+        ..Overrides::default()
+    };
+    let p = parse(&good.to_string(), SourceKind::Json, &o).unwrap();
+    assert!(p.vehicle.flow_curve.is_some());
+    let o = Overrides {
+        pump: Some(Pump::Relay { relay: 0 }),
+        ..Overrides::default()
+    };
+    let p = parse(&good.to_string(), SourceKind::Json, &o).unwrap();
+    assert!(p.vehicle.flow_curve.is_none());
+    check(
+        curve(json!([[1200, 2.0], [1500, 1.0], [2000, 11.0]])),
+        "vehicle.pump.flow_curve[1]: [1500, 1] after [1200, 2]: levels and flows must both increase",
+    );
+    check(
+        curve(json!([[1200, 2.0]])),
+        "vehicle.pump.flow_curve: needs at least 2 [level, L/min] pairs",
+    );
+    check(
+        curve(json!([[1000, 2.0], [2000, 11.0]])),
+        "holds the pump's off level 1100",
+    );
+    // 80 L/ha over 5 m at 4 m/s (6 L/min at 50 L/ha) needs 9.6 L/min
+    check(
+        curve(json!([[1200, 2.0], [1500, 5.0], [2000, 9.0]])),
+        "area.rate_zones[0] (wet): rate_l_ha of 80 L/ha over a 5 m swath at the spraying speed 4.000 m/s needs 9.600 L/min, outside vehicle.pump.flow_curve (2..=9 L/min)",
+    );
+    check(
+        curve(json!([[1200, 7.0], [2000, 11.0]])),
+        "vehicle.flow_lpm: 6 L/min (the area's own rate) is outside vehicle.pump.flow_curve",
+    );
+    // a relay takes no level
+    let relay = set(
+        zoned(),
+        "/vehicle/pump",
+        json!({"method": "relay", "relay": 0, "flow_curve": [[0, 1], [1, 2]]}),
+    );
+    check(relay, "unknown key `flow_curve` in vehicle.pump");
+}

@@ -430,3 +430,19 @@ pub fn flow_at_level(curve: &[(f64, f64)], level: f64) -> Option<f64> {
     let (a, b) = (w[0], w[1]);
     Some(a.1 + (b.1 - a.1) * (level - a.0) / (b.0 - a.0))
 }
+
+impl Area {
+    /// The fastest speed a strip of this area is flown at, m/s: the
+    /// spraying speed, or a rate zone's speed where a constant-flow pump
+    /// (`flow_lpm`, no flow curve) sets its rate by the speed.
+    pub fn fastest_spray_speed(&self, flow_lpm: Option<f64>, flow_curve: bool) -> f64 {
+        match (flow_lpm, flow_curve) {
+            (Some(flow), false) => self
+                .rate_zones
+                .iter()
+                .map(|z| spray_speed(flow, z.rate_l_ha, self.swath_m))
+                .fold(self.spray_speed, f64::max),
+            _ => self.spray_speed,
+        }
+    }
+}

@@ -490,9 +490,8 @@ pub fn plan_area_sorties(
             && e.items <= limit
             && e.predicted_s <= endurance
             && (!zones
-                || v.tank_l.is_none_or(|t| {
-                    crate::mission::rate::litres(problem, &e.cov) <= t + 1e-9
-                }))
+                || v.tank_l
+                    .is_none_or(|t| crate::mission::rate::litres(problem, &e.cov) <= t + 1e-9))
     };
     let mut cuts: Vec<(f64, f64, Eval)> = Vec::new();
     let mut s0 = s_start;
