@@ -300,7 +300,7 @@ fn bad_rate_zones_get_one_line_naming_the_zone() {
             "/area/rate_zones/1/polygon",
             json!([[30, 20], [80, 20], [80, 60], [30, 60]]),
         ),
-        "area.rate_zones[1] (zone-2): overlaps area.rate_zones[0] (wet) by 400.00 m²",
+        "area.rate_zones[1] (zone-2) overlaps area.rate_zones[0] (wet) by 400.00 m²",
     );
     check(
         set(
@@ -388,11 +388,11 @@ fn a_flow_curve_is_a_monotonic_calibration_covering_every_rate() {
     assert!(p.vehicle.flow_curve.is_none());
     check(
         curve(json!([[1200, 2.0], [1500, 1.0], [2000, 11.0]])),
-        "vehicle.pump.flow_curve[1]: [1500, 1] after [1200, 2]: levels and flows must both increase",
+        "vehicle.pump.flow_curve[1] [1500, 1] after [1200, 2]: levels and flows must both increase",
     );
     check(
         curve(json!([[1200, 2.0]])),
-        "vehicle.pump.flow_curve: needs at least 2 [level, L/min] pairs",
+        "vehicle.pump.flow_curve needs at least 2 [level, L/min] pairs",
     );
     check(
         curve(json!([[1000, 2.0], [2000, 11.0]])),
@@ -405,7 +405,7 @@ fn a_flow_curve_is_a_monotonic_calibration_covering_every_rate() {
     );
     check(
         curve(json!([[1200, 7.0], [2000, 11.0]])),
-        "vehicle.flow_lpm: 6 L/min (the area's own rate) is outside vehicle.pump.flow_curve",
+        "vehicle.flow_lpm 6 L/min (the area's own rate) is outside vehicle.pump.flow_curve",
     );
     // a relay takes no level
     let relay = set(
