@@ -22,9 +22,11 @@ ROOT = pathlib.Path(__file__).resolve().parent.parent
 GOLDEN = pathlib.Path(os.environ.get("SPRAYPLAN_GOLDEN_DIR", ROOT / "missions" / "golden"))
 # area jobs (issue 10) spray while moving: their own test below
 # spot missions relative to home; the hilly field's are AMSL over its DEM
-FILES = sorted(p for p in GOLDEN.glob("*.waypoints") if not p.name.startswith(("area-", "hilly-")))
+FILES = sorted(p for p in GOLDEN.glob("*.waypoints") if not p.name.startswith(("area-", "hilly-", "vr-")))
 HILLY_FILES = sorted(GOLDEN.glob("hilly-*.waypoints"))
 AREA_FILES = sorted(GOLDEN.glob("area-*.waypoints"))
+# variable-rate area jobs: each zone at its own pump level or speed
+VR_FILES = sorted(GOLDEN.glob("vr-*.waypoints"))
 
 NAV_WAYPOINT, NAV_LOITER_TIME, NAV_RTL, NAV_LAND, NAV_TAKEOFF = 16, 19, 20, 21, 22
 DO_CHANGE_SPEED = 178
@@ -234,3 +236,35 @@ def test_area_missions_switch_the_pump_after_waypoints_and_never_on_a_climb_or_r
     assert not on, "pump still on at the end"
     assert ons > 0
     assert items[-1].command in (NAV_RTL, NAV_LAND)
+
+
+@pytest.mark.parametrize("path", VR_FILES, ids=[p.name for p in VR_FILES])
+def test_variable_rate_missions_keep_the_pump_off_on_climbs_and_returns(path):
+    """A variable-rate area mission: every pump item follows a NAV_WAYPOINT
+    or a speed item; the pump is off (its final value) on takeoff, landing
+    and RTL and at the end; it is never on at the transit speed; and the
+    zones differ, by pump level or by spraying speed."""
+    items = load(path)
+    scenario = json.loads((ROOT / "missions" / (path.name.split(".")[0] + ".json")).read_text())
+    transit = scenario["vehicle"]["speed"]
+    assert items[1].command == NAV_TAKEOFF and items[2].command == DO_CHANGE_SPEED
+    states = pump_states(items)
+    on = False
+    speed = items[2].param2
+    on_levels, on_speeds = set(), set()
+    for prev, it, s in zip(items, items[1:], states[1:]):
+        if s is not None:
+            assert prev.command in (NAV_WAYPOINT, DO_CHANGE_SPEED), f"seq {it.seq}: pump item after {prev.command}"
+            on = s
+            if on:
+                on_levels.add(pump_value(it))
+        elif it.command == DO_CHANGE_SPEED:
+            speed = it.param2
+        elif it.command in (NAV_TAKEOFF, NAV_LAND, NAV_RTL):
+            assert not on, f"seq {it.seq}: pump on during command {it.command}"
+        if on and it.command == NAV_WAYPOINT:
+            assert speed != pytest.approx(transit), f"seq {it.seq}: pump on at the transit speed"
+            on_speeds.add(round(speed, 3))
+    assert not on, "pump still on at the end"
+    assert on_levels, "the pump never comes on"
+    assert len(on_levels) > 1 or len(on_speeds) > 1, "every zone sprayed alike"
