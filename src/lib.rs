@@ -11,6 +11,8 @@
 //!   fitness, smoothing. Pure.
 //! - [`dose`]: the flown-spray model: the predicted track, the pump output along it, the application map. Pure.
 //! - [`mission`]: plan -> MAVLink mission items with per-autopilot pump commands, checks. Pure.
+//! - [`report`]: a problem's whole job planned (sorties, missions, dose) and what is told of it:
+//!   summary lines, sortie table, report JSON, job file. Pure.
 //! - [`formats`]: `.waypoints`, `.plan`, GeoJSON, SVG: text in, text out. Pure.
 //! - [`link`]: the mission-transfer protocol engine (pure, simulated time) and its tokio driver.
 
@@ -24,6 +26,7 @@ pub mod job;
 pub mod link;
 pub mod mission;
 pub mod plan;
+pub mod report;
 pub mod scenario;
 pub mod scurve;
 pub mod sortie;

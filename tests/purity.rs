@@ -18,6 +18,7 @@ const PURE: &[&str] = &[
     "src/terrain",
     "src/dose",
     "src/fields",
+    "src/report",
     // the link layer's protocol engine and its helpers: only
     // `src/link/driver.rs` knows tokio, sockets and the clock
     "src/link/engine.rs",

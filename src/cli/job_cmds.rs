@@ -17,6 +17,7 @@ use sprayplan::link::engine::Operation;
 use sprayplan::link::follow::{self, FollowMission};
 use sprayplan::link::{items, verify};
 use sprayplan::mission::MissionType;
+use sprayplan::report;
 use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
@@ -68,10 +69,6 @@ fn read_job(path: &Path) -> Result<Job, Failure> {
     Job::from_json(&text).map_err(|e| bad_input(anyhow!("{}: {e}", path.display())))
 }
 
-fn fmt_s(s: f64) -> String {
-    plan_cmd::fmt_duration(s)
-}
-
 /// `sprayplan job JOB.json`.
 pub fn show(args: JobArgs) -> CliResult {
     let job = read_job(&args.job)?;
@@ -82,143 +79,9 @@ pub fn show(args: JobArgs) -> CliResult {
     let problem = job
         .problem()
         .map_err(|e| bad_input(anyhow!("{}: {e}", args.job.display())))?;
-    let dose = |id: &str| {
-        problem
-            .spray_points
-            .iter()
-            .position(|p| p.id == id)
-            .map(|i| problem.dose_l(i))
-            .unwrap_or(0.0)
-    };
-    let done: Vec<&str> = job
-        .points
-        .iter()
-        .filter(|p| p.state == PointState::Done)
-        .map(|p| p.id.as_str())
-        .collect();
-    if job.points.is_empty() && job.area.is_some() {
-        // an area job: its progress is in metres (below), not points
-        say!("{}: {} sorties, an area job", job.name, job.sorties.len());
-    } else if job.area.is_some() {
-        // the area's progress in metres below, the spots' in points here
-        say!(
-            "{}: {} sorties, an area and {} spray points: {} of {} points done, {} left",
-            job.name,
-            job.sorties.len(),
-            job.points.len(),
-            done.len(),
-            job.points.len(),
-            job.points.len() - done.len()
-        );
-    } else {
-        say!(
-            "{}: {} sorties, {} of {} points done, {} left",
-            job.name,
-            job.sorties.len(),
-            done.len(),
-            job.points.len(),
-            job.points.len() - done.len()
-        );
+    for line in report::job_view::lines(&job, &problem) {
+        say!("{line}");
     }
-    say!(
-        "{:>6}  {:<11}  {:>6}  {:>4}  {:>8}  {:>11}  {:>7}  {:>5}",
-        "sortie",
-        "state",
-        "points",
-        "done",
-        "litres",
-        "flight time",
-        "flown",
-        "items"
-    );
-    for s in &job.sorties {
-        let d = s
-            .points
-            .iter()
-            .filter(|id| done.contains(&id.as_str()))
-            .count();
-        say!(
-            "{:>6}  {:<11}  {:>6}  {:>4}  {:>8.2}  {:>11}  {:>7}  {:>5}{}",
-            s.index,
-            s.state.name(),
-            s.points.len(),
-            d,
-            s.litres,
-            fmt_s(s.predicted_s),
-            s.flown_s.map(fmt_s).unwrap_or_else(|| "-".to_string()),
-            s.items,
-            if job.last_uploaded == Some(s.index) {
-                "  (last uploaded)"
-            } else {
-                ""
-            }
-        );
-    }
-    if let Some(p) = job.area_progress() {
-        say!(
-            "area: {:.1} % of the coverage path's strip sprayed ({:.0} of {:.0} m, {:.3} ha){}",
-            if p.total_m > 0.0 {
-                100.0 * p.sprayed_m / p.total_m
-            } else {
-                0.0
-            },
-            p.sprayed_m,
-            p.total_m,
-            p.sprayed_ha,
-            match p.last {
-                Some(l) => format!(
-                    "; last metre sprayed: {:.1} m along the path (stretch {}, {:.1} m along it)",
-                    l.path_m,
-                    l.swath + 1,
-                    l.along_m
-                ),
-                None => String::new(),
-            }
-        );
-        for s in &job.sorties {
-            if let Some(a) = s.area {
-                say!(
-                    "  sortie {}: {:.1}..{:.1} m of the path{}",
-                    s.index,
-                    a.from.path_m,
-                    a.to.path_m,
-                    a.sprayed_to
-                        .map(|t| format!(", sprayed to {:.1} m", t.path_m))
-                        .unwrap_or_default()
-                );
-            }
-        }
-    }
-    let sprayed: f64 = done.iter().map(|id| dose(id)).sum::<f64>()
-        + job.area_progress().map_or(0.0, |p| {
-            p.sprayed_m
-                * problem.area.as_ref().map_or(0.0, |a| {
-                    problem.vehicle.flow_lpm.unwrap_or(0.0) / 60.0 / a.spray_speed
-                })
-        });
-    let flown: f64 = job.sorties.iter().filter_map(|s| s.flown_s).sum();
-    let planned: Vec<_> = job
-        .sorties
-        .iter()
-        .filter(|s| s.state == SortieState::Planned)
-        .collect();
-    let left: f64 = planned.iter().map(|s| s.predicted_s).sum::<f64>()
-        + problem.vehicle.turnaround_s * planned.len().saturating_sub(1) as f64;
-    say!(
-        "sprayed {sprayed:.2} L; flown {} (flight times of the sorties flown); job time left {} ({})",
-        fmt_s(flown),
-        fmt_s(left),
-        match planned.len() {
-            0 => "no sortie planned".to_string(),
-            1 => "the flight time of the 1 sortie planned".to_string(),
-            n => format!(
-                "the flight times of the {n} sorties planned + {} turnaround{} of {} s",
-                n - 1,
-                if n == 2 { "" } else { "s" },
-                problem.vehicle.turnaround_s
-            ),
-        }
-    );
     Ok(())
 }
 
@@ -425,7 +288,7 @@ fn write_replanned(
             always_suffix: true,
         },
     )?;
-    let new = plan_cmd::job_sorties(planned, &args.job, &outputs, &files);
+    let new = report::json::job_sorties(planned, &plan_cmd::job_files(&args.job, &outputs, &files));
     let interrupted = index.filter(|k| {
         job.sortie(*k)
             .map(|s| s.state != SortieState::Flown)
@@ -442,7 +305,7 @@ fn write_replanned(
 
 /// The re-planned sorties' table and the files written.
 fn say_replanned(planned: &plan_cmd::Planned, outputs: &[(PathBuf, String)]) {
-    for line in plan_cmd::sortie_table(planned) {
+    for line in report::SortieTable::of(planned).lines() {
         say!("{line}");
     }
     for (path, _) in outputs {

@@ -4,16 +4,13 @@ use super::fsio::{read_text, write_atomic};
 use super::{bad_input, failure, CliResult, Failure};
 use anyhow::anyhow;
 use clap::{Args, ValueEnum};
-use serde_json::json;
-use sprayplan::coverage::{self, Coverage};
-use sprayplan::dose;
+use sprayplan::coverage::Coverage;
 use sprayplan::formats::{self, MissionFormat};
 use sprayplan::job;
-use sprayplan::mission::{self, BuiltMission, MissionSet};
-use sprayplan::plan::{self, Plan, Stop};
+use sprayplan::mission::MissionSet;
+use sprayplan::report::{self, ReportError};
 use sprayplan::scenario::{self, Overrides, Problem, SourceKind};
 use sprayplan::scenario::{Autopilot, Finish, Heuristic, LegPlannerKind, Mode, Pump};
-use sprayplan::sortie::{self, SortieError, SortiePlan};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -297,25 +294,18 @@ impl PlanArgs {
     }
 }
 
-/// Everything one planning run produced, before anything is written.
-pub(crate) struct Planned {
-    pub(crate) problem: Problem,
-    /// The whole job (every sortie's legs one after the other).
-    pub(crate) plan: Plan,
-    pub(crate) sorties: SortiePlan,
-    /// One built mission per sortie.
-    pub(crate) built: Vec<BuiltMission>,
-    pub(crate) planning_ms: f64,
-    /// The scenario as read, for the job file.
-    pub(crate) text: String,
-    pub(crate) kind: SourceKind,
-    /// The coverage of an area job.
-    pub(crate) coverage: Option<Coverage>,
-    /// An area job's sorties: each one's part of the coverage path.
-    pub(crate) area: Option<sortie::AreaSorties>,
-    /// An area job's predicted application map (the flown-spray model on
-    /// its built missions) and its figures.
-    pub(crate) dose: Option<(dose::DoseMap, dose::DoseFigures)>,
+pub(crate) use sprayplan::report::{AreaRest, Planned};
+
+/// A planning error as the CLI says it: the scenario (or job) file first;
+/// exit 2 when the input is at fault.
+fn plan_failure(path: &Path, e: ReportError) -> Failure {
+    let input = e.is_input_error();
+    let err = anyhow!("{}: {e}", path.display());
+    if input {
+        bad_input(err)
+    } else {
+        failure(err)
+    }
 }
 
 /// Reads, validates, plans, builds and checks; writes nothing.
@@ -332,8 +322,10 @@ pub(crate) fn plan_scenario(
     plan_problem(path, problem, max_items, show_progress, text, kind)
 }
 
-/// Plans, builds and checks a validated problem (`path` names it in
-/// messages; `text`/`kind` are what the job file embeds); writes nothing.
+/// Plans, builds and checks a validated problem with the core
+/// (`report::plan_job`), a progress bar on a terminal and the time it took
+/// (`path` names it in messages; `text`/`kind` are what the job file
+/// embeds); writes nothing.
 pub(crate) fn plan_problem(
     path: &Path,
     problem: Problem,
@@ -342,7 +334,7 @@ pub(crate) fn plan_problem(
     text: String,
     kind: SourceKind,
 ) -> Result<Planned, Failure> {
-    let bar = if show_progress && std::io::stderr().is_terminal() {
+    let bar = if show_progress && problem.area.is_none() && std::io::stderr().is_terminal() {
         let bar = indicatif::ProgressBar::new(problem.planner.iterations as u64);
         bar.set_style(
             indicatif::ProgressStyle::with_template("planning {bar:40} {pos}/{len} iterations")
@@ -352,93 +344,30 @@ pub(crate) fn plan_problem(
     } else {
         None
     };
-    if problem.area.is_some() {
-        return plan_area_job(path, problem, max_items, &text, kind);
-    }
     let started = Instant::now();
-    let result = sortie::plan_sorties(&problem, max_items, &mut |done, total| {
-        if let Some(bar) = &bar {
-            bar.set_length(total as u64);
-            bar.set_position(done as u64);
-        }
-    });
+    let result = report::plan_job(
+        problem,
+        max_items,
+        &mut |done, total| {
+            if let Some(bar) = &bar {
+                bar.set_length(total as u64);
+                bar.set_position(done as u64);
+            }
+        },
+        text,
+        kind,
+    );
     let planning_ms = started.elapsed().as_secs_f64() * 1000.0;
     if let Some(bar) = bar {
         bar.finish_and_clear();
     }
-    let sorties = result.map_err(|e| plan_failure(path, e))?;
-    let mut built = Vec::with_capacity(sorties.sorties.len());
-    for s in &sorties.sorties {
-        let b = mission::build(&s.problem, &s.plan, max_items).map_err(|e| {
-            let err = if sorties.sorties.len() > 1 {
-                anyhow!("{}: sortie {}: {e}", path.display(), s.index)
-            } else {
-                anyhow!("{}: {e}", path.display())
-            };
-            if e.is_input_error() {
-                bad_input(err)
-            } else {
-                failure(err)
-            }
-        })?;
-        if b.set.mission.len() != s.items {
-            return Err(failure(anyhow!(
-                "{}: internal error: sortie {} was planned with {} mission items, the mission has {}",
-                path.display(),
-                s.index,
-                s.items,
-                b.set.mission.len()
-            )));
-        }
-        built.push(b);
-    }
-    Ok(Planned {
-        dose: None,
-        problem,
-        plan: sorties.whole.clone(),
-        sorties,
-        coverage: None,
-        area: None,
-        built,
-        planning_ms,
-        text,
-        kind,
-    })
+    let mut planned = result.map_err(|e| plan_failure(path, e))?;
+    planned.planning_ms = planning_ms;
+    Ok(planned)
 }
 
-/// An area job: coverage, then its sorties (one when tank, battery and
-/// items allow the whole path).
-fn plan_area_job(
-    path: &Path,
-    problem: Problem,
-    max_items: Option<usize>,
-    text: &str,
-    kind: SourceKind,
-) -> Result<Planned, Failure> {
-    match plan_area_from(path, problem, max_items, text, kind, 0.0, 1)? {
-        AreaRest::Planned(p) => Ok(*p),
-        AreaRest::NothingLeft => Err(bad_input(anyhow!(
-            "{}: area: nothing to spray (the coverage path has no strip)",
-            path.display()
-        ))),
-    }
-}
-
-/// What is left to plan of a job with an area.
-pub(crate) enum AreaRest {
-    /// The area's sorties from the metre asked (none when the whole strip
-    /// is sprayed), then the spray points given, in sorties of their own.
-    Planned(Box<Planned>),
-    /// The whole coverage path is sprayed and no spray point is given.
-    NothingLeft,
-}
-
-/// An area job's sorties from `from_m` metres of its strip (0 for `plan`;
-/// `resume` passes the last metre sprayed), numbered from `first_index`,
-/// then the problem's spray points (for `resume`: the points not done) as
-/// spot sorties of their own after them. When the whole strip is sprayed
-/// the spots alone are planned (a spot job's sorties, numbered from
-/// `first_index`).
+/// An area job's sorties from `from_m` metres of its strip, numbered from
+/// `first_index`, then its spray points (`report::plan_area_from`), timed.
 pub(crate) fn plan_area_from(
     path: &Path,
     problem: Problem,
@@ -449,223 +378,12 @@ pub(crate) fn plan_area_from(
     first_index: usize,
 ) -> Result<AreaRest, Failure> {
     let started = Instant::now();
-    // the area first, on the job without its spots; the spots after it
-    let mut area_problem = problem.clone();
-    area_problem.spray_points.clear();
-    let cov = coverage::plan_area(&area_problem).map_err(|e| {
-        let err = anyhow!("{}: {e}", path.display());
-        if e.is_input_error() {
-            bad_input(err)
-        } else {
-            failure(err)
-        }
-    })?;
-    let area = match sortie::plan_area_sorties(&area_problem, &cov, max_items, from_m, first_index)
-    {
-        Ok(a) => a,
-        Err(sortie::AreaSortieError::NothingLeft { .. }) => {
-            if problem.spray_points.is_empty() {
-                return Ok(AreaRest::NothingLeft);
-            }
-            // the area is sprayed: the spots left, as a spot job's sorties
-            let mut spots = problem;
-            spots.area = None;
-            let mut planned = plan_problem(path, spots, max_items, false, text.to_string(), kind)?;
-            for s in &mut planned.sorties.sorties {
-                s.index += first_index - 1;
-            }
-            return Ok(AreaRest::Planned(Box::new(planned)));
-        }
-        Err(e) => {
-            let err = anyhow!("{}: {e}", path.display());
-            return Err(if e.is_input_error() {
-                bad_input(err)
-            } else {
-                failure(err)
-            });
-        }
-    };
-    let world = plan::world::World::new(&problem).map_err(|e| plan_failure(path, e.into()))?;
-    let plan = Plan {
-        order: Vec::new(),
-        legs: Vec::new(),
-        length_m: area.sorties.iter().map(|s| s.distance_m).sum(),
-        fitness: plan::Fitness {
-            f_l: 0.0,
-            f_c: 0.0,
-            f_h: 0.0,
-            f: 0.0,
-        },
-        convergence: Vec::new(),
-        grown: world.grown().to_vec(),
-        overflown: world.overflown().to_vec(),
-    };
-    let sorties: Vec<sortie::Sortie> = area
-        .sorties
-        .iter()
-        .map(|a| sortie::Sortie {
-            index: a.index,
-            points: Vec::new(),
-            problem: problem.clone(),
-            plan: plan.clone(),
-            litres: a.litres,
-            distance_m: a.distance_m,
-            predicted_s: a.predicted_s,
-            items: a.items,
-        })
-        .collect();
-    let mut built: Vec<_> = area.sorties.iter().map(|a| a.built.clone()).collect();
-    let mut sorties = sorties;
-    let mut job_time_s = area.job_time_s;
-    let mut plan = plan;
-    if !problem.spray_points.is_empty() {
-        let (spot_sorties, spot_built) = spots_after_area(path, &problem, max_items)?;
-        // numbered after the area's sorties
-        let offset = first_index - 1 + sorties.len();
-        job_time_s += problem.vehicle.turnaround_s + spot_sorties.job_time_s;
-        plan.order.clone_from(&spot_sorties.whole.order);
-        plan.legs.clone_from(&spot_sorties.whole.legs);
-        plan.length_m += spot_sorties.whole.length_m;
-        plan.fitness = spot_sorties.whole.fitness;
-        plan.convergence.clone_from(&spot_sorties.whole.convergence);
-        for mut s in spot_sorties.sorties {
-            s.index += offset;
-            sorties.push(s);
-        }
-        built.extend(spot_built);
-    }
-    let planning_ms = started.elapsed().as_secs_f64() * 1000.0;
-    let sorties = SortiePlan {
-        sorties,
-        job_time_s,
-        whole: plan.clone(),
-        item_limit: area.item_limit,
-    };
-    let area_built = &built[..area.sorties.len().min(built.len())];
-    let dose = dose::predict_job(&area_problem, area_built, cov.spray_speed);
-    Ok(AreaRest::Planned(Box::new(Planned {
-        dose,
-        problem,
-        plan,
-        sorties,
-        coverage: Some(cov),
-        area: Some(area),
-        built,
-        planning_ms,
-        text: text.to_string(),
-        kind,
-    })))
-}
-
-/// The spray points of a job with an area, planned as spot sorties of
-/// their own (flown after the area's): the job without its area.
-fn spots_after_area(
-    path: &Path,
-    problem: &Problem,
-    max_items: Option<usize>,
-) -> Result<(SortiePlan, Vec<BuiltMission>), Failure> {
-    let mut spots = problem.clone();
-    spots.area = None;
-    let mut plan = sortie::plan_sorties(&spots, max_items, &mut |_, _| {})
+    let mut rest = report::plan_area_from(problem, max_items, text, kind, from_m, first_index)
         .map_err(|e| plan_failure(path, e))?;
-    let mut built = Vec::with_capacity(plan.sorties.len());
-    for s in &mut plan.sorties {
-        let b = mission::build(&s.problem, &s.plan, max_items).map_err(|e| {
-            let err = anyhow!("{}: spot sortie {}: {e}", path.display(), s.index);
-            if e.is_input_error() {
-                bad_input(err)
-            } else {
-                failure(err)
-            }
-        })?;
-        built.push(b);
+    if let AreaRest::Planned(p) = &mut rest {
+        p.planning_ms = started.elapsed().as_secs_f64() * 1000.0;
     }
-    Ok((plan, built))
-}
-
-/// The area figures for the report.
-fn area_json(c: &Coverage) -> serde_json::Value {
-    let f = &c.figures;
-    let stretches: Vec<serde_json::Value> = c
-        .stretches
-        .iter()
-        .map(|s| {
-            let xy = |p: &sprayplan::scenario::model::Pt| [r3(p.x), r3(p.y)];
-            let mut v = json!({
-                "kind": s.kind,
-                "spray": s.spray,
-                "swath": s.swath,
-                "start_m": r3(s.start_m),
-                "path": s.path.iter().map(xy).collect::<Vec<_>>(),
-            });
-            // a sprayed stretch is flown from its lead-in to its lead-out
-            // (the pump may run from `lead_m` before the start, and runs to
-            // the lead-out)
-            if s.spray {
-                v["lead_in"] = json!(xy(&s.lead_in));
-                v["lead_out"] = json!(xy(&s.lead_out));
-            }
-            v
-        })
-        .collect();
-    json!({
-        "bearing_deg": r3(c.bearing_deg),
-        "swath_m": c.swath_m,
-        "spray_speed": r3(c.spray_speed),
-        "lead_m": c.lead_m,
-        "cells": c.cells,
-        "headland_rings": c.headland_rings,
-        "sprayable_ha": r3(f.sprayable_ha),
-        "covered_pct": r3(f.covered_pct),
-        "overlap_pct": r3(f.overlap_pct),
-        "forbidden_m2": r3(f.forbidden_m2),
-        "path_m": r3(f.path_m),
-        "spray_m": r3(f.spray_m),
-        "transit_m": r3(f.transit_m),
-        "turns": f.turns,
-        "litres": r3(f.litres),
-        "spraying_s": r3(f.spray_s),
-        "stretches": stretches,
-    })
-}
-
-/// The predicted dose figures for the report (shares 0..1).
-fn dose_json(f: &dose::DoseFigures) -> serde_json::Value {
-    json!({
-        "model": "flown-spray model: the flight-time model's track of each built mission, the pump output along it",
-        "sprayable_m2": r3(f.sprayable_m2),
-        "covered_pct": r3(f.covered_pct),
-        "dose_within_10pct_share": r3(f.within_10pct_share),
-        "dose_over_1_5x_share": r3(f.over_1_5x_share),
-        "dose_none_share": r3(f.none_share),
-        "forbidden_m2": r3(f.forbidden_m2),
-        "rate_ratio_p5_p50_p95": f.ratio_p5_p50_p95.iter().map(|&v| r3(v)).collect::<Vec<_>>(),
-    })
-}
-
-fn plan_failure(path: &Path, e: SortieError) -> Failure {
-    let err = anyhow!("{}: {e}", path.display());
-    if e.is_input_error() {
-        bad_input(err)
-    } else {
-        failure(err)
-    }
-}
-
-fn stop_id(problem: &Problem, stop: Stop) -> String {
-    match stop {
-        Stop::Home => "home".to_string(),
-        Stop::Spray(i) => problem
-            .spray_points
-            .get(i)
-            .map(|p| p.id.clone())
-            .unwrap_or_else(|| format!("#{i}")),
-    }
-}
-
-/// Rounds to millimetres (or 1e-6 for fitness) so reports are stable and readable.
-fn r3(v: f64) -> f64 {
-    (v * 1000.0).round() / 1000.0
+    Ok(rest)
 }
 
 /// The file of sortie `index` for `path`: `path` itself when the job has
@@ -685,128 +403,8 @@ pub(crate) fn sortie_path(path: &Path, index: usize, count: usize) -> PathBuf {
     path.with_file_name(name)
 }
 
-/// Every vehicle parameter and note of every sortie, each once, in order.
-fn job_params_and_notes(p: &Planned) -> (Vec<String>, Vec<String>) {
-    let mut params: Vec<String> = Vec::new();
-    let mut notes: Vec<String> = Vec::new();
-    let many = p.built.len() > 1;
-    for (s, b) in p.sorties.sorties.iter().zip(&p.built) {
-        for r in &b.params {
-            if !params.contains(&r.text) {
-                params.push(r.text.clone());
-            }
-        }
-        for n in &b.notes {
-            let n = if many {
-                format!("sortie {}: {n}", s.index)
-            } else {
-                n.clone()
-            };
-            if !notes.contains(&n) {
-                notes.push(n);
-            }
-        }
-    }
-    (params, notes)
-}
-
-fn point_ids(problem: &Problem, points: &[usize]) -> Vec<String> {
-    points
-        .iter()
-        .map(|&i| stop_id(problem, Stop::Spray(i)))
-        .collect()
-}
-
 /// The files written per sortie, by sortie (index 0 = sortie 1).
-type SortieFiles = Vec<Vec<PathBuf>>;
-
-fn report_json(p: &Planned, files: &SortieFiles) -> String {
-    let problem = &p.problem;
-    let plan = &p.plan;
-    let order: Vec<String> = point_ids(problem, &plan.order);
-    let route: Vec<[f64; 2]> = plan.route().iter().map(|c| [r3(c.x), r3(c.y)]).collect();
-    let legs: Vec<serde_json::Value> = plan
-        .legs
-        .iter()
-        .map(|l| {
-            json!({
-                "from": stop_id(problem, l.from),
-                "to": stop_id(problem, l.to),
-                "length_m": r3(l.length_m),
-                "detoured": l.detoured,
-                "path": l.path.iter().map(|c| [r3(c.x), r3(c.y)]).collect::<Vec<_>>(),
-            })
-        })
-        .collect();
-    let (params, notes) = job_params_and_notes(p);
-    let sorties: Vec<serde_json::Value> = p
-        .sorties
-        .sorties
-        .iter()
-        .enumerate()
-        .map(|(k, s)| {
-            let mut v = json!({
-                "index": s.index,
-                "points": point_ids(problem, &s.points),
-                "litres": r3(s.litres),
-                "distance_m": r3(s.distance_m),
-                "predicted_s": r3(s.predicted_s),
-                "battery_margin_s": problem.vehicle.endurance_s.map(|e| r3(e - s.predicted_s)),
-                "items": s.items,
-                "files": files
-                    .get(k)
-                    .map(|f| f.iter().map(|p| p.display().to_string()).collect::<Vec<_>>())
-                    .unwrap_or_default(),
-            });
-            if let (Some(a), Some(obj)) = (
-                p.area.as_ref().and_then(|a| a.sorties.get(k)),
-                v.as_object_mut(),
-            ) {
-                let end = |q: &sortie::PathPos| json!({"swath": q.swath, "along_m": r3(q.along_m)});
-                obj.insert("from_m".into(), json!(r3(a.from.path_m)));
-                obj.insert("to_m".into(), json!(r3(a.to.path_m)));
-                obj.insert("from".into(), end(&a.from));
-                obj.insert("to".into(), end(&a.to));
-                obj.insert("sprayed_m".into(), json!(r3(a.to_s - a.from_s)));
-            }
-            v
-        })
-        .collect();
-    let report = json!({
-        "name": problem.name,
-        "autopilot": problem.vehicle.autopilot,
-        "order": order,
-        "route": route,
-        "length_m": r3(plan.length_m),
-        "legs": legs,
-        "detoured_legs": plan.legs.iter().filter(|l| l.detoured).count(),
-        "fitness": {
-            "f_L": r3(plan.fitness.f_l),
-            "f_C": r3(plan.fitness.f_c),
-            "f_H": r3(plan.fitness.f_h),
-            "F": r3(plan.fitness.f),
-        },
-        "convergence": plan.convergence.iter().map(|&v| r3(v)).collect::<Vec<_>>(),
-        "overflown_obstacles": plan.overflown,
-        "mission_items": p.built.iter().map(|b| b.set.mission.len()).sum::<usize>(),
-        "vehicle_parameters": params,
-        "notes": notes,
-        "planner": problem.planner,
-        "sorties": sorties,
-        "job_time_s": r3(p.sorties.job_time_s),
-        "planning_ms": r3(p.planning_ms),
-    });
-    let mut report = report;
-    if let (Some(c), Some(obj)) = (&p.coverage, report.as_object_mut()) {
-        obj.insert("area".to_string(), area_json(c));
-        if let Some((_, f)) = &p.dose {
-            obj.insert("dose".to_string(), dose_json(f));
-        }
-    }
-    let mut s = serde_json::to_string_pretty(&report).unwrap_or_default();
-    s.push('\n');
-    s
-}
+pub(crate) type SortieFiles = Vec<Vec<PathBuf>>;
 
 /// How the job file names a file: relative to the job's folder when it
 /// lies there or below, else absolute.
@@ -835,86 +433,13 @@ pub(crate) fn resolve_job_path(job_path: &Path, recorded: &str) -> PathBuf {
     }
 }
 
-/// The job file of a planning run.
-fn job_json(
-    p: &Planned,
-    job_path: &Path,
-    scenario_path: &Path,
-    overrides: &Overrides,
-    max_items: Option<usize>,
-    outputs: &[(PathBuf, String)],
-    files: &SortieFiles,
-) -> String {
-    let problem = &p.problem;
-    let sorties = job_sorties(p, job_path, outputs, files);
-    let mut points: Vec<job::JobPoint> = Vec::with_capacity(problem.spray_points.len());
-    for (i, sp) in problem.spray_points.iter().enumerate() {
-        let sortie = p
-            .sorties
-            .sorties
-            .iter()
-            .find(|s| s.points.contains(&i))
-            .map(|s| s.index)
-            .unwrap_or(0);
-        points.push(job::JobPoint {
-            id: sp.id.clone(),
-            state: job::PointState::Planned,
-            sortie,
-            done_at: None,
-        });
-    }
-    let j = job::Job {
-        format: job::FORMAT.to_string(),
-        version: job::VERSION,
-        name: problem.name.clone(),
-        scenario: job::EmbeddedScenario {
-            file: scenario_path.display().to_string(),
-            kind: p.kind.into(),
-            sha256: job::sha256_hex(p.text.as_bytes()),
-            text: p.text.clone(),
-        },
-        settings: job::Settings {
-            overrides: overrides.clone(),
-            max_items,
-        },
-        planner: serde_json::to_value(&problem.planner).unwrap_or_default(),
-        job_time_s: r3(p.sorties.job_time_s),
-        last_uploaded: None,
-        sorties,
-        points,
-        area: job_area(p),
-    };
-    j.to_json()
-}
-
-fn job_pos(p: &sortie::PathPos) -> job::AreaPos {
-    job::AreaPos {
-        path_m: r3(p.path_m),
-        swath: p.swath,
-        along_m: r3(p.along_m),
-        strip_m: r3(p.strip_m),
-    }
-}
-
-/// An area job's coverage path, for the job file.
-pub(crate) fn job_area(p: &Planned) -> Option<job::JobArea> {
-    let c = p.coverage.as_ref()?;
-    Some(job::JobArea {
-        strip_m: r3(c.figures.spray_m),
-        path_m: r3(c.figures.path_m),
-        swath_m: c.swath_m,
-        sprayable_ha: r3(c.figures.sprayable_ha),
-    })
-}
-
-/// The job file's record of each sortie of a planning run.
-pub(crate) fn job_sorties(
-    p: &Planned,
+/// The job file's record of each sortie's files: named as the job file
+/// names them, with the SHA-256 of the text written.
+pub(crate) fn job_files(
     job_path: &Path,
     outputs: &[(PathBuf, String)],
     files: &SortieFiles,
-) -> Vec<job::JobSortie> {
-    let problem = &p.problem;
+) -> Vec<Vec<job::JobFile>> {
     let hash_of = |path: &PathBuf| {
         outputs
             .iter()
@@ -922,39 +447,15 @@ pub(crate) fn job_sorties(
             .map(|(_, text)| job::sha256_hex(text.as_bytes()))
             .unwrap_or_default()
     };
-    p.sorties
-        .sorties
+    files
         .iter()
-        .enumerate()
-        .map(|(k, s)| job::JobSortie {
-            index: s.index,
-            state: job::SortieState::Planned,
-            points: point_ids(problem, &s.points),
-            litres: r3(s.litres),
-            distance_m: r3(s.distance_m),
-            predicted_s: r3(s.predicted_s),
-            items: s.items,
-            files: files
-                .get(k)
-                .map(|f| {
-                    f.iter()
-                        .map(|path| job::JobFile {
-                            path: job_relative(job_path, path),
-                            sha256: hash_of(path),
-                        })
-                        .collect()
+        .map(|f| {
+            f.iter()
+                .map(|path| job::JobFile {
+                    path: job_relative(job_path, path),
+                    sha256: hash_of(path),
                 })
-                .unwrap_or_default(),
-            flown_s: None,
-            area: p
-                .area
-                .as_ref()
-                .and_then(|a| a.sorties.get(k))
-                .map(|a| job::AreaInterval {
-                    from: job_pos(&a.from),
-                    to: job_pos(&a.to),
-                    sprayed_to: None,
-                }),
+                .collect()
         })
         .collect()
 }
@@ -1027,7 +528,14 @@ pub(crate) fn render_outputs(
         }
     }
     if let Some(path) = o.report {
-        outputs.push((path.to_path_buf(), report_json(planned, &files)));
+        let names: Vec<Vec<String>> = files
+            .iter()
+            .map(|f| f.iter().map(|p| p.display().to_string()).collect())
+            .collect();
+        outputs.push((
+            path.to_path_buf(),
+            report::json::report_text(planned, &names),
+        ));
     }
     if let Some(path) = o.svg {
         let text = if let Some(c) = &planned.coverage {
@@ -1139,16 +647,14 @@ pub fn run(args: PlanArgs) -> CliResult {
         },
     )?;
     if let Some(path) = &args.job {
-        let text = job_json(
+        let job = report::json::job_file(
             &planned,
-            path,
-            &args.scenario,
+            &args.scenario.display().to_string(),
             &overrides,
             args.max_items,
-            &outputs,
-            &files,
+            &job_files(path, &outputs, &files),
         );
-        outputs.push((path.clone(), text));
+        outputs.push((path.clone(), job.to_json()));
     }
     for (path, text) in &outputs {
         write_atomic(path, text.as_bytes()).map_err(failure)?;
@@ -1160,252 +666,10 @@ pub fn run(args: PlanArgs) -> CliResult {
     Ok(())
 }
 
-pub(crate) fn fmt_duration(s: f64) -> String {
-    let total = s.round().max(0.0) as u64;
-    if total >= 3600 {
-        format!("{}h{:02}m{:02}s", total / 3600, total / 60 % 60, total % 60)
-    } else {
-        format!("{}m{:02}s", total / 60, total % 60)
-    }
-}
-
-/// A sortie's battery margin for the tables: endurance minus predicted time.
-fn battery_margin(problem: &Problem, predicted_s: f64) -> String {
-    match problem.vehicle.endurance_s {
-        Some(e) => format!("{:.0} s", e - predicted_s),
-        None => "-".to_string(),
-    }
-}
-
-/// The tables' last line: the job time with its turnarounds.
-fn job_time_line(p: &Planned) -> String {
-    let n = p.sorties.sorties.len();
-    if n == 1 {
-        format!(
-            "job time {}: the flight time of its one sortie",
-            fmt_duration(p.sorties.job_time_s)
-        )
-    } else {
-        format!(
-            "job time {}: the flight times of {} sorties + {} turnaround{} of {} s",
-            fmt_duration(p.sorties.job_time_s),
-            n,
-            n - 1,
-            if n == 2 { "" } else { "s" },
-            p.problem.vehicle.turnaround_s
-        )
-    }
-}
-
-/// The sorties as a table (the printed summary and `job`).
-pub(crate) fn sortie_table(p: &Planned) -> Vec<String> {
-    if let Some(a) = &p.area {
-        return area_sortie_table(p, a);
-    }
-    let problem = &p.problem;
-    let mut lines = vec![format!(
-        "{:>6}  {:>6}  {:>8}  {:>10}  {:>11}  {:>14}  {:>5}",
-        "sortie", "points", "litres", "distance", "flight time", "battery margin", "items"
-    )];
-    for s in &p.sorties.sorties {
-        let margin = battery_margin(problem, s.predicted_s);
-        lines.push(format!(
-            "{:>6}  {:>6}  {:>8.2}  {:>8.0} m  {:>11}  {:>14}  {:>5}",
-            s.index,
-            s.points.len(),
-            s.litres,
-            s.distance_m,
-            fmt_duration(s.predicted_s),
-            margin,
-            s.items
-        ));
-    }
-    lines.push(job_time_line(p));
-    lines
-}
-
-/// An area job's sorties as a table: each one's stretch of the coverage path.
-fn area_sortie_table(p: &Planned, a: &sortie::AreaSorties) -> Vec<String> {
-    let problem = &p.problem;
-    let mut lines = vec![format!(
-        "{:>6}  {:>8}  {:>10}  {:>11}  {:>14}  {:>5}  sprays (coverage path m; stretch:m along)",
-        "sortie", "litres", "distance", "flight time", "battery margin", "items"
-    )];
-    for s in &p.sorties.sorties {
-        let margin = battery_margin(problem, s.predicted_s);
-        let sprays = match a.sorties.iter().find(|x| x.index == s.index) {
-            Some(x) => format!(
-                "{:.1}..{:.1} ({}:{:.1} .. {}:{:.1})",
-                x.from.path_m,
-                x.to.path_m,
-                x.from.swath + 1,
-                x.from.along_m,
-                x.to.swath + 1,
-                x.to.along_m
-            ),
-            None => format!("spray points {}", point_ids(problem, &s.points).join(" ")),
-        };
-        lines.push(format!(
-            "{:>6}  {:>8.2}  {:>8.0} m  {:>11}  {:>14}  {:>5}  {sprays}",
-            s.index,
-            s.litres,
-            s.distance_m,
-            fmt_duration(s.predicted_s),
-            margin,
-            s.items,
-        ));
-    }
-    lines.push(job_time_line(p));
-    lines
-}
-
-/// Below this covered share `plan` warns: an operator expects a whole field.
-const LOW_COVER_PCT: f64 = 99.0;
-
-/// Why an area is covered less than [`LOW_COVER_PCT`], and what to change.
-fn low_cover_hint(problem: &Problem, c: &Coverage) -> String {
-    let mut s = format!(
-        "the swaths cover only {:.2} % of the sprayable area",
-        c.figures.covered_pct
-    );
-    if problem
-        .area
-        .as_ref()
-        .is_some_and(|a| a.headland_passes == 0)
-    {
-        s.push_str(&format!(
-            ": with area.headland_passes 0 no pass sprays along the border; every swath stays {:.2} m from it (half a swath and a safety allowance) and its ends {:.2} m more (the pump's lead, the waypoint radius); set area.headland_passes to 1 or more",
-            c.swath_m / 2.0 + coverage::region::SAFETY_M,
-            coverage::lead_m(problem)
-        ));
-    } else {
-        s.push_str(": parts narrower than a swath, or beside obstacles and no-spray zones, are left; check the picture (--svg)");
-    }
-    s
-}
-
-fn print_area_summary(p: &Planned, c: &Coverage, outputs: &[(PathBuf, String)]) {
-    let f = &c.figures;
-    say!(
-        "{}: area {:.3} ha sprayable, covered {:.2} %, overlap {:.2} %, sprayed where forbidden {:.2} m², {} mission items ({} ms)",
-        p.problem.name,
-        f.sprayable_ha,
-        f.covered_pct,
-        f.overlap_pct,
-        f.forbidden_m2,
-        p.built.iter().map(|b| b.set.mission.len()).sum::<usize>(),
-        p.planning_ms.round()
-    );
-    if f.covered_pct < LOW_COVER_PCT {
-        say!("warning: {}", low_cover_hint(&p.problem, c));
-    }
-    say!(
-        "swaths at bearing {:.1}°, {} cells, {} headland rings; path {:.1} m (spraying {:.1} m, transit {:.1} m), {} turns",
-        c.bearing_deg,
-        c.cells,
-        c.headland_rings,
-        f.path_m,
-        f.spray_m,
-        f.transit_m,
-        f.turns
-    );
-    say!(
-        "spraying speed {:.3} m/s, {:.1} L, spraying time {} (the pump on)",
-        c.spray_speed,
-        f.litres,
-        fmt_duration(f.spray_s)
-    );
-    if let Some((_, d)) = &p.dose {
-        say!("dose as flown (flight model): {}", d.line());
-    }
-    for line in sortie_table(p) {
-        say!("{line}");
-    }
-    if !p.plan.overflown.is_empty() {
-        say!(
-            "overflown (low) obstacles, not sprayed: {}",
-            p.plan.overflown.join(", ")
-        );
-    }
-    print_notes_params_files(p, outputs);
-}
-
+/// `plan`'s summary: the report's lines, then the files written.
 fn print_summary(p: &Planned, outputs: &[(PathBuf, String)]) {
-    if let Some(c) = &p.coverage {
-        return print_area_summary(p, c, outputs);
-    }
-    let problem = &p.problem;
-    let plan = &p.plan;
-    let order: Vec<String> = point_ids(problem, &plan.order);
-    let items: usize = p.built.iter().map(|b| b.set.mission.len()).sum();
-    say!(
-        "{}: {} spray points, route {:.1} m, {} detoured legs, {} mission items ({} ms)",
-        problem.name,
-        plan.order.len(),
-        plan.length_m,
-        plan.legs.iter().filter(|l| l.detoured).count(),
-        items,
-        p.planning_ms.round()
-    );
-    if p.sorties.sorties.len() == 1 {
-        say!("order: home {} home", order.join(" "));
-    } else {
-        for s in &p.sorties.sorties {
-            say!(
-                "sortie {}: home {} home",
-                s.index,
-                point_ids(problem, &s.points).join(" ")
-            );
-        }
-    }
-    say!(
-        "fitness: F = {:.3} (f_L = {:.3}, f_C = {:.3}, f_H = {:.3})",
-        plan.fitness.f,
-        plan.fitness.f_l,
-        plan.fitness.f_c,
-        plan.fitness.f_h
-    );
-    for line in sortie_table(p) {
+    for line in report::summary_lines(p) {
         say!("{line}");
-    }
-    if let Some(line) = spot_litres_line(p) {
-        say!("{line}");
-    }
-    if !plan.overflown.is_empty() {
-        say!("overflown (low) obstacles: {}", plan.overflown.join(", "));
-    }
-    print_notes_params_files(p, outputs);
-}
-
-/// A spot job's litres per point as flown (the flown-spray model on each
-/// sortie's mission), when the flow is known.
-fn spot_litres_line(p: &Planned) -> Option<String> {
-    p.problem.vehicle.flow_lpm?;
-    let mut per: Vec<String> = Vec::new();
-    for (s, b) in p.sorties.sorties.iter().zip(&p.built) {
-        for (i, l) in dose::spot_litres(&s.problem, b) {
-            per.push(format!("{} {l:.3} L", stop_id(&s.problem, Stop::Spray(i))));
-        }
-    }
-    (!per.is_empty()).then(|| {
-        format!(
-            "litres per point as flown (flight model): {}",
-            per.join(", ")
-        )
-    })
-}
-
-/// The summary's last lines: notes, the vehicle parameters relied on, the files written.
-fn print_notes_params_files(p: &Planned, outputs: &[(PathBuf, String)]) {
-    let (params, notes) = job_params_and_notes(p);
-    for note in &notes {
-        say!("note: {note}");
-    }
-    if !params.is_empty() {
-        say!("vehicle parameters this mission relies on:");
-        for r in &params {
-            say!("  {r}");
-        }
     }
     for (path, _) in outputs {
         say!("wrote {}", path.display());
