@@ -6,6 +6,7 @@ use super::{params_and_notes, point_ids, r3, stop_id, Planned};
 use crate::coverage::Coverage;
 use crate::dose;
 use crate::job;
+use crate::mission;
 use crate::scenario::{model::Pt, Overrides};
 use crate::sortie;
 use serde_json::json;
@@ -86,7 +87,33 @@ pub fn report_value(p: &Planned, files: &[Vec<String>]) -> serde_json::Value {
         "planning_ms": r3(p.planning_ms),
     });
     if let (Some(c), Some(obj)) = (&p.coverage, report.as_object_mut()) {
-        obj.insert("area".to_string(), area_value(c));
+        let mut area = area_value(c);
+        if let (Some(g), Some(a)) = (p.ground_ha, area.as_object_mut()) {
+            // over a DEM: the sprayable region's ground (3D surface) area
+            a.insert("ground_ha".to_string(), json!(r3(g)));
+        }
+        obj.insert("area".to_string(), area);
+        let zones = mission::rate::zone_figures(problem, c);
+        if let (false, Some(a)) = (zones.is_empty(), obj.get_mut("area")) {
+            a["rate_method"] = json!(mission::rate::method(problem));
+            a["rate_zones"] = json!(zones
+                .iter()
+                .map(|z| {
+                    let mut v = json!({
+                        "zone": z.zone,
+                        "rate_l_ha": z.rate_l_ha,
+                        "strip_m": r3(z.strip_m),
+                        "ha": r3(z.ha),
+                        "litres": r3(z.litres),
+                        "speed_m_s": r3(z.speed_m_s),
+                    });
+                    if let Some(l) = z.level {
+                        v["level"] = json!(l);
+                    }
+                    v
+                })
+                .collect::<Vec<_>>());
+        }
         if let Some((_, f)) = &p.dose {
             obj.insert("dose".to_string(), dose_value(f));
         }

@@ -16,7 +16,7 @@ mod tests;
 
 use crate::coverage::{self, Coverage};
 use crate::dose;
-use crate::mission::{BuiltMission, MissionError};
+use crate::mission::{self, BuiltMission, MissionError};
 use crate::plan::{Plan, Stop};
 use crate::scenario::{Problem, SourceKind};
 use crate::sortie::{self, AreaSortieError, SortieError, SortiePlan};
@@ -44,6 +44,9 @@ pub struct Planned {
     /// An area job's predicted application map (the flown-spray model on
     /// its built missions) and its figures.
     pub dose: Option<(dose::DoseMap, dose::DoseFigures)>,
+    /// An area job over a DEM: its sprayable region's ground (3D surface)
+    /// area, hectares (set by the terrain stage's caller).
+    pub ground_ha: Option<f64>,
 }
 
 /// Why a job could not be planned; the caller puts the scenario's name in
@@ -219,6 +222,13 @@ fn area_summary(p: &Planned, c: &Coverage) -> Vec<String> {
         p.built.iter().map(|b| b.set.mission.len()).sum::<usize>(),
         p.planning_ms.round()
     )];
+    if let Some(g) = p.ground_ha {
+        out.push(format!(
+            "ground area over the DEM {g:.3} ha ({:.3} ha on the map, {:+.2} %)",
+            f.sprayable_ha,
+            100.0 * (g / f.sprayable_ha - 1.0)
+        ));
+    }
     if f.covered_pct < LOW_COVER_PCT {
         out.push(format!("warning: {}", low_cover_hint(&p.problem, c)));
     }
@@ -238,6 +248,19 @@ fn area_summary(p: &Planned, c: &Coverage) -> Vec<String> {
         f.litres,
         fmt_duration(f.spray_s)
     ));
+    for z in mission::rate::zone_figures(&p.problem, c) {
+        let level = z
+            .level
+            .map_or(String::new(), |l| format!(", pump level {l}"));
+        out.push(format!(
+            "rate zone {}: {} L/ha, {:.3} ha, {:.1} L at {:.3} m/s{level}",
+            z.zone.as_deref().unwrap_or("(outside every zone)"),
+            z.rate_l_ha,
+            z.ha,
+            z.litres,
+            z.speed_m_s
+        ));
+    }
     if let Some((_, d)) = &p.dose {
         out.push(format!("dose as flown (flight model): {}", d.line()));
     }

@@ -48,6 +48,7 @@ pub fn plan_job(
     }
     Ok(Planned {
         dose: None,
+        ground_ha: None,
         problem,
         plan: sorties.whole.clone(),
         sorties,
@@ -86,7 +87,8 @@ pub fn plan_area_from(
     // the area first, on the job without its spots; the spots after it
     let mut area_problem = problem.clone();
     area_problem.spray_points.clear();
-    let cov = coverage::plan_area(&area_problem)?;
+    let mut cov = coverage::plan_area(&area_problem)?;
+    mission::rate::apply_figures(&area_problem, &mut cov);
     let area = match sortie::plan_area_sorties(&area_problem, &cov, max_items, from_m, first_index)
     {
         Ok(a) => a,
@@ -162,6 +164,7 @@ pub fn plan_area_from(
     let dose = dose::predict_job(&area_problem, area_built, cov.spray_speed);
     Ok(AreaRest::Planned(Box::new(Planned {
         dose,
+        ground_ha: None,
         problem,
         plan,
         sorties,

@@ -8,15 +8,18 @@
 
 mod error;
 mod geotiff;
+pub mod heights;
 mod hgt;
 pub mod lift;
 #[cfg(test)]
 mod lift_tests;
 pub mod profile;
+pub mod surface;
 #[cfg(test)]
 mod tests;
 
 pub use error::TerrainError;
+pub use geotiff::{raster as read_geotiff_raster, Raster, RasterCrs};
 
 /// The coordinate reference system of a DEM's grid.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
