@@ -240,6 +240,28 @@ fn positive(key: &str, v: f64) -> Result<f64, ScenarioError> {
     Ok(v)
 }
 
+/// An item's id: not empty, and not one an earlier item of its list has
+/// (`seen` maps each id to the label of the item that took it).
+fn unique_id(
+    seen: &mut BTreeMap<String, String>,
+    id: &str,
+    label: &str,
+) -> Result<(), ScenarioError> {
+    if id.trim().is_empty() {
+        return Err(ScenarioError::invalid(
+            format!("{label}: id"),
+            "must not be empty",
+        ));
+    }
+    if seen.insert(id.to_string(), label.to_string()).is_some() {
+        return Err(ScenarioError::DuplicateId {
+            id: id.to_string(),
+            item: label.to_string(),
+        });
+    }
+    Ok(())
+}
+
 /// `v` no larger than `hi` (bounds that keep later f32 fields and grids sane).
 fn at_most(key: &str, v: f64, hi: f64) -> Result<f64, ScenarioError> {
     if v > hi {
@@ -787,18 +809,7 @@ pub fn validate(draft: Draft, o: &Overrides) -> Result<Problem, ScenarioError> {
     let mut seen: BTreeMap<String, String> = BTreeMap::new();
     let mut spray_points = Vec::with_capacity(draft.spray.len());
     for s in &draft.spray {
-        if s.id.trim().is_empty() {
-            return Err(ScenarioError::invalid(
-                format!("{}: id", s.label),
-                "must not be empty",
-            ));
-        }
-        if seen.insert(s.id.clone(), s.label.clone()).is_some() {
-            return Err(ScenarioError::DuplicateId {
-                id: s.id.clone(),
-                item: s.label.clone(),
-            });
-        }
+        unique_id(&mut seen, &s.id, &s.label)?;
         let key = format!("{}: hover_s", s.label);
         let hover_s = at_most(
             &key,
@@ -853,18 +864,7 @@ pub fn validate(draft: Draft, o: &Overrides) -> Result<Problem, ScenarioError> {
     let mut seen: BTreeMap<String, String> = BTreeMap::new();
     let mut obstacles = Vec::with_capacity(draft.obstacles.len());
     for ob in &draft.obstacles {
-        if ob.id.trim().is_empty() {
-            return Err(ScenarioError::invalid(
-                format!("{}: id", ob.label),
-                "must not be empty",
-            ));
-        }
-        if seen.insert(ob.id.clone(), ob.label.clone()).is_some() {
-            return Err(ScenarioError::DuplicateId {
-                id: ob.id.clone(),
-                item: ob.label.clone(),
-            });
-        }
+        unique_id(&mut seen, &ob.id, &ob.label)?;
         let key = format!("{}: height", ob.label);
         let height = at_most(&key, non_negative(&key, ob.height)?, MAX_HEIGHT_M)?;
         let shape = match &ob.shape {
@@ -1016,18 +1016,7 @@ fn area(
     let mut seen: BTreeMap<String, String> = BTreeMap::new();
     let mut no_spray = Vec::with_capacity(a.no_spray.len());
     for z in &a.no_spray {
-        if z.id.trim().is_empty() {
-            return Err(ScenarioError::invalid(
-                format!("{}: id", z.label),
-                "must not be empty",
-            ));
-        }
-        if seen.insert(z.id.clone(), z.label.clone()).is_some() {
-            return Err(ScenarioError::DuplicateId {
-                id: z.id.clone(),
-                item: z.label.clone(),
-            });
-        }
+        unique_id(&mut seen, &z.id, &z.label)?;
         let ring = conv.ring(&z.ring)?;
         check_zone_in_field(field, &ring, &z.label, "a no-spray zone")?;
         no_spray.push(NoSprayZone {
@@ -1076,18 +1065,7 @@ fn rate_zones(
     let mut out: Vec<RateZone> = Vec::with_capacity(a.rate_zones.len());
     let mut polys: Vec<geo::Polygon<f64>> = Vec::new();
     for z in &a.rate_zones {
-        if z.id.trim().is_empty() {
-            return Err(ScenarioError::invalid(
-                format!("{}: id", z.label),
-                "must not be empty",
-            ));
-        }
-        if seen.insert(z.id.clone(), z.label.clone()).is_some() {
-            return Err(ScenarioError::DuplicateId {
-                id: z.id.clone(),
-                item: z.label.clone(),
-            });
-        }
+        unique_id(&mut seen, &z.id, &z.label)?;
         let key = format!("{}: rate_l_ha", z.label);
         let rate = at_most(&key, positive(&key, z.rate_l_ha)?, MAX_RATE_L_HA)?;
         let ring = conv.ring(&z.ring)?;
