@@ -481,6 +481,11 @@ pub enum Event {
 /// An area sortie's progress is reported each time it grows by this much (metres).
 pub const AREA_EVENT_M: f64 = 5.0;
 
+/// After leaving AUTO with the pump reading off, an ON reading within this
+/// long is the mission's last ON item reported late (the output streams at
+/// 4 Hz, the heartbeat at 1 Hz), and is switched off.
+const GUARD_OFF: Duration = Duration::from_secs(2);
+
 /// Timing of the follower.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct FollowConfig {
@@ -585,6 +590,10 @@ pub struct Follower {
     lost_with_pump: bool,
     mode: Option<String>,
     custom_mode: Option<u32>,
+    /// Left AUTO armed with the pump off: until then, an output that reads
+    /// on (the mission's last ON item, reported after the mode change) is
+    /// switched off too. A pilot's own ON after that is left alone.
+    guard_off: Option<Time>,
     auto: bool,
     armed: bool,
     was_armed: bool,
@@ -783,6 +792,7 @@ impl Follower {
             lost_with_pump: false,
             mode: None,
             custom_mode: None,
+            guard_off: None,
             auto: false,
             armed: false,
             was_armed: false,
@@ -914,18 +924,19 @@ impl Follower {
     /// The pump as far as the follower can tell: what the output last read,
     /// or, when nothing reports it, whether the vehicle is in a dwell.
     fn pump_on(&self) -> bool {
-        match self.output_on {
-            Some(on) => on,
-            None => {
-                self.dwell_point().is_some()
-                    || self.current.is_some_and(|c| {
-                        self.mission
-                            .spans
-                            .iter()
-                            .any(|s| s.on_seq < c && c <= s.off_seq)
-                    })
-            }
-        }
+        self.output_on.unwrap_or_else(|| self.mission_pump_on())
+    }
+
+    /// The pump is on by the mission's own progress: in a dwell, or past a
+    /// stretch's ON and not past its OFF.
+    fn mission_pump_on(&self) -> bool {
+        self.dwell_point().is_some()
+            || self.current.is_some_and(|c| {
+                self.mission
+                    .spans
+                    .iter()
+                    .any(|s| s.on_seq < c && c <= s.off_seq)
+            })
     }
 
     /// The last metre of the sortie's strip sprayed so far (area missions).
@@ -1147,6 +1158,12 @@ impl Follower {
         if !on && self.off.as_ref().is_some_and(|ep| ep.attempts > 0) {
             self.confirm(now, Confirmation::Output);
         }
+        let guarded = self.guard_off.is_some_and(|until| now <= until);
+        if on && guarded && self.armed && !self.auto && self.off.is_none() {
+            self.guard_off = None;
+            let mode = self.mode.clone().unwrap_or_default();
+            self.trigger_off(now, OffReason::LeftAuto { mode });
+        }
     }
 
     /// A message from the link.
@@ -1237,12 +1254,20 @@ impl Follower {
                         armed,
                     });
                 }
+                if auto {
+                    self.guard_off = None;
+                }
                 if was_auto && !auto && (armed || was_armed_now) {
+                    let pump_on = self.pump_on() || self.mission_pump_on();
                     if let Some(k) = self.dwell_point() {
                         self.cut(k, now, format!("left AUTO for {mode}"));
                     }
-                    if self.pump_on() {
+                    // an output reading may lag the mission's ON item: the
+                    // mission's own progress also counts
+                    if pump_on {
                         self.trigger_off(now, OffReason::LeftAuto { mode });
+                    } else if armed {
+                        self.guard_off = Some(now + GUARD_OFF);
                     }
                 } else if was_armed_now && !armed {
                     if let Some(k) = self.dwell_point() {

@@ -826,3 +826,49 @@ fn frame_pt(
     let (la, lo) = own.pt_to_latlon(p);
     frame.latlon_to_pt(la, lo)
 }
+
+#[test]
+fn leaving_auto_just_after_the_pump_on_item_sends_off_though_the_output_still_reads_off() {
+    let m = servo_mission();
+    let mut f = Follower::new(m.clone(), cfg(), ms(0));
+    settle_streams(&mut f, ms(0));
+    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
+    f.handle_message(ms(200), VEHICLE, &current(1));
+    f.handle_message(ms(210), VEHICLE, &servo(9, 1100));
+    // the ON item fired: the mission is in the dwell, the output not yet reported
+    f.handle_message(ms(5000), VEHICLE, &current(m.points[0].dwell_seq));
+    f.handle_message(ms(5100), VEHICLE, &hb(COPTER_RTL, true));
+    assert!(first_is_off(&mut f), "the dwell had started: OFF at once");
+}
+
+#[test]
+fn an_on_reading_just_after_leaving_auto_with_the_pump_off_sends_off() {
+    let m = servo_mission();
+    let mut f = Follower::new(m.clone(), cfg(), ms(0));
+    settle_streams(&mut f, ms(0));
+    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
+    f.handle_message(ms(200), VEHICLE, &current(1));
+    f.handle_message(ms(210), VEHICLE, &servo(9, 1100));
+    // RTL reported before both the ON item's progress and its output
+    f.handle_message(ms(5000), VEHICLE, &hb(COPTER_RTL, true));
+    assert!(drain(&mut f).is_empty(), "nothing on yet: nothing sent");
+    f.handle_message(ms(5200), VEHICLE, &servo(9, 1900));
+    assert!(first_is_off(&mut f), "the late ON is switched off");
+    assert!(events(&mut f).iter().any(|e| matches!(
+        e,
+        Event::PumpOffSent { reason: OffReason::LeftAuto { mode }, .. } if mode == "RTL"
+    )));
+}
+
+#[test]
+fn a_pilots_own_on_well_after_leaving_auto_is_left_alone() {
+    let m = servo_mission();
+    let mut f = Follower::new(m.clone(), cfg(), ms(0));
+    settle_streams(&mut f, ms(0));
+    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
+    f.handle_message(ms(200), VEHICLE, &current(m.points[0].off_seq + 1));
+    f.handle_message(ms(210), VEHICLE, &servo(9, 1100));
+    f.handle_message(ms(300), VEHICLE, &hb(COPTER_LOITER, true));
+    f.handle_message(ms(9000), VEHICLE, &servo(9, 1900));
+    assert!(drain(&mut f).is_empty());
+}
