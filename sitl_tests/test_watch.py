@@ -92,14 +92,14 @@ def pilot_starts_the_mission(url, personality, timeout=20.0):
 # Vehicle time runs `speedup` times faster than the wall clock: at 3, a
 # 330 ms stall of a loaded machine already costs 1 s of vehicle time.
 def fly_and_watch(sprayplan_bin, mock, tmp_path, personality, method, *faults, interrupt=2,
-                  speedup=3, watch_args=(), mission_file=False):
+                  speedup=3, watch_args=(), mission_file=False, interrupt_after=1):
     rows = spray_mission(method, STOPS)
     wps = tmp_path / "sortie.waypoints"
     write_waypoints(str(wps), rows)
     log = tmp_path / "outputs.jsonl"
     extra = list(PX4_PARAMS) if personality == "px4" else []
     if interrupt is not None:
-        extra += ["--interrupt-at", str(loiter_seq(personality, interrupt)), "--interrupt-after", "1"]
+        extra += ["--interrupt-at", str(loiter_seq(personality, interrupt)), "--interrupt-after", str(interrupt_after)]
     m = mock("--personality", personality, "--fly", "--speedup", str(speedup), "--link2-udp", "127.0.0.1:0",
              "--output-log", str(log), "--exit-after", "120", *extra, *faults)
     up = subprocess.run([str(sprayplan_bin), "upload", str(wps), "--connect", m.url, "--force"],
@@ -149,6 +149,24 @@ def test_an_interrupted_sortie_gets_its_pump_cut_within_a_second(sprayplan_bin, 
     assert near(got[0][3:], points[0]) and got[0][2] >= HOVER_S - 0.05
     assert near(got[1][3:], points[1]) and 0.5 <= got[1][2] < HOVER_S
     assert not any(near(d[3:], points[2]) for d in got)
+
+
+@pytest.mark.parametrize("personality,method", [("ardupilot", "servo"), ("px4", "actuator")])
+def test_a_pilot_taking_over_the_instant_the_pump_comes_on_gets_it_cut(sprayplan_bin, mock, tmp_path,
+                                                                       personality, method):
+    """The mode change comes with the pump ON item, before any output
+    reading shows the pump on: the pump still goes off within 1 s."""
+    rc, events, err, log, rows = fly_and_watch(sprayplan_bin, mock, tmp_path, personality, method,
+                                               interrupt_after=0)
+    assert rc == 0, err
+    assert [e["point"] for e in events if e["event"] == "point_done"] == ["#1"]
+    off = [e for e in events if e["event"] == "pump_off_sent"]
+    assert off and off[0]["reason"] == "left_auto", events
+    output, on_value = PUMP_ON[method]
+    t_mode = next(e["t"] for e in log if e["event"] == "mode" and e.get("why") == "interrupt")
+    got = dwells(log, output, on_value)
+    assert len(got) == 2, got
+    assert got[1][1] is not None and 0 <= got[1][1] - t_mode <= 1.0, (t_mode, got)
 
 
 def test_the_same_over_a_lossy_link(sprayplan_bin, mock, tmp_path):
