@@ -13,6 +13,8 @@ use mavlink::{
     MavlinkVersion, Message,
 };
 use std::collections::BTreeMap;
+use std::future::Future;
+use std::pin::Pin;
 use std::sync::atomic::{AtomicBool, AtomicU8, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
@@ -113,6 +115,21 @@ fn record(tlog: &SharedTlog, now: Duration, bytes: &[u8]) {
 }
 
 /// Engine time: whole microseconds since `origin`, so a recorded transcript replays exactly.
+/// What woke a protocol loop ([`Link::wake`]), at link time `now`.
+pub(super) enum Wake {
+    Message {
+        now: Duration,
+        from: Peer,
+        msg: Box<MavMessage>,
+    },
+    Deadline {
+        now: Duration,
+    },
+    Interrupted {
+        now: Duration,
+    },
+}
+
 fn micros_since(origin: Instant) -> Duration {
     let us = u64::try_from(origin.elapsed().as_micros()).unwrap_or(u64::MAX);
     Duration::from_micros(us)
@@ -392,6 +409,35 @@ impl Link {
         micros_since(self.origin)
     }
 
+    /// Waits for what wakes a protocol loop: the next message (recorded in
+    /// the tlog, the vehicle's home and position noted), its `deadline`
+    /// (link time), or Ctrl-C. A failed or closed link is the error.
+    pub(super) async fn wake<F: Future>(
+        &mut self,
+        deadline: Duration,
+        ctrl_c: &mut Pin<&mut F>,
+    ) -> Result<Wake, LinkError> {
+        let wake = self.origin + deadline;
+        tokio::select! {
+            got = self.rx.recv() => match got {
+                Some(Ok((header, msg, _, bytes))) => {
+                    let from = Peer {
+                        system: u8::try_from(header.system_id).unwrap_or(0),
+                        component: header.component_id,
+                    };
+                    let now = self.now();
+                    record(&self.tlog, now, &bytes);
+                    self.note(&header, &msg);
+                    Ok(Wake::Message { now, from, msg: Box::new(msg) })
+                }
+                Some(Err(error)) => Err(LinkError::Lost { url: self.url.clone(), error }),
+                None => Err(LinkError::Lost { url: self.url.clone(), error: "connection closed".into() }),
+            },
+            _ = tokio::time::sleep_until(wake) => Ok(Wake::Deadline { now: self.now().max(deadline) }),
+            _ = ctrl_c.as_mut() => Ok(Wake::Interrupted { now: self.now() }),
+        }
+    }
+
     /// Remembers the vehicle's home and position when they pass by.
     fn note(&mut self, header: &MavHeader, msg: &MavMessage) {
         if u8::try_from(header.system_id).ok() != Some(self.vehicle.peer.system) {
@@ -559,28 +605,17 @@ impl Link {
             let deadline = engine
                 .poll_timeout()
                 .unwrap_or_else(|| self.now() + Duration::from_secs(1));
-            let wake = self.origin + deadline;
-            tokio::select! {
-                got = self.rx.recv() => match got {
-                    Some(Ok((header, msg, _, bytes))) => {
-                        let from = Peer {
-                            system: u8::try_from(header.system_id).unwrap_or(0),
-                            component: header.component_id,
-                        };
-                        now = self.now();
-                        record(&self.tlog, now, &bytes);
-                        self.note(&header, &msg);
-                        engine.handle_message(now, from, &msg);
-                    }
-                    Some(Err(error)) => return Err(LinkError::Lost { url: self.url.clone(), error }),
-                    None => return Err(LinkError::Lost { url: self.url.clone(), error: "connection closed".into() }),
-                },
-                _ = tokio::time::sleep_until(wake) => {
-                    now = self.now().max(deadline);
+            match self.wake(deadline, &mut ctrl_c).await? {
+                Wake::Message { now: t, from, msg } => {
+                    now = t;
+                    engine.handle_message(now, from, &msg);
+                }
+                Wake::Deadline { now: t } => {
+                    now = t;
                     engine.handle_timeout(now);
                 }
-                _ = &mut ctrl_c => {
-                    now = self.now();
+                Wake::Interrupted { now: t } => {
+                    now = t;
                     engine.cancel(now);
                     while let Some(m) = engine.poll_transmit() {
                         let _ = self.send(&m, now).await;

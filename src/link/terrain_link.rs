@@ -2,7 +2,7 @@
 //! link (a child of `driver`), and answers `TERRAIN_REQUEST`s while other
 //! loops run (`watch --dem`). Every wait is bounded; Ctrl-C ends it cleanly.
 
-use super::{micros_since, record, Link, LinkError};
+use super::{Link, LinkError, Wake};
 use crate::link::engine::Peer;
 use crate::link::terrain::{
     Check, Load, LoadSummary, LoadTiming, ServeStats, Server, TerrainSource,
@@ -43,27 +43,16 @@ impl Link {
             let deadline = load
                 .poll_timeout()
                 .unwrap_or_else(|| self.now() + Duration::from_secs(1));
-            let wake = self.origin + deadline;
-            tokio::select! {
-                got = self.rx.recv() => match got {
-                    Some(Ok((header, msg, _, bytes))) => {
-                        let from = Peer {
-                            system: u8::try_from(header.system_id).unwrap_or(0),
-                            component: header.component_id,
-                        };
-                        now = micros_since(self.origin);
-                        record(&self.tlog, now, &bytes);
-                        self.note(&header, &msg);
-                        load.handle_message(now, from, &msg);
-                    }
-                    Some(Err(error)) => return Err(LinkError::Lost { url: self.url.clone(), error }),
-                    None => return Err(LinkError::Lost { url: self.url.clone(), error: "connection closed".into() }),
-                },
-                _ = tokio::time::sleep_until(wake) => {
-                    now = micros_since(self.origin).max(deadline);
+            match self.wake(deadline, &mut ctrl_c).await? {
+                Wake::Message { now: t, from, msg } => {
+                    now = t;
+                    load.handle_message(now, from, &msg);
+                }
+                Wake::Deadline { now: t } => {
+                    now = t;
                     load.handle_timeout(now);
                 }
-                _ = &mut ctrl_c => {
+                Wake::Interrupted { .. } => {
                     load.cancel();
                     return Err(LinkError::Interrupted("terrain load"));
                 }

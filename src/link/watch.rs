@@ -2,8 +2,7 @@
 //! (a child of `driver`: the only code here that knows tokio and the clock).
 //! Every wait is bounded; Ctrl-C ends it cleanly.
 
-use super::{micros_since, record, Link, LinkError};
-use crate::link::engine::Peer;
+use super::{Link, LinkError, Wake};
 use crate::link::follow::{Event, FollowConfig, FollowMission, Follower, PointState, Status};
 use std::time::Duration;
 
@@ -98,31 +97,21 @@ impl Link {
                 .unwrap_or(now + opts.tick)
                 .min(last_tick + opts.tick)
                 .min(dead_at);
-            let wake = self.origin + deadline;
-            tokio::select! {
-                got = self.rx.recv() => match got {
-                    Some(Ok((header, msg, _, bytes))) => {
-                        let from = Peer {
-                            system: u8::try_from(header.system_id).unwrap_or(0),
-                            component: header.component_id,
-                        };
-                        now = micros_since(self.origin);
-                        record(&self.tlog, now, &bytes);
-                        if from == self.vehicle.peer {
-                            last_heard = now;
-                        }
-                        f.handle_message(now, from, &msg);
-                        self.feed_terrain(now, from, &msg).await?;
+            match self.wake(deadline, &mut ctrl_c).await? {
+                Wake::Message { now: t, from, msg } => {
+                    now = t;
+                    if from == self.vehicle.peer {
+                        last_heard = now;
                     }
-                    Some(Err(error)) => return Err(LinkError::Lost { url: self.url.clone(), error }),
-                    None => return Err(LinkError::Lost { url: self.url.clone(), error: "connection closed".into() }),
-                },
-                _ = tokio::time::sleep_until(wake) => {
-                    now = micros_since(self.origin).max(deadline);
+                    f.handle_message(now, from, &msg);
+                    self.feed_terrain(now, from, &msg).await?;
+                }
+                Wake::Deadline { now: t } => {
+                    now = t;
                     f.handle_timeout(now);
                 }
-                _ = &mut ctrl_c => {
-                    now = micros_since(self.origin);
+                Wake::Interrupted { now: t } => {
+                    now = t;
                     while let Some(e) = f.poll_event() {
                         on_update(Some(&e), &f.status(now));
                     }
