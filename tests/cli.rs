@@ -2,27 +2,8 @@
 //! errors naming the file, whole-or-nothing outputs, byte-identical reruns.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_sprayplan"))
-}
-
-fn repo(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().expect("sprayplan runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn tempdir() -> tempfile::TempDir {
-    tempfile::tempdir().expect("temp dir")
-}
+mod common;
+use common::*;
 
 /// A small valid scenario, edited by each bad-input case.
 const GOOD: &str = r#"{
@@ -285,10 +266,6 @@ fn wpl(dir: &Path, name: &str, rows: &[&str]) -> PathBuf {
         s.push('\n');
     }
     write(dir, name, &s)
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
 #[test]

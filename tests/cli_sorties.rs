@@ -2,18 +2,8 @@
 //! file, the printed table, and bad input refused in one line, exit 2.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sprayplan"))
-        .args(args)
-        .output()
-        .expect("sprayplan runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
+mod common;
+use common::*;
 
 /// Eight points on a 200 m field, 6 L/min (2 s hover = 0.2 L).
 const FIELD: &str = r#"{

@@ -3,23 +3,14 @@
 //! with exit 2, one line naming the file, nothing written.
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
+mod common;
+use common::*;
 
 fn raster(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("tests/data/fields/geotiff")
         .join(name)
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sprayplan"))
-        .args(args)
-        .output()
-        .unwrap_or_else(|e| panic!("sprayplan runs: {e}"))
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap_or("")
 }
 
 fn refused(o: &Output, file: &Path, what: &str) {

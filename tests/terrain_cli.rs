@@ -5,29 +5,10 @@
 
 use sprayplan::formats::{read_mission, MissionFormat};
 use sprayplan::mission::cmd;
-use sprayplan::terrain::Dem;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn repo(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sprayplan"))
-        .args(args)
-        .output()
-        .expect("sprayplan runs")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn hilly_dem() -> Dem {
-    let path = repo("missions/hilly-field.dem.tif");
-    Dem::from_bytes("hilly-field.dem.tif", &std::fs::read(path).unwrap()).unwrap()
-}
+use std::process::Output;
+mod common;
+use common::*;
 
 fn scenario_json() -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(repo("missions/hilly-field.json")).unwrap())

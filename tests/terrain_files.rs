@@ -7,32 +7,8 @@ use sprayplan::formats::{read_mission, MissionFormat};
 use sprayplan::mission::{cmd, MissionItem};
 use sprayplan::terrain::Dem;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn repo(p: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join(p)
-}
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_sprayplan"))
-        .args(args)
-        .output()
-        .expect("sprayplan runs")
-}
-
-fn ok(o: Output) -> String {
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
-
-fn hilly_dem() -> Dem {
-    let path = repo("missions/hilly-field.dem.tif");
-    Dem::from_bytes("hilly-field.dem.tif", &std::fs::read(path).unwrap()).unwrap()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+mod common;
+use common::*;
 
 fn ground(dem: &Dem, it: &MissionItem) -> f64 {
     dem.elevation(f64::from(it.x) / 1e7, f64::from(it.y) / 1e7)
