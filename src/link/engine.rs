@@ -278,6 +278,8 @@ pub struct Transfer {
     eager_rounds: u32,
     booting: bool,
     boot_until: Option<Time>,
+    /// Upload (PX4): the vehicle is busy with another transfer; asked again until then.
+    busy_until: Option<Time>,
     /// Download: MAV_MISSION_ERROR acks since the last item came (see `on_ack`).
     stray_errors: u32,
     /// Download: times it started again from MISSION_REQUEST_LIST (see `handle_timeout`).
@@ -305,6 +307,11 @@ const RESEND_FLOOR: Duration = Duration::from_millis(50);
 /// Download (PX4): time without an item after which the transfer counts as
 /// dropped by the vehicle.
 const RESTART_AFTER: Duration = Duration::from_secs(1);
+
+/// How long an upload waits for a PX4 busy with another transfer (such as
+/// a download whose final ack was lost): PX4 gives a transfer up after 5 s
+/// without a message from its partner (`mavlink_mission.cpp`).
+const PX4_BUSY_WAIT: Duration = Duration::from_secs(8);
 
 impl Transfer {
     /// Starts `op` at time `now`; the first message is ready in [`Self::poll_transmit`].
@@ -373,6 +380,7 @@ impl Transfer {
             eager_rounds: 0,
             booting: cfg.booting,
             boot_until: None,
+            busy_until: None,
             stray_errors: 0,
             restarts: 0,
             draining: false,
@@ -541,6 +549,17 @@ impl Transfer {
                         });
                     }
                     // Waiting out the boot: this re-send does not use up a retry.
+                    self.sends = self.sends.saturating_sub(1);
+                }
+                if let Some(until) = self.busy_until {
+                    if now >= until {
+                        return self.fail(TransferError::Refused {
+                            kind,
+                            mission_type: tname,
+                            count: self.up_len(),
+                            result: "MAV_MISSION_ERROR (vehicle busy with another transfer)",
+                        });
+                    }
                     self.sends = self.sends.saturating_sub(1);
                 }
                 if self.sends >= timing.retries.max(1) {
@@ -744,6 +763,7 @@ impl Transfer {
         if self.state == State::UpCount {
             self.state = State::UpItems;
             self.boot_until = None;
+            self.busy_until = None;
             self.sample_rtt(now.saturating_sub(self.control_at));
         }
         self.request_at = now;
@@ -783,6 +803,14 @@ impl Transfer {
                     .get_or_insert(now + self.cfg.timing.boot_wait);
                 self.deadline = Some(now + Duration::from_secs(1));
             }
+            // PX4 answers a MISSION_COUNT with MAV_MISSION_ERROR ("Busy")
+            // while another transfer is under way, such as a download whose
+            // final ack was lost; it drops that one after 5 s of silence.
+            // Ask again each second, for a while.
+            (State::UpCount, MAV_MISSION_ERROR) if self.cfg.flavour == Flavour::Px4 => {
+                let until = *self.busy_until.get_or_insert(now + PX4_BUSY_WAIT);
+                self.deadline = Some(until.min(now + Duration::from_secs(1)));
+            }
             (State::UpCount, r) => self.fail(TransferError::Refused {
                 kind,
                 mission_type: tname,
@@ -801,6 +829,12 @@ impl Transfer {
                     });
                 }
             }
+            // ArduPilot answers a download request (a late copy of an
+            // earlier ground station's, on a reordering link) with DENIED
+            // while an upload is under way, and an item or count from
+            // another ground station; this upload's own items never get
+            // it. Not an answer to this transfer: it goes on.
+            (State::UpItems, MAV_MISSION_DENIED) if self.cfg.flavour == Flavour::ArduPilot => {}
             (State::UpItems, MAV_MISSION_OPERATION_CANCELLED) => {
                 self.fail(TransferError::Aborted {
                     kind,

@@ -1173,3 +1173,87 @@ fn px4_read_back_on_a_reordering_link_always_verifies() {
     }
     assert!(aborted > 0, "no seed made the vehicle abort a download");
 }
+
+fn counts_sent(msgs: &[MavMessage]) -> usize {
+    msgs.iter()
+        .filter(|m| matches!(m, MavMessage::MISSION_COUNT(_)))
+        .count()
+}
+
+#[test]
+fn a_busy_px4_is_asked_again_until_it_takes_the_upload() {
+    let mut c = cfg();
+    c.flavour = Flavour::Px4;
+    let mut t = upload(3, c);
+    assert_eq!(counts_sent(&drain(&mut t)), 1);
+    // "WPM: IGN MISSION_COUNT: Busy": a download whose final ack was lost
+    t.handle_message(ms(20), VEHICLE, &ack(MavMissionResult::MAV_MISSION_ERROR));
+    assert!(t.outcome().is_none(), "busy is not a refusal");
+    let mut now = ms(20);
+    let mut asked = 0;
+    while now < ms(4500) {
+        now = t.poll_timeout().expect("a deadline while waiting");
+        t.handle_timeout(now);
+        let sent = counts_sent(&drain(&mut t));
+        asked += sent;
+        if sent > 0 {
+            t.handle_message(
+                now + ms(5),
+                VEHICLE,
+                &ack(MavMissionResult::MAV_MISSION_ERROR),
+            );
+        }
+    }
+    assert!(asked >= 3, "asked again about once a second: {asked}");
+    // PX4 dropped the stale download: the next count is taken
+    now = t.poll_timeout().expect("a deadline");
+    t.handle_timeout(now);
+    drain(&mut t);
+    for seq in 0..3 {
+        t.handle_message(now + ms(10), VEHICLE, &req(seq));
+    }
+    t.handle_message(
+        now + ms(20),
+        VEHICLE,
+        &ack(MavMissionResult::MAV_MISSION_ACCEPTED),
+    );
+    assert!(matches!(t.outcome(), Some(Ok(_))), "{:?}", t.outcome());
+}
+
+#[test]
+fn a_px4_busy_for_good_is_named_after_the_wait() {
+    let mut c = cfg();
+    c.flavour = Flavour::Px4;
+    let mut t = upload(3, c);
+    drain(&mut t);
+    let mut now = ms(20);
+    t.handle_message(now, VEHICLE, &ack(MavMissionResult::MAV_MISSION_ERROR));
+    while t.outcome().is_none() && now < ms(60_000) {
+        now = t.poll_timeout().expect("a deadline while waiting");
+        t.handle_timeout(now);
+        if counts_sent(&drain(&mut t)) > 0 {
+            t.handle_message(now, VEHICLE, &ack(MavMissionResult::MAV_MISSION_ERROR));
+        }
+    }
+    assert_eq!(
+        err_text(&t),
+        "upload mission: vehicle refused 3 items: MAV_MISSION_ERROR (vehicle busy with another transfer)"
+    );
+    assert!(now >= ms(8000) && now <= ms(9500), "{now:?}");
+}
+
+#[test]
+fn an_ardupilot_denied_for_someone_elses_request_does_not_end_the_upload() {
+    let mut c = cfg();
+    c.flavour = Flavour::ArduPilot;
+    let mut t = upload(3, c);
+    drain(&mut t);
+    t.handle_message(ms(5), VEHICLE, &req(0));
+    // a late download request of an earlier ground station, answered DENIED
+    t.handle_message(ms(6), VEHICLE, &ack(MavMissionResult::MAV_MISSION_DENIED));
+    assert!(t.outcome().is_none());
+    t.handle_message(ms(7), VEHICLE, &req(1));
+    t.handle_message(ms(8), VEHICLE, &req(2));
+    t.handle_message(ms(9), VEHICLE, &ack(MavMissionResult::MAV_MISSION_ACCEPTED));
+    assert!(matches!(t.outcome(), Some(Ok(_))), "{:?}", t.outcome());
+}
