@@ -15,7 +15,7 @@
 
 #![allow(deprecated)] // the legacy MISSION_REQUEST and MISSION_ITEM are answered on purpose
 
-use super::wire::{mav_type, result_words, type_name, wire_item, WireItem};
+use super::wire::{busy_words, mav_type, result_words, type_name, wire_item, WireItem};
 use crate::mission::{MissionItem, MissionType};
 use mavlink::dialects::ardupilotmega::{
     MavMessage, MavMissionResult, MavState, MISSION_ACK_DATA, MISSION_CLEAR_ALL_DATA,
@@ -278,8 +278,12 @@ pub struct Transfer {
     eager_rounds: u32,
     booting: bool,
     boot_until: Option<Time>,
-    /// Upload (PX4): the vehicle is busy with another transfer; asked again until then.
-    busy_until: Option<Time>,
+    /// Upload: the vehicle said it is busy with another transfer (this
+    /// answer); asked again until then.
+    busy_until: Option<(Time, MavMissionResult)>,
+    /// Upload (ArduPilot): a DENIED came mid-upload; it ended the upload
+    /// unless the vehicle asks for a new item within [`DENIED_GRACE`].
+    denied_at: Option<Time>,
     /// Download: MAV_MISSION_ERROR acks since the last item came (see `on_ack`).
     stray_errors: u32,
     /// Download: times it started again from MISSION_REQUEST_LIST (see `handle_timeout`).
@@ -308,10 +312,15 @@ const RESEND_FLOOR: Duration = Duration::from_millis(50);
 /// dropped by the vehicle.
 const RESTART_AFTER: Duration = Duration::from_secs(1);
 
-/// How long an upload waits for a PX4 busy with another transfer (such as
-/// a download whose final ack was lost): PX4 gives a transfer up after 5 s
-/// without a message from its partner (`mavlink_mission.cpp`).
-const PX4_BUSY_WAIT: Duration = Duration::from_secs(8);
+/// How long an upload waits for a vehicle busy with another transfer (such
+/// as a download whose final ack was lost): PX4 gives a transfer up after
+/// 5 s without a message from its partner (`mavlink_mission.cpp`),
+/// ArduPilot an upload after 8 s without an item.
+const BUSY_WAIT: Duration = Duration::from_secs(9);
+
+/// How long a DENIED mid-upload waits for the vehicle's next request before
+/// it counts as the vehicle's answer (ArduPilot asks again after 1 s).
+const DENIED_GRACE: Duration = Duration::from_millis(1500);
 
 impl Transfer {
     /// Starts `op` at time `now`; the first message is ready in [`Self::poll_transmit`].
@@ -381,6 +390,7 @@ impl Transfer {
             booting: cfg.booting,
             boot_until: None,
             busy_until: None,
+            denied_at: None,
             stray_errors: 0,
             restarts: 0,
             draining: false,
@@ -551,13 +561,13 @@ impl Transfer {
                     // Waiting out the boot: this re-send does not use up a retry.
                     self.sends = self.sends.saturating_sub(1);
                 }
-                if let Some(until) = self.busy_until {
+                if let Some((until, result)) = self.busy_until {
                     if now >= until {
                         return self.fail(TransferError::Refused {
                             kind,
                             mission_type: tname,
                             count: self.up_len(),
-                            result: "MAV_MISSION_ERROR (vehicle busy with another transfer)",
+                            result: busy_words(result),
                         });
                     }
                     self.sends = self.sends.saturating_sub(1);
@@ -594,6 +604,17 @@ impl Transfer {
                 self.send_control(now, msg);
             }
             State::UpItems => {
+                if self.denied_at.is_some_and(|t| now >= t + DENIED_GRACE) {
+                    let seq = self.highest.unwrap_or(0);
+                    let command = self.up.get(usize::from(seq)).map_or(0, WireItem::command);
+                    return self.fail(TransferError::Rejected {
+                        kind,
+                        mission_type: tname,
+                        seq,
+                        command,
+                        result: result_words(MavMissionResult::MAV_MISSION_DENIED),
+                    });
+                }
                 if self.stalled(now) {
                     let seq = self.highest.unwrap_or(0);
                     let count = self.up_len();
@@ -781,12 +802,18 @@ impl Transfer {
             self.highest = Some(seq);
             self.progress_at = now;
             self.eager_rounds = 0;
+            self.denied_at = None;
             self.send_item(now, seq);
             self.deadline = Some(now + self.gap());
         } else {
             // Repeated or older request: answer it, keep the timer.
             self.send_item(now, seq);
         }
+    }
+
+    fn wait_busy(&mut self, now: Time, result: MavMissionResult) {
+        let (until, _) = *self.busy_until.get_or_insert((now + BUSY_WAIT, result));
+        self.deadline = Some(until.min(now + Duration::from_secs(1)));
     }
 
     fn on_ack(&mut self, now: Time, result: MavMissionResult) {
@@ -806,10 +833,16 @@ impl Transfer {
             // PX4 answers a MISSION_COUNT with MAV_MISSION_ERROR ("Busy")
             // while another transfer is under way, such as a download whose
             // final ack was lost; it drops that one after 5 s of silence.
-            // Ask again each second, for a while.
+            // ArduPilot answers DENIED to a download request while an upload
+            // is under way (a late request of an earlier ground station,
+            // arriving just after this count) and to a count while another
+            // ground station uploads. Either way: ask again each second, for
+            // a while; this upload's first request ends the wait.
             (State::UpCount, MAV_MISSION_ERROR) if self.cfg.flavour == Flavour::Px4 => {
-                let until = *self.busy_until.get_or_insert(now + PX4_BUSY_WAIT);
-                self.deadline = Some(until.min(now + Duration::from_secs(1)));
+                self.wait_busy(now, result)
+            }
+            (State::UpCount, MAV_MISSION_DENIED) if self.cfg.flavour == Flavour::ArduPilot => {
+                self.wait_busy(now, result)
             }
             (State::UpCount, r) => self.fail(TransferError::Refused {
                 kind,
@@ -832,9 +865,15 @@ impl Transfer {
             // ArduPilot answers a download request (a late copy of an
             // earlier ground station's, on a reordering link) with DENIED
             // while an upload is under way, and an item or count from
-            // another ground station; this upload's own items never get
-            // it. Not an answer to this transfer: it goes on.
-            (State::UpItems, MAV_MISSION_DENIED) if self.cfg.flavour == Flavour::ArduPilot => {}
+            // another ground station. It is this upload's end only if the
+            // vehicle then stops asking for items.
+            (State::UpItems, MAV_MISSION_DENIED) if self.cfg.flavour == Flavour::ArduPilot => {
+                if self.denied_at.is_none() {
+                    self.denied_at = Some(now);
+                    let grace = now + DENIED_GRACE;
+                    self.deadline = Some(self.deadline.map_or(grace, |d| d.min(grace)));
+                }
+            }
             (State::UpItems, MAV_MISSION_OPERATION_CANCELLED) => {
                 self.fail(TransferError::Aborted {
                     kind,

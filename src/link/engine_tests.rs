@@ -1239,7 +1239,7 @@ fn a_px4_busy_for_good_is_named_after_the_wait() {
         err_text(&t),
         "upload mission: vehicle refused 3 items: MAV_MISSION_ERROR (vehicle busy with another transfer)"
     );
-    assert!(now >= ms(8000) && now <= ms(9500), "{now:?}");
+    assert!(now >= ms(9000) && now <= ms(10_500), "{now:?}");
 }
 
 #[test]
@@ -1256,4 +1256,69 @@ fn an_ardupilot_denied_for_someone_elses_request_does_not_end_the_upload() {
     t.handle_message(ms(8), VEHICLE, &req(2));
     t.handle_message(ms(9), VEHICLE, &ack(MavMissionResult::MAV_MISSION_ACCEPTED));
     assert!(matches!(t.outcome(), Some(Ok(_))), "{:?}", t.outcome());
+}
+
+#[test]
+fn an_ardupilot_denied_just_after_the_count_waits_for_the_first_request() {
+    let mut c = cfg();
+    c.flavour = Flavour::ArduPilot;
+    let mut t = upload(3, c);
+    drain(&mut t);
+    // DENIED for a late download request of an earlier ground station,
+    // just after ArduPilot took this count
+    t.handle_message(ms(4), VEHICLE, &ack(MavMissionResult::MAV_MISSION_DENIED));
+    assert!(t.outcome().is_none());
+    for seq in 0..3 {
+        t.handle_message(ms(10 + u64::from(seq)), VEHICLE, &req(seq));
+    }
+    t.handle_message(
+        ms(20),
+        VEHICLE,
+        &ack(MavMissionResult::MAV_MISSION_ACCEPTED),
+    );
+    assert!(matches!(t.outcome(), Some(Ok(_))), "{:?}", t.outcome());
+}
+
+#[test]
+fn an_ardupilot_another_station_uploads_to_is_named_busy_after_the_wait() {
+    let mut c = cfg();
+    c.flavour = Flavour::ArduPilot;
+    let mut t = upload(3, c);
+    drain(&mut t);
+    let mut now = ms(4);
+    t.handle_message(now, VEHICLE, &ack(MavMissionResult::MAV_MISSION_DENIED));
+    while t.outcome().is_none() && now < ms(60_000) {
+        now = t.poll_timeout().expect("a deadline while waiting");
+        t.handle_timeout(now);
+        if counts_sent(&drain(&mut t)) > 0 {
+            t.handle_message(now, VEHICLE, &ack(MavMissionResult::MAV_MISSION_DENIED));
+        }
+    }
+    assert_eq!(
+        err_text(&t),
+        "upload mission: vehicle refused 3 items: MAV_MISSION_DENIED (vehicle busy with another transfer)"
+    );
+}
+
+#[test]
+fn an_ardupilot_denied_followed_by_silence_ends_the_upload_naming_the_item() {
+    let mut c = cfg();
+    c.flavour = Flavour::ArduPilot;
+    let mut t = upload(6, c);
+    drain(&mut t);
+    for seq in 0..5 {
+        t.handle_message(ms(5), VEHICLE, &req(seq));
+    }
+    t.handle_message(ms(6), VEHICLE, &ack(MavMissionResult::MAV_MISSION_DENIED));
+    let mut now = ms(6);
+    while t.outcome().is_none() && now < ms(60_000) {
+        now = t.poll_timeout().expect("a deadline");
+        t.handle_timeout(now);
+        drain(&mut t);
+    }
+    assert_eq!(
+        err_text(&t),
+        "upload mission: vehicle rejected item 4 (command 183): MAV_MISSION_DENIED (not accepting mission commands)"
+    );
+    assert!(now >= ms(1500) && now <= ms(2500), "{now:?}");
 }

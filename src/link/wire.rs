@@ -194,6 +194,16 @@ pub fn item_from_legacy(d: &MISSION_ITEM_DATA) -> MissionItem {
 }
 
 /// `MAV_MISSION_RESULT` in words, e.g. "MAV_MISSION_NO_SPACE (no space left for the items)".
+/// The words for a vehicle that stayed busy with another transfer.
+pub fn busy_words(r: MavMissionResult) -> &'static str {
+    match r {
+        MavMissionResult::MAV_MISSION_DENIED => {
+            "MAV_MISSION_DENIED (vehicle busy with another transfer)"
+        }
+        _ => "MAV_MISSION_ERROR (vehicle busy with another transfer)",
+    }
+}
+
 pub fn result_words(r: MavMissionResult) -> &'static str {
     use MavMissionResult::*;
     match r {
