@@ -367,6 +367,32 @@ pub(crate) fn plan_problem(
     Ok(planned)
 }
 
+/// An area job planned again with tighter sortie budgets on the coverage
+/// path it was planned on (`report::replan_area`), timed; a spot job is
+/// planned again ([`plan_problem`]).
+pub(crate) fn replan(
+    path: &Path,
+    planned: &Planned,
+    problem: Problem,
+    max_items: Option<usize>,
+) -> Result<Planned, Failure> {
+    if planned.area.is_none() {
+        return plan_problem(
+            path,
+            problem,
+            max_items,
+            false,
+            planned.text.clone(),
+            planned.kind,
+        );
+    }
+    let started = Instant::now();
+    let mut again =
+        report::replan_area(planned, problem, max_items).map_err(|e| plan_failure(path, e))?;
+    again.planning_ms = started.elapsed().as_secs_f64() * 1000.0;
+    Ok(again)
+}
+
 /// An area job's sorties from `from_m` metres of its strip, numbered from
 /// `first_index`, then its spray points (`report::plan_area_from`), timed.
 pub(crate) fn plan_area_from(

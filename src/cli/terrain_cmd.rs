@@ -90,7 +90,8 @@ pub(crate) fn apply(
     let mut round = 0;
     loop {
         round += 1;
-        let lifted = lift_all(scenario, planned, &dem, &settings)?;
+        // the slope check and the 3D walk only once the sorties fit
+        let lifted = lift_all(scenario, planned, &dem, &settings, lift::lift_items)?;
         let tm = TimeModel::new(&planned.problem.vehicle);
         let times: Vec<f64> = lifted
             .iter()
@@ -103,6 +104,7 @@ pub(crate) fn apply(
             .unwrap_or(0);
         let over_s = endurance.map_or(0.0, |e| times.iter().map(|t| t - e).fold(0.0f64, f64::max));
         if over_items == 0 && over_s <= 0.0 {
+            let lifted = check_all(scenario, planned, lifted, &dem, &settings)?;
             commit(planned, lifted, &times);
             planned.ground_ha = ground_ha(planned, &dem);
             return Ok(Some(dem));
@@ -166,21 +168,14 @@ pub(crate) fn apply(
         let mut problem = planned.problem.clone();
         problem.vehicle.endurance_s = budget_endurance;
         let started = planned.planning_ms;
-        let mut again = super::plan_cmd::plan_problem(
-            scenario,
-            problem,
-            Some(budget_items),
-            false,
-            planned.text.clone(),
-            planned.kind,
-        )
-        .map_err(|e| {
-            bad_input(anyhow!(
-                "{}; cutting it into more sorties: {}",
-                refusal(),
-                e.error
-            ))
-        })?;
+        let mut again = super::plan_cmd::replan(scenario, planned, problem, Some(budget_items))
+            .map_err(|e| {
+                bad_input(anyhow!(
+                    "{}; cutting it into more sorties: {}",
+                    refusal(),
+                    e.error
+                ))
+            })?;
         // the job's own limits, not the budgets the cut was given
         again.problem.vehicle.endurance_s = endurance;
         for s in &mut again.sorties.sorties {
@@ -195,33 +190,65 @@ pub(crate) fn apply(
     }
 }
 
-/// Every sortie of `planned` lifted over the DEM (none changed yet).
+/// A terrain stage of one sortie: its sub-problem, its mission, the DEM.
+type Stage =
+    fn(&Problem, &BuiltMission, &Dem, &lift::Settings) -> Result<BuiltMission, TerrainError>;
+
+/// Every sortie of `planned` lifted over the DEM by `stage` (none changed
+/// yet).
 fn lift_all(
     scenario: &Path,
     planned: &Planned,
     dem: &Dem,
     settings: &lift::Settings,
+    stage: Stage,
 ) -> Result<Vec<BuiltMission>, Failure> {
-    let many = planned.built.len() > 1;
     planned
         .built
         .iter()
         .enumerate()
         .map(|(i, b)| {
-            let sub = planned
-                .sorties
-                .sorties
-                .get(i)
-                .map_or(&planned.problem, |s| &s.problem);
-            lift::lift(sub, b, dem, settings).map_err(|e| {
-                if many {
-                    bad_input(anyhow!("{}: sortie {}: {e}", scenario.display(), i + 1))
-                } else {
-                    bad_input(anyhow!("{}: {e}", scenario.display()))
-                }
-            })
+            stage(sub_problem(planned, i), b, dem, settings)
+                .map_err(|e| named(scenario, planned, i, e))
         })
         .collect()
+}
+
+/// The slope check and the 3D walk of every lifted sortie.
+fn check_all(
+    scenario: &Path,
+    planned: &Planned,
+    lifted: Vec<BuiltMission>,
+    dem: &Dem,
+    settings: &lift::Settings,
+) -> Result<Vec<BuiltMission>, Failure> {
+    lifted
+        .into_iter()
+        .enumerate()
+        .map(|(i, l)| {
+            lift::check_lifted(sub_problem(planned, i), l, dem, settings)
+                .map_err(|e| named(scenario, planned, i, e))
+        })
+        .collect()
+}
+
+/// Sortie `i`'s problem (the job's when it has one sortie).
+fn sub_problem(planned: &Planned, i: usize) -> &Problem {
+    planned
+        .sorties
+        .sorties
+        .get(i)
+        .map_or(&planned.problem, |s| &s.problem)
+}
+
+/// A terrain refusal of sortie `i` (exit 2), naming the sortie of a job of
+/// several.
+fn named(scenario: &Path, planned: &Planned, i: usize, e: TerrainError) -> Failure {
+    if planned.built.len() > 1 {
+        bad_input(anyhow!("{}: sortie {}: {e}", scenario.display(), i + 1))
+    } else {
+        bad_input(anyhow!("{}: {e}", scenario.display()))
+    }
 }
 
 /// The lifted missions become the job's: the sortie table and the job file

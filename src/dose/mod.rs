@@ -340,20 +340,93 @@ pub fn lay_all(
     }
 }
 
-/// Which cell centres lie in `mp`.
+/// Which cell centres lie in `mp` (strictly inside, as `Contains`).
+///
+/// Row by row: where a row crosses each ring's edges, cells between an odd
+/// and an even crossing of a polygon's exterior and outside its holes are
+/// in it. A cell within [`MASK_EPS_M`] of a crossing, and every cell of a
+/// row passing that close to a vertex, is decided by `Contains` itself, so
+/// the mask is the exact predicate's (`mask_is_contains` tests it).
 fn mask(mp: &MultiPolygon<f64>, x0: f64, y0: f64, cell: f64, nx: usize, ny: usize) -> Vec<bool> {
     let mut out = vec![false; nx * ny];
+    let rings: Vec<Vec<Vec<Coord>>> = mp
+        .iter()
+        .map(|p| {
+            std::iter::once(p.exterior())
+                .chain(p.interiors())
+                .map(|r| r.coords().copied().collect())
+                .collect()
+        })
+        .collect();
+    let exact = |x: f64, y: f64| mp.contains(&Point::from(Coord { x, y }));
+    let near_vertex = |y: f64| {
+        rings
+            .iter()
+            .flatten()
+            .flatten()
+            .any(|c| (c.y - y).abs() <= MASK_EPS_M)
+    };
+    let mut poly_row = vec![false; nx];
+    let mut crossings: Vec<f64> = Vec::new();
+    let mut all: Vec<f64> = Vec::new();
+    // the cells whose centre lies strictly between `a` and `b`
+    let span = |a: f64, b: f64| -> std::ops::Range<usize> {
+        let lo = ((a - x0) / cell).floor().max(0.0);
+        let hi = ((b - x0) / cell).ceil() + 1.0;
+        let clamp = |v: f64| if v.is_nan() { 0 } else { (v as usize).min(nx) };
+        clamp(lo)..clamp(hi.max(0.0))
+    };
     for iy in 0..ny {
-        for ix in 0..nx {
-            let p = Point::from(Coord {
-                x: x0 + ix as f64 * cell,
-                y: y0 + iy as f64 * cell,
-            });
-            out[iy * nx + ix] = mp.contains(&p);
+        let y = y0 + iy as f64 * cell;
+        let row = &mut out[iy * nx..(iy + 1) * nx];
+        if near_vertex(y) {
+            for (ix, o) in row.iter_mut().enumerate() {
+                *o = exact(x0 + ix as f64 * cell, y);
+            }
+            continue;
+        }
+        all.clear();
+        for poly in &rings {
+            poly_row.iter_mut().for_each(|c| *c = false);
+            for (k, ring) in poly.iter().enumerate() {
+                crossings.clear();
+                for e in ring.windows(2) {
+                    let (a, b) = (e[0], e[1]);
+                    if (a.y < y) != (b.y < y) {
+                        crossings.push(a.x + (y - a.y) * (b.x - a.x) / (b.y - a.y));
+                    }
+                }
+                crossings.sort_by(f64::total_cmp);
+                all.extend_from_slice(&crossings);
+                for pair in crossings.chunks_exact(2) {
+                    for ix in span(pair[0], pair[1]) {
+                        let x = x0 + ix as f64 * cell;
+                        if x > pair[0] && x < pair[1] {
+                            // inside the exterior, or in a hole
+                            poly_row[ix] = k == 0;
+                        }
+                    }
+                }
+            }
+            for (o, p) in row.iter_mut().zip(&poly_row) {
+                *o |= *p;
+            }
+        }
+        for &c in &all {
+            for ix in span(c - MASK_EPS_M, c + MASK_EPS_M) {
+                let x = x0 + ix as f64 * cell;
+                if (x - c).abs() <= MASK_EPS_M {
+                    row[ix] = exact(x, y);
+                }
+            }
         }
     }
     out
 }
+
+/// Closer than this to a ring (metres) a cell centre is decided by the
+/// exact predicate.
+const MASK_EPS_M: f64 = 1e-6;
 
 impl DoseMap {
     /// Litres per square metre over the planned rate at cell `i`.

@@ -146,3 +146,52 @@ fn the_flown_track_takes_the_time_models_time_and_passes_every_waypoint() {
         }
     }
 }
+
+#[test]
+fn mask_is_contains() {
+    use geo::{LineString, Polygon};
+    let ring = |pts: &[(f64, f64)]| LineString::from(pts.to_vec());
+    // a field with a notch, a hole with vertices and edges on cell centres,
+    // a second polygon inside the hole, and a slanted sliver
+    let mp = MultiPolygon::new(vec![
+        Polygon::new(
+            ring(&[
+                (0.0, 0.0),
+                (30.0, 0.0),
+                (30.0, 20.0),
+                (17.3, 20.0),
+                (15.0, 9.625),
+                (12.1, 20.0),
+                (0.0, 20.0),
+            ]),
+            vec![ring(&[
+                (2.125, 2.125),
+                (8.125, 2.125),
+                (8.125, 8.125),
+                (2.125, 8.125),
+            ])],
+        ),
+        Polygon::new(ring(&[(4.0, 4.0), (6.0, 4.3), (5.0, 6.0)]), vec![]),
+        Polygon::new(
+            ring(&[(20.0, 3.0), (28.0, 3.0000001), (28.0, 3.3), (20.0, 3.0)]),
+            vec![],
+        ),
+    ]);
+    let (x0, y0, cell) = (-1.875, -1.875, 0.25);
+    let (nx, ny) = (140, 100);
+    let m = mask(&mp, x0, y0, cell, nx, ny);
+    let mut inside = 0;
+    for iy in 0..ny {
+        for ix in 0..nx {
+            let p = Point::new(x0 + ix as f64 * cell, y0 + iy as f64 * cell);
+            assert_eq!(
+                m[iy * nx + ix],
+                mp.contains(&p),
+                "cell ({ix}, {iy}) at {p:?}"
+            );
+            inside += usize::from(m[iy * nx + ix]);
+        }
+    }
+    // the field less its hole and notch, the islands: thousands of cells in
+    assert!(inside > 8000, "{inside}");
+}

@@ -89,6 +89,47 @@ pub fn plan_area_from(
     area_problem.spray_points.clear();
     let mut cov = coverage::plan_area(&area_problem)?;
     mission::rate::apply_figures(&area_problem, &mut cov);
+    plan_area_on(problem, cov, max_items, text, kind, from_m, first_index)
+}
+
+/// An area job planned again from its start on the coverage path it was
+/// planned on (`planned.coverage`), for budgets `problem` and `max_items`
+/// tighten: the coverage path does not depend on the sortie budgets
+/// (`vehicle.endurance_s`, the item limit), so the job is the one
+/// [`plan_job`] plans for them, without planning the path again.
+pub fn replan_area(
+    planned: &Planned,
+    problem: Problem,
+    max_items: Option<usize>,
+) -> Result<Planned, ReportError> {
+    let Some(cov) = planned.coverage.clone() else {
+        return plan_job(
+            problem,
+            max_items,
+            &mut |_, _| {},
+            planned.text.clone(),
+            planned.kind,
+        );
+    };
+    match plan_area_on(problem, cov, max_items, &planned.text, planned.kind, 0.0, 1)? {
+        AreaRest::Planned(p) => Ok(*p),
+        AreaRest::NothingLeft => Err(ReportError::NothingToSpray),
+    }
+}
+
+/// [`plan_area_from`] on the area's coverage path `cov` (its rate figures
+/// applied).
+fn plan_area_on(
+    problem: Problem,
+    cov: coverage::Coverage,
+    max_items: Option<usize>,
+    text: &str,
+    kind: SourceKind,
+    from_m: f64,
+    first_index: usize,
+) -> Result<AreaRest, ReportError> {
+    let mut area_problem = problem.clone();
+    area_problem.spray_points.clear();
     let area = match sortie::plan_area_sorties(&area_problem, &cov, max_items, from_m, first_index)
     {
         Ok(a) => a,

@@ -119,8 +119,21 @@ struct Node {
     corner: bool,
 }
 
-/// Lifts a built sortie over the DEM (see the module docs).
+/// Lifts a built sortie over the DEM (see the module docs): [`lift_items`]
+/// then [`check_lifted`].
 pub fn lift(
+    problem: &Problem,
+    built: &BuiltMission,
+    dem: &Dem,
+    s: &Settings,
+) -> Result<BuiltMission, TerrainError> {
+    check_lifted(problem, lift_items(problem, built, dem, s)?, dem, s)
+}
+
+/// The lifted mission's items (heights, interstitials, the end of the
+/// sortie), before the slope check and the 3D walk: what a sortie over the
+/// item limit or the endurance needs to know before it is cut again.
+pub fn lift_items(
     problem: &Problem,
     built: &BuiltMission,
     dem: &Dem,
@@ -324,7 +337,7 @@ pub fn lift(
             s.tolerance
         ));
     }
-    let lifted = BuiltMission {
+    Ok(BuiltMission {
         set: crate::mission::MissionSet {
             mission: items,
             ..built.set.clone()
@@ -332,8 +345,17 @@ pub fn lift(
         notes,
         params: built.params.clone(),
         enu,
-    };
-    let mut lifted = lifted;
+    })
+}
+
+/// The slope check ([`slopes`], its note) and the 3D walk ([`walk`]) of a
+/// lifted mission: the mission as it may be written.
+pub fn check_lifted(
+    problem: &Problem,
+    mut lifted: BuiltMission,
+    dem: &Dem,
+    s: &Settings,
+) -> Result<BuiltMission, TerrainError> {
     let slowed = slopes(problem, &lifted)?;
     if slowed > 0 {
         lifted.notes.push(format!(
