@@ -18,7 +18,7 @@
 //! max(current, home ground + `rtl_alt`) clears the ground, otherwise the
 //! sortie returns by terrain-following waypoints and lands.
 
-use super::profile::{fewest_waypoints, Band};
+use super::profile::{blend_corners, fewest_waypoints, Band, Blend, Knot};
 use super::{Dem, TerrainError};
 use crate::geodesy::LocalFrame;
 use crate::geom::{dist, lerp, point_in_ring};
@@ -207,7 +207,9 @@ pub fn lift_items(
                 let landing = it.command == cmd::NAV_LAND;
                 if let (Some(q), false) = (here, terrain) {
                     let band = if on { Band::Spray } else { Band::Transit };
-                    for (w, zw) in leg_waypoints(&g, q, p, alt, s.tolerance, band, step, i)? {
+                    for (w, zw) in
+                        leg_waypoints(&g, q, p, alt, s.tolerance, band, step, v.waypoint_radius, i)?
+                    {
                         interstitials += 1;
                         push(&mut items, nav_item(w, zw, &g.frame, i, yaw)?, Some(w));
                     }
@@ -277,6 +279,7 @@ pub fn lift_items(
                                 s.tolerance,
                                 Band::Transit,
                                 step,
+                                v.waypoint_radius,
                                 i,
                             )? {
                                 interstitials += 1;
@@ -410,7 +413,11 @@ pub fn slopes(problem: &Problem, m: &BuiltMission) -> Result<usize, TerrainError
                         );
                         let ground = along * h / len;
                         if ground < speed * (1.0 - SLOW_SHARE) {
-                            let leg = format!("the sprayed leg from item {j} to item {i}");
+                            let mid = lerp(q, p, 0.5);
+                            let leg = format!(
+                                "the sprayed leg from item {j} to item {i} (at ({:.1}, {:.1}) m)",
+                                mid.x, mid.y
+                            );
                             let (verb, limit, key) = if dz > 0.0 {
                                 ("climbs", k.climb_speed, "kinematics.climb_speed")
                             } else {
@@ -531,6 +538,7 @@ fn leg_waypoints(
     tol: f64,
     band: Band,
     step: f64,
+    radius: f64,
     seq: usize,
 ) -> Result<Vec<(Pt, f64)>, TerrainError> {
     if dist(q, p) < 0.01 {
@@ -538,10 +546,27 @@ fn leg_waypoints(
     }
     let (d, gz, pts) = profile(g, q, p, step, seq)?;
     let h: Vec<f64> = gz.iter().map(|z| z + alt).collect();
-    Ok(fewest_waypoints(&d, &h, tol * PLAN_SHARE, band)
-        .into_iter()
-        .map(|k| (pts[k], h[k]))
-        .collect())
+    let knots = fewest_waypoints(&d, &h, tol * PLAN_SHARE, band);
+    let len = dist(q, p);
+    Ok(blend_corners(
+        &d,
+        &h,
+        &knots,
+        &Blend {
+            r: radius,
+            tol: tol * PLAN_SHARE,
+            band,
+            // the ground between samples (a DEM cell's edge)
+            h_at: &|x| g.at(lerp(q, p, x / len), "").ok().map(|z| z + alt),
+            fine: step / 4.0,
+        },
+    )
+    .into_iter()
+    .map(|k| match k {
+        Knot::Sample(k) => (pts[k], h[k]),
+        Knot::On(x, z) => (lerp(q, p, x / len), z),
+    })
+    .collect())
 }
 
 /// Where RTL's level line home at `z` passes lowest under ground + `alt -

@@ -385,7 +385,9 @@ fn a_slope_the_vertical_limits_slow_is_flown_slower_by_the_sprayer_and_refused_o
     let err = super::lift::slopes(&p, &sprayed_leg(&p, 100.0, -30.0)).unwrap_err();
     let line = err.to_string();
     assert!(
-        line.starts_with("the sprayed leg from item 1 to item 3 descends at a 30.0 % slope"),
+        line.starts_with(
+            "the sprayed leg from item 1 to item 3 (at (50.0, 0.0) m) descends at a 30.0 % slope"
+        ),
         "{line}"
     );
     assert!(line.contains("kinematics.descent_speed 1.50 m/s"), "{line}");
@@ -488,4 +490,80 @@ proptest! {
         let (a, b) = (walked_share(&p, &flat, cov.swath_m), walked_share(&p, &m, cov.swath_m));
         prop_assert!(b >= 0.99 * a, "covers {b:.4} over the DEM, {a:.4} flat");
     }
+}
+
+#[test]
+fn a_terrace_step_is_flown_with_waypoints_beside_its_edges() {
+    // a 2.5 m step over one 2 m cell across the field at x = 150, and a
+    // spray point just before its foot: the leg from the points beyond
+    // comes down the step, bending sharply at its top and foot, where the
+    // rounded corner (1.5 m radius) would cut into the band
+    let mut cut = 0;
+    for x in [146.0, 147.0, 148.0, 149.0] {
+        let p = problem(
+            &[(x, 120.0), (240.0, 220.0), (250.0, 60.0)],
+            Autopilot::ArduPilot,
+            Finish::Land,
+        );
+        let base = p.origin.alt;
+        let dem = dem_of(base, |x, _| if x > 150.0 { base + 2.5 } else { base });
+        let s = settings(AltFrame::Amsl);
+        let m = lift(&p, &built(&p), &dem, &s).unwrap();
+        let (low, _) = dense_walk(&p, &m, &dem);
+        assert!(low <= 0.3 + 1e-6, "{low}");
+        // lifted for sharp corners (no radius), the same bends flown
+        // rounded cut under the band: the waypoints beside them hold it
+        let mut sharp_p = p.clone();
+        sharp_p.vehicle.waypoint_radius = 0.0;
+        let sharp = lift(&sharp_p, &built(&p), &dem, &s).unwrap();
+        if let Err(e) = super::lift::walk(&p, &sharp, &dem, &s) {
+            assert!(
+                e.to_string().starts_with("the rounded corner at item"),
+                "{e}"
+            );
+            assert!(m.set.mission.len() > sharp.set.mission.len());
+            cut += 1;
+        }
+    }
+    assert!(cut > 0);
+}
+
+#[test]
+fn a_sprayed_leg_over_a_terrace_step_holds_the_band_with_the_sprayer_and_names_where_otherwise() {
+    let mut p = problem(&[(50.0, 50.0)], Autopilot::ArduPilot, Finish::Rtl);
+    p.vehicle.pump = crate::scenario::model::Pump::Sprayer;
+    // WPNAV_SPEED_UP 2.5 m/s: the step's 125 % is flown at 2 m/s
+    p.vehicle.speed = 4.0;
+    let base = p.origin.alt;
+    let dem = dem_of(base, |x, _| if x > 150.0 { base + 2.5 } else { base });
+    // home, take-off, then a sprayed leg at y = 100 across the step
+    let e = |x: f64| Some(Pt { x, y: 100.0 });
+    let leg = |p: &Problem| {
+        let mut m = sprayed_leg(p, 100.0, 0.0);
+        m.enu = vec![e(0.0), e(0.0), None, e(280.0), None];
+        m
+    };
+    let s = settings(AltFrame::Amsl);
+    let lifted = lift(&p, &leg(&p), &dem, &s).unwrap();
+    let (low, off) = dense_walk(&p, &lifted, &dem);
+    assert!(low <= 0.3 + 1e-6 && off <= 0.3 + 1e-6, "{low} {off}");
+    assert!(lifted.notes.iter().any(|n| n.contains("flies them slower")));
+    // without the waypoints beside the bends the rounded corners leave it
+    let mut sharp_p = p.clone();
+    sharp_p.vehicle.waypoint_radius = 0.0;
+    let sharp = lift(&sharp_p, &leg(&p), &dem, &s).unwrap();
+    assert!(super::lift::walk(&p, &sharp, &dem, &s).is_err());
+    assert!(lifted.set.mission.len() >= sharp.set.mission.len() + 4);
+    // a constant-flow pump: the step is too steep to keep the rate; the
+    // refusal names the leg and where it is
+    p.vehicle.pump = crate::scenario::model::Pump::Servo {
+        channel: 9,
+        on_pwm: 1900,
+        off_pwm: 1100,
+    };
+    let err = lift(&p, &leg(&p), &dem, &s).unwrap_err().to_string();
+    assert!(err.starts_with("the sprayed leg from item"), "{err}");
+    let at = err.split("(at (").nth(1).unwrap();
+    let x: f64 = at.split(',').next().unwrap().parse().unwrap();
+    assert!((x - 150.0).abs() < 3.0, "{err}");
 }

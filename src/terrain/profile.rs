@@ -72,6 +72,105 @@ pub fn fewest_waypoints(d: &[f64], h: &[f64], tol: f64, band: Band) -> Vec<usize
     out
 }
 
+/// How [`blend_corners`] checks a rounded corner.
+pub struct Blend<'a> {
+    /// The waypoint radius: the blend starts this far before a bend (at
+    /// most half the leg) and ends this far after it.
+    pub r: f64,
+    /// The band a corner must hold (the spray height ± `tol`, or not lower
+    /// than `tol` under it by `band`).
+    pub tol: f64,
+    pub band: Band,
+    /// The height to hold at a distance along the leg, between samples too
+    /// (None where the DEM has none: a corner there is not held).
+    pub h_at: &'a dyn Fn(f64) -> Option<f64>,
+    /// The spacing a chord is checked at, metres.
+    pub fine: f64,
+}
+
+impl Blend<'_> {
+    /// The rounded corner at a knot as the 3D walk models it: the chord
+    /// from `a` before the knot to `b` after it (`a`, `b` = the waypoint
+    /// radius, at most half the line either side), on the lines into and
+    /// out of it. Whether that chord holds the band every `fine` metres.
+    fn holds(&self, k: [(f64, f64); 3]) -> bool {
+        let [(di, zi), (dj, zj), (dk, zk)] = k;
+        let (a, b) = (self.r.min((dj - di) / 2.0), self.r.min((dk - dj) / 2.0));
+        if a <= 0.0 || b <= 0.0 {
+            return true;
+        }
+        let z_in = zj - (zj - zi) * a / (dj - di);
+        let z_out = zj + (zk - zj) * b / (dk - dj);
+        let n = (((a + b) / self.fine.max(1e-3)).ceil() as usize).max(1);
+        (0..=n).all(|m| {
+            let t = m as f64 / n as f64;
+            let z = z_in + (z_out - z_in) * t;
+            (self.h_at)(dj - a + (a + b) * t).is_some_and(|hk| {
+                z >= hk - self.tol - 1e-9
+                    && (self.band == Band::Transit || z <= hk + self.tol + 1e-9)
+            })
+        })
+    }
+}
+
+/// A waypoint of a leg's lines.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Knot {
+    /// On the profile, at sample `k` (a [`fewest_waypoints`] index).
+    Sample(usize),
+    /// Added on a line: distance along the leg, height.
+    On(f64, f64),
+}
+
+/// The knots of a leg's lines (`knots`: interior sample indices, as
+/// [`fewest_waypoints`] gives them), with a waypoint added on each line
+/// either side of a knot whose rounded corner ([`Blend::holds`]) would
+/// leave the band: close enough that the corner holds it (a near-vertical
+/// step of the ground, where the lines bend sharply). The added waypoints
+/// lie on the lines already planned, so the path between knots is
+/// unchanged; they only shorten the blend at the bend. A knot no spacing
+/// down to [`MIN_BLEND_M`] mends is left as it is (the walk then names it).
+pub fn blend_corners(d: &[f64], h: &[f64], knots: &[usize], blend: &Blend) -> Vec<Knot> {
+    let n = d.len().min(h.len());
+    let mut all: Vec<(f64, f64)> = Vec::with_capacity(knots.len() + 2);
+    all.push((d[0], h[0]));
+    all.extend(knots.iter().map(|&k| (d[k], h[k])));
+    all.push((d[n - 1], h[n - 1]));
+    let on =
+        |p: (f64, f64), q: (f64, f64), x: f64| (x, p.1 + (q.1 - p.1) * (x - p.0) / (q.0 - p.0));
+    let mut out = Vec::with_capacity(knots.len());
+    for (w, &k) in all.windows(3).zip(knots) {
+        let (i, j, l) = (w[0], w[1], w[2]);
+        let sample = Knot::Sample(k);
+        if blend.r <= 0.0 || blend.holds([i, j, l]) {
+            out.push(sample);
+            continue;
+        }
+        // the widest spacing that holds the corner, halving from the radius
+        let mut e = 2.0 * blend.r;
+        let mut mended = None;
+        while e >= MIN_BLEND_M {
+            let before = j.0 - e.min((j.0 - i.0) / 2.0);
+            let after = j.0 + e.min((l.0 - j.0) / 2.0);
+            let (pb, pa) = (on(i, j, before), on(j, l, after));
+            if blend.holds([pb, j, pa]) {
+                mended = Some((pb, pa));
+                break;
+            }
+            e /= 2.0;
+        }
+        match mended {
+            Some((pb, pa)) => out.extend([Knot::On(pb.0, pb.1), sample, Knot::On(pa.0, pa.1)]),
+            None => out.push(sample),
+        }
+    }
+    out
+}
+
+/// The closest a waypoint is added beside a sharp bend, metres (the walk
+/// counts a waypoint a corner from 0.1 m).
+pub const MIN_BLEND_M: f64 = 0.2;
+
 /// Whether the straight lines through `waypoints` (interior sample
 /// indices, with both ends added) hold `h` within `tol` by `band`.
 pub fn holds(d: &[f64], h: &[f64], waypoints: &[usize], tol: f64, band: Band) -> bool {
@@ -138,6 +237,57 @@ mod tests {
                     }
                 }
                 assert_eq!(w.len(), best, "{band:?} tol {tol}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_sharp_bend_gets_waypoints_beside_it_on_the_lines_planned() {
+        // a 2.5 m step over 2 m, sampled every 0.5 m
+        let d: Vec<f64> = (0..201).map(|i| i as f64 * 0.5).collect();
+        let ground = |x: f64| 6.0 + (x - 50.0).clamp(0.0, 2.0) * 1.25;
+        let h: Vec<f64> = d.iter().map(|x| ground(*x)).collect();
+        let knots = fewest_waypoints(&d, &h, 0.24, Band::Spray);
+        assert_eq!(knots.len(), 2, "{knots:?}");
+        let h_at = |x: f64| Some(ground(x));
+        let blend = |r: f64| Blend {
+            r,
+            tol: 0.24,
+            band: Band::Spray,
+            h_at: &h_at,
+            fine: 0.05,
+        };
+        // no radius: the knots as they are
+        let plain = blend_corners(&d, &h, &knots, &blend(0.0));
+        assert_eq!(
+            plain,
+            knots.iter().map(|&k| Knot::Sample(k)).collect::<Vec<_>>()
+        );
+        // a 1.5 m radius: the corner chords at both bends leave the band, so
+        // each bend gets a waypoint either side
+        let b = blend(1.5);
+        let all: Vec<(f64, f64)> = (std::iter::once((0.0, h[0])))
+            .chain(knots.iter().map(|&k| (d[k], h[k])))
+            .chain(std::iter::once((100.0, h[200])))
+            .collect();
+        assert!(all.windows(3).all(|w| !b.holds([w[0], w[1], w[2]])));
+        let mended = blend_corners(&d, &h, &knots, &b);
+        assert_eq!(mended.len(), 6, "{mended:?}");
+        let pts: Vec<(f64, f64)> = std::iter::once((0.0, h[0]))
+            .chain(mended.iter().map(|k| match *k {
+                Knot::Sample(k) => (d[k], h[k]),
+                Knot::On(x, z) => (x, z),
+            }))
+            .chain(std::iter::once((100.0, h[200])))
+            .collect();
+        // every corner now holds, and the added points lie on the lines
+        // between the knots planned (the path is the same)
+        assert!(pts.windows(3).all(|w| b.holds([w[0], w[1], w[2]])));
+        for (k, m) in mended.iter().enumerate() {
+            if let Knot::On(x, z) = *m {
+                let (p, q) = (pts[k], pts[k + 2]);
+                let on = p.1 + (q.1 - p.1) * (x - p.0) / (q.0 - p.0);
+                assert!((on - z).abs() < 1e-9, "{m:?}");
             }
         }
     }
