@@ -149,3 +149,31 @@ def test_a_planned_amsl_job_holds_the_spray_height_over_the_hills(sprayplan_bin,
     assert "terrain" not in report or not report["terrain"], "an AMSL mission needs no terrain data"
     lo, hi, lowest = check_heights(log, rows, "AMSL")
     print(f"AMSL: pump on {SPRAY_AGL + lo:.2f}..{SPRAY_AGL + hi:.2f} m, lowest {lowest:.2f} m")
+
+
+def test_resume_upload_of_a_terrain_frame_job_serves_the_vehicle_its_terrain_data(sprayplan_bin, mock, tmp_path):
+    """A terrain-frame job's sortie 1 on the vehicle without its terrain data (uploaded without
+    --dem): `resume --upload` sends the first new sortie and answers the vehicle's
+    TERRAIN_REQUESTs from the job's DEM until it holds the ground of every item, as `upload --dem`."""
+    scenario, dem = hilly_job(tmp_path)
+    job = tmp_path / "job.json"
+    ok(sp(sprayplan_bin, "plan", scenario, "--alt-frame", "terrain", "-o", tmp_path / "m.waypoints",
+          "--job", job, "--quiet"))
+    home = read_waypoints(str(tmp_path / "m.waypoints"))[0]
+    store = tmp_path / "resume-store.json"
+    m = mock("--personality", "ardupilot", "--fly", "--speedup", "10", "--store", str(store),
+             "--exit-after", "120", "--home", str(home["x"] / 1e7), str(home["y"] / 1e7), f"{home['z']:.2f}",
+             "--ground", f"hills:{CENTRE[0]},{CENTRE[1]}", "--param", "TERRAIN_SPACING=20", name="resume")
+    ok(sp(sprayplan_bin, "upload", "--job", job, "--connect", m.url, *FAST_LINK))
+    before = json.loads(store.read_text())["terrain"]
+    assert before["data_received"] == 0 and before["pending"] > 0, before
+
+    p = ok(sp(sprayplan_bin, "resume", job, "--connect", m.url, "--heartbeat-timeout", "10", "--upload",
+              timeout=120))
+    assert "sortie 2 uploaded and verified" in p.stdout, p.stdout
+    assert "terrain: the vehicle holds the ground of" in p.stderr, p.stderr
+    held = held_terrain(store)
+    assert held["pending"] == 0 and held["data_received"] > 0, held
+    stored = json.loads(store.read_text())["mission"]
+    nav = [r["frame"] for r in stored[1:] if r["command"] == 16]
+    assert nav and all(f == 10 for f in nav), nav

@@ -16,7 +16,7 @@ use sprayplan::job::{Job, PointState, SortieState};
 use sprayplan::link::driver::Link;
 use sprayplan::link::engine::Operation;
 use sprayplan::link::follow::{self, FollowMission};
-use sprayplan::link::{items, verify};
+use sprayplan::link::{items, terrain, verify};
 use sprayplan::mission::MissionType;
 use sprayplan::report;
 use std::path::{Path, PathBuf};
@@ -318,7 +318,7 @@ pub fn resume(args: ResumeArgs) -> CliResult {
     }
     if args.upload {
         if let Some(l) = link.take() {
-            upload_first_new(&args, l, &rt, first_new)?;
+            upload_first_new(&args, l, &rt, first_new, dem.as_ref())?;
         }
     }
     Ok(())
@@ -384,12 +384,16 @@ fn say_replanned(planned: &plan_cmd::Planned, outputs: &[(PathBuf, String)]) {
     }
 }
 
-/// Uploads sortie `first_new` of the job just written and verifies it.
+/// Uploads sortie `first_new` of the job just written and verifies it; a
+/// terrain-frame sortie then gets its ground from the DEM it was lifted
+/// over (the vehicle's `TERRAIN_REQUEST`s answered until it holds every
+/// item's ground), as `upload --dem` does.
 fn upload_first_new(
     args: &ResumeArgs,
     mut l: Link,
     rt: &tokio::runtime::Runtime,
     first_new: usize,
+    dem: Option<&sprayplan::terrain::Dem>,
 ) -> Result<(), Failure> {
     {
         {
@@ -410,6 +414,10 @@ fn upload_first_new(
                     .map_err(link_failure)?;
                 verify::compare(flavour, MissionType::Mission, &wire, &down.items)
                     .map_err(failure)?;
+                if let Some(dem) = dem.filter(|_| terrain::uses_terrain_frame(&set.mission)) {
+                    super::link_cmds::load_terrain(&mut l, dem, &set.mission, args.quiet, false)
+                        .await?;
+                }
                 Ok::<_, Failure>(())
             })?;
             let mut j = j;
@@ -587,7 +595,7 @@ fn resume_area(
     }
     if args.upload {
         if let Some(l) = link {
-            upload_first_new(args, l, rt, first_new)?;
+            upload_first_new(args, l, rt, first_new, dem.as_ref())?;
         }
     }
     Ok(())

@@ -489,7 +489,7 @@ pub(crate) fn read_dem(path: &Path) -> Result<Dem, Failure> {
 
 /// Serves the DEM to the vehicle until it holds the ground under every
 /// item of `mission` and nothing is pending; a progress bar meanwhile.
-async fn load_terrain(
+pub(crate) async fn load_terrain(
     link: &mut Link,
     dem: &Dem,
     mission: &[MissionItem],
