@@ -491,3 +491,46 @@ fn resume_lifts_the_new_sorties_over_the_dem_and_refuses_a_lifted_job_without_on
         );
     }
 }
+
+#[test]
+fn show_dem_walks_the_rtl_home_at_rtl_alt_and_finds_where_it_comes_too_low() {
+    let dir = tempfile::tempdir().unwrap();
+    // the hilly field planned without its DEM, ending with RTL
+    let mut v: Value =
+        serde_json::from_str(&std::fs::read_to_string(repo("missions/hilly-field.json")).unwrap())
+            .unwrap();
+    v.as_object_mut().unwrap().remove("terrain");
+    let scenario = dir.path().join("flat.json");
+    std::fs::write(&scenario, serde_json::to_string(&v).unwrap()).unwrap();
+    let wp = dir.path().join("flat.waypoints");
+    ok(run(&["plan", s(&scenario), "-o", s(&wp), "--quiet"]));
+    let set = read(&wp, MissionFormat::Waypoints);
+    let rtl = set.mission.len() - 1;
+    assert_eq!(set.mission[rtl].command, cmd::NAV_RETURN_TO_LAUNCH);
+    let dem_path = repo("missions/hilly-field.dem.tif");
+    let show = |rtl_alt: &str| {
+        ok(run(&[
+            "show",
+            s(&wp),
+            "--dem",
+            s(&dem_path),
+            "--rtl-alt",
+            rtl_alt,
+        ]))
+    };
+    // RTL_ALT 0: home at the last waypoint's height, 6 m over home, across
+    // ground that rises more than that
+    let out = show("0");
+    let line = out
+        .lines()
+        .find(|l| l.contains(&format!("the RTL at row {rtl}")))
+        .unwrap_or_else(|| panic!("{out}"));
+    assert!(line.contains("RTL_ALT 0 m above home"), "{line}");
+    assert!(
+        line.contains("under the spray height 6.0 m") || line.contains("below the ground"),
+        "{line}"
+    );
+    // RTL_ALT 60 m clears every hill of the field
+    let out = show("60");
+    assert!(!out.contains("the RTL at row"), "{out}");
+}

@@ -24,6 +24,10 @@ pub struct ShowArgs {
     /// With --dem: how far from the spray height the pump may run, metres.
     #[arg(long, value_name = "M", default_value_t = 0.3, requires = "dem")]
     pub tolerance: f64,
+    /// With --dem: the vehicle's RTL_ALT above home, metres, for the RTL's
+    /// straight line home (default: ArduPilot's 15, PX4's 60 for a PX4 file).
+    #[arg(long, value_name = "M", requires = "dem")]
+    pub rtl_alt: Option<f64>,
 }
 
 #[derive(Args, Debug)]
@@ -106,13 +110,20 @@ fn show_heights(
     for (name, v) in [
         ("--altitude", args.altitude),
         ("--tolerance", Some(args.tolerance)),
+        ("--rtl-alt", args.rtl_alt),
     ] {
         if let Some(v) = v.filter(|v| !v.is_finite() || *v < 0.0) {
             return Err(bad_input(anyhow!("{name} {v}: expected metres, 0 or more")));
         }
     }
     let dem = super::terrain_cmd::read_dem(dem_path)?;
-    let h = heights::file_heights(set, &dem, args.altitude, args.tolerance)
+    let rtl_alt = args.rtl_alt.unwrap_or_else(|| {
+        let ap = set
+            .autopilot
+            .unwrap_or(sprayplan::scenario::model::Autopilot::ArduPilot);
+        sprayplan::scenario::model::Kinematics::defaults(ap).rtl_alt
+    });
+    let h = heights::file_heights(set, &dem, args.altitude, args.tolerance, rtl_alt)
         .map_err(|e| bad_input(anyhow!("{}: {e}", args.file.display())))?;
     say!(
         "heights over {} (home's ground {:.1} m AMSL{}):",

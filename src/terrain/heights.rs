@@ -14,8 +14,11 @@
 //! - Findings: a leg that passes below the ground, or else, where the pump
 //!   is on, a height further than the tolerance from the spray height (the
 //!   take-off's height above the ground unless given). Each names the rows
-//!   and the worst place. RTL is not walked: its height is the vehicle's
-//!   `RTL_ALT`, not the file's.
+//!   and the worst place.
+//! - RTL is walked as ArduPilot flies it: from the last place straight home
+//!   at max(the height there, `rtl_alt` above home's ground), a finding
+//!   where that line comes lower over the ground than the spray height less
+//!   the tolerance (below the ground without a spray height).
 
 use super::{Dem, TerrainError};
 use crate::geodesy::LocalFrame;
@@ -76,14 +79,16 @@ fn deg(it: &MissionItem) -> (f64, f64) {
 }
 
 /// The heights of every row of `set` over `dem` and the walk's findings;
-/// `spray_height` (metres above the ground) overrides the take-off's.
-/// Refused when the DEM has no ground under home (row 0): no height
-/// relative to home can be placed.
+/// `spray_height` (metres above the ground) overrides the take-off's;
+/// `rtl_alt` is the vehicle's `RTL_ALT` above home, metres. Refused when
+/// the DEM has no ground under home (row 0): no height relative to home can
+/// be placed.
 pub fn file_heights(
     set: &MissionSet,
     dem: &Dem,
     spray_height: Option<f64>,
     tolerance: f64,
+    rtl_alt: f64,
 ) -> Result<FileHeights, TerrainError> {
     let items = &set.mission;
     let home = items.first().ok_or_else(|| TerrainError::Unsupported {
@@ -192,6 +197,20 @@ pub fn file_heights(
             _ => {}
         }
         if it.command == cmd::NAV_RETURN_TO_LAUNCH {
+            if let Some((pi, q, _, amsl_q)) = prev {
+                let z = amsl_q.max(home_ground + rtl_alt);
+                findings.extend(walk_rtl(
+                    (pi, i),
+                    q,
+                    z,
+                    rtl_alt,
+                    dem,
+                    &local,
+                    step,
+                    spray,
+                    tolerance,
+                ));
+            }
             break;
         }
         let here = if it.command == cmd::NAV_TAKEOFF && !has_place(it) {
@@ -250,6 +269,59 @@ struct Leg {
     /// The vehicle holds the height above the ground along the leg.
     terrain: bool,
     spraying: bool,
+}
+
+/// RTL from row `rows.0` (the RTL is row `rows.1`) at `q`: straight home
+/// (the local origin) level at `z` AMSL; a finding where it comes lowest,
+/// when that is under the spray height less the tolerance (or below the
+/// ground without a spray height).
+#[allow(clippy::too_many_arguments)]
+fn walk_rtl(
+    rows: (usize, usize),
+    q: Pt,
+    z: f64,
+    rtl_alt: f64,
+    dem: &Dem,
+    local: &LocalFrame,
+    step: f64,
+    spray: Option<(f64, &'static str)>,
+    tol: f64,
+) -> Option<String> {
+    let len = q.x.hypot(q.y);
+    let n = ((len / step).ceil() as usize).max(1);
+    let mut lowest: Option<(f64, Pt)> = None;
+    for k in 0..=n {
+        let t = k as f64 / n as f64;
+        let w = Pt {
+            x: q.x * (1.0 - t),
+            y: q.y * (1.0 - t),
+        };
+        let (lat, lon) = local.pt_to_latlon(w);
+        let Some(g) = dem.elevation(lat, lon) else {
+            continue;
+        };
+        if lowest.is_none_or(|(h, _)| z - g < h) {
+            lowest = Some((z - g, w));
+        }
+    }
+    let (above, w) = lowest?;
+    let floor = spray.map_or(0.0, |(h, _)| h - tol);
+    if above >= floor - 1e-6 {
+        return None;
+    }
+    let (lat, lon) = local.pt_to_latlon(w);
+    let what = match spray {
+        Some((h, from)) if above >= 0.0 => format!(
+            "{above:.1} m above the ground at ({lat:.7}, {lon:.7}), under the spray height {h:.1} m \
+             less the tolerance {tol:.1} m ({from})"
+        ),
+        _ => format!("{:.1} m below the ground at ({lat:.7}, {lon:.7})", -above),
+    };
+    Some(format!(
+        "the RTL at row {} from row {} (straight home at {z:.1} m AMSL: max(the height there, \
+         RTL_ALT {rtl_alt:.0} m above home)): {what}",
+        rows.1, rows.0
+    ))
 }
 
 /// The findings of one leg: below the ground, and out of the spray band
