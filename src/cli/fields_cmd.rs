@@ -159,6 +159,10 @@ pub struct ImportFlags {
     /// Application rate, litres per hectare.
     #[arg(long, default_value_t = 20.0, help_heading = "Import")]
     pub rate: f64,
+    /// A raster's staircase outline is simplified inward within this many
+    /// metres (default: half the swath; 0 keeps every cell corner).
+    #[arg(long, value_name = "M", help_heading = "Import")]
+    pub simplify: Option<f64>,
 }
 
 /// The scenario's `vehicle` object: what was given, else the GeoJSON
@@ -246,6 +250,7 @@ pub fn import_text(
         obstacle_height: flags.obstacle_height,
         swath_m: flags.swath,
         rate_l_ha: flags.rate,
+        simplify_m: flags.simplify,
         vehicle: vehicle_json(overrides),
     };
     fields::to_scenario(&main, &set, &opt).map_err(bad_input)

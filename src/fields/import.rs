@@ -5,7 +5,9 @@
 //! a line of the scenario's `notes`.
 
 use super::area::{self, ring_of};
-use super::{ExclusionKind, Field, FieldSet, FieldsError, LonLat};
+use super::simplify;
+use super::{ExclusionKind, Field, FieldSet, FieldsError, Format, LonLat};
+use geo::{BooleanOps, Contains, MultiPolygon, Polygon};
 use serde_json::{json, Value};
 
 /// What the operator chose on the command line.
@@ -18,6 +20,9 @@ pub struct ImportOptions {
     pub obstacle_height: Option<f64>,
     pub swath_m: f64,
     pub rate_l_ha: f64,
+    /// `--simplify`: the tolerance (metres) a raster's staircase outline is
+    /// simplified inward within; `None`: [`RASTER_SIMPLIFY_SWATHS`] swaths.
+    pub simplify_m: Option<f64>,
     /// The `vehicle` object of the scenario.
     pub vehicle: Value,
 }
@@ -140,6 +145,66 @@ fn ring_json(r: &[LonLat]) -> Value {
     Value::Array(r.iter().map(|p| json!([p[0], p[1]])).collect())
 }
 
+/// A raster's staircase outline is simplified inward within this many
+/// swaths (2.5 m at a 5 m swath: the steps of a raster of cells up to 2.5 m go).
+pub const RASTER_SIMPLIFY_SWATHS: f64 = 0.5;
+
+/// `main` with every hole that reaches beyond its outer ring (an ISOXML
+/// hole PLN drawn across the boundary) cut out of the outer ring instead,
+/// noted; the largest part left.
+fn cut_crossing_holes(main: &Polygon<f64>, notes: &mut Vec<String>) -> Polygon<f64> {
+    let outer = Polygon::new(main.exterior().clone(), vec![]);
+    let (inside, crossing): (Vec<_>, Vec<_>) = main
+        .interiors()
+        .iter()
+        .enumerate()
+        .partition(|(_, h)| outer.contains(&Polygon::new((*h).clone(), vec![])));
+    if crossing.is_empty() {
+        return main.clone();
+    }
+    let mut acc = MultiPolygon(vec![Polygon::new(
+        main.exterior().clone(),
+        inside.iter().map(|(_, h)| (*h).clone()).collect(),
+    )]);
+    for (k, h) in &crossing {
+        acc = acc.difference(&Polygon::new((*h).clone(), vec![]));
+        notes.push(format!(
+            "hole {} of the boundary reaches beyond its outer ring: cut out of the boundary",
+            k + 1
+        ));
+    }
+    acc.0
+        .into_iter()
+        .max_by(|a, b| area::planar_abs(a).total_cmp(&area::planar_abs(b)))
+        .unwrap_or_else(|| main.clone())
+}
+
+/// A boundary that crosses itself only in small loops (a recorded outline
+/// overlapping where it closes): the polygon the overlay makes of it, when
+/// its largest part keeps all but [`MAX_LOOP_SHARE`] of the area; with the
+/// area cut off (m², geodesic).
+fn uncross(p: &Polygon<f64>) -> Option<(Polygon<f64>, f64)> {
+    let parts = MultiPolygon(vec![Polygon::new(p.exterior().clone(), vec![])])
+        .union(&MultiPolygon::<f64>(vec![]));
+    let total = area::geodesic_area_m2(&parts);
+    let main = parts
+        .0
+        .into_iter()
+        .max_by(|a, b| area::planar_abs(a).total_cmp(&area::planar_abs(b)))?;
+    let kept = area::polygon_area_m2(&main);
+    let cut = total - kept;
+    let main = ring_of(main.exterior());
+    if kept <= 0.0 || cut > MAX_LOOP_SHARE * total || area::self_crossing(&main).is_some() {
+        return None;
+    }
+    let holes: Vec<_> = p.interiors().iter().map(ring_of).collect();
+    Some((area::polygon(&main, &holes), cut))
+}
+
+/// The most of a self-crossing boundary's area its loops may hold for it
+/// to be repaired by cutting them off.
+pub const MAX_LOOP_SHARE: f64 = 0.01;
+
 /// The scenario JSON text for the selected field, and its notes.
 pub fn to_scenario(
     file: &str,
@@ -165,14 +230,41 @@ pub fn to_scenario(
             f.boundary.0.len()
         ));
     }
+    let main = cut_crossing_holes(main, &mut notes);
+    let main = if set.format == Format::Geotiff {
+        let tol = opt
+            .simplify_m
+            .unwrap_or(RASTER_SIMPLIFY_SWATHS * opt.swath_m);
+        let s = simplify::inward(&main, tol);
+        if s.after < s.before {
+            notes.push(format!(
+                "the raster's staircase outline ({} vertices) simplified inward within {tol} m to {} vertices (--simplify): {:.0} m² of the field's edge left unsprayed, nothing outside it",
+                s.before, s.after, s.lost_m2
+            ));
+        }
+        s.polygon
+    } else {
+        main
+    };
+    let main = match area::self_crossing(&ring_of(main.exterior())) {
+        None => main,
+        Some((i, j)) => match uncross(&main) {
+            Some((p, cut)) => {
+                notes.push(format!(
+                    "the boundary crosses itself (edges {i} and {j}): its loops of {cut:.1} m² cut off, the main ring kept"
+                ));
+                p
+            }
+            None => {
+                return Err(FieldsError::invalid(
+                    file,
+                    format!("field {} boundary", f.id),
+                    format!("the ring crosses itself (edges {i} and {j}) and cannot be repaired"),
+                ))
+            }
+        },
+    };
     let outer = ring_of(main.exterior());
-    if let Some((i, j)) = area::self_crossing(&outer) {
-        return Err(FieldsError::invalid(
-            file,
-            format!("field {} boundary", f.id),
-            format!("the ring crosses itself (edges {i} and {j}) and cannot be repaired"),
-        ));
-    }
     let mut no_spray = vec![];
     for (k, h) in main.interiors().iter().enumerate() {
         no_spray.push(json!({"id": format!("hole-{}", k + 1), "polygon": ring_json(&ring_of(h))}));
@@ -237,10 +329,20 @@ pub fn to_scenario(
             h
         }
         None => {
-            let h = inside_near(&outer, 0, 2.0);
+            // the first vertex with room beside it (a sharp first corner, as
+            // where a repaired ring crossed itself, may have none)
+            let (i, h) = (0..outer.len())
+                .map(|i| (i, inside_near(&outer, i, 2.0)))
+                .find(|(i, h)| *h != outer[*i] && area::inside(*h, &outer))
+                .unwrap_or((0, outer[0]));
+            let which = if i == 0 {
+                "first point".to_string()
+            } else {
+                format!("vertex {} (the first with room inside it)", i + 1)
+            };
             notes.push(format!(
-                "home 2 m inside the boundary's first point {}, {} (home must be inside the field): {}, {}",
-                outer[0][1], outer[0][0], h[1], h[0]
+                "home 2 m inside the boundary's {which} {}, {} (home must be inside the field): {}, {}",
+                outer[i][1], outer[i][0], h[1], h[0]
             ));
             h
         }

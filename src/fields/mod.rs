@@ -21,6 +21,7 @@ mod qgc;
 mod raster;
 mod scenario_src;
 mod shp;
+mod simplify;
 mod summary;
 mod vfs;
 
@@ -30,6 +31,7 @@ mod tests;
 pub use area::{geodesic_area_m2, Ring};
 pub use error::FieldsError;
 pub use import::{select, to_scenario, ImportOptions};
+pub use simplify::{inward, Simplified};
 pub use summary::{summary, FieldSummary, Summary};
 pub use vfs::{MemVfs, Vfs, ZipVfs};
 
