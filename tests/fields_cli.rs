@@ -224,12 +224,25 @@ fn bad_farm_files_are_refused_with_one_line_and_nothing_written() {
         "GRD00001.bin",
         "grid of the wrong length",
     );
-    // a self-intersecting ring that cannot be repaired
-    refused(
-        &imp(&corpus("kml/agopengps_TestMachine_Field.kml"), &[]),
-        "TestMachine_Field.kml",
-        "crosses itself",
-    );
+    // a self-intersecting ring that cannot be repaired: a figure of eight
+    // (its loops hold half the area)
+    let other = tempfile::tempdir().unwrap();
+    let eight = other.path().join("eight.kml");
+    std::fs::write(
+        &eight,
+        "<kml><Placemark><name>eight</name><Polygon><outerBoundaryIs><LinearRing><coordinates>\
+         8.0,47.0 8.002,47.002 8.002,47.0 8.0,47.002 8.0,47.0\
+         </coordinates></LinearRing></outerBoundaryIs></Polygon></Placemark></kml>",
+    )
+    .unwrap();
+    refused(&imp(&eight, &[]), "eight.kml", "crosses itself");
+    // one that crosses itself in a small loop where it closes is repaired, noted
+    let ok = other.path().join("repaired.json");
+    let tm = corpus("kml/agopengps_TestMachine_Field.kml");
+    let o = run(&["import", s(&tm), "-o", s(&ok)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(String::from_utf8_lossy(&o.stdout)
+        .contains("crosses itself (edges 3 and 1278): its loops of 6.1 m² cut off"));
     // coordinates outside WGS84 after the .prj
     refused(
         &imp(&corpus("shp/qgc_Utilities_Geo_polygon/polygon.shp"), &[]),
@@ -261,4 +274,82 @@ fn bad_farm_files_are_refused_with_one_line_and_nothing_written() {
         1,
         "only the cut zip"
     );
+}
+
+/// An ISOXML prescription in L/ha (a type-2 grid of 0, 49 and 300 L/ha)
+/// imports as `area.rate_zones` inside the field, its 0 L/ha cells and the
+/// TZNs without an outline said in the notes; `plan FILE --field` sprays
+/// each zone at its rate (the speed for the 6 L/min pump), litres per
+/// zone its hectares times its rate.
+#[test]
+fn an_isoxml_prescription_in_l_ha_becomes_rate_zones_and_plans() {
+    let dir = tempfile::tempdir().unwrap();
+    let td = corpus("isoxml/josephinum_v3_grid_type_2/TASKDATA.XML");
+    let scen = dir.path().join("f.json");
+    let o = run(&["import", s(&td), "-o", s(&scen)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sc: Value = serde_json::from_str(&std::fs::read_to_string(&scen).unwrap()).unwrap();
+    let zones = sc["area"]["rate_zones"].as_array().unwrap();
+    let mut rates: Vec<f64> = zones
+        .iter()
+        .map(|z| z["rate_l_ha"].as_f64().unwrap())
+        .collect();
+    rates.sort_by(f64::total_cmp);
+    rates.dedup();
+    assert_eq!(rates, vec![49.0, 300.0]);
+    // every zone inside the field: its vertices inside or on the boundary
+    let boundary: Vec<[f64; 2]> = serde_json::from_value(sc["field"]["boundary"].clone()).unwrap();
+    let ls: geo::LineString<f64> = boundary.iter().map(|p| (p[0], p[1])).collect();
+    let field = geo::Polygon::new(ls, vec![]);
+    for z in zones {
+        let ring: Vec<[f64; 2]> = serde_json::from_value(z["polygon"].clone()).unwrap();
+        for p in ring {
+            use geo::{Distance, Euclidean, Intersects};
+            let pt = geo::Point::new(p[0], p[1]);
+            assert!(
+                // within 1 cm (1e-7 degrees), the scenario's tolerance
+                field.intersects(&pt) || Euclidean.distance(&pt, &field) < 1e-7,
+                "{} vertex {p:?} outside the field",
+                z["id"]
+            );
+        }
+    }
+    let notes = sc["notes"].as_array().unwrap();
+    assert!(notes
+        .iter()
+        .any(|n| n.as_str().unwrap().contains("(0 L/ha): no rate")));
+    let report = dir.path().join("r.json");
+    let o = run(&[
+        "plan",
+        s(&td),
+        "--field",
+        "1",
+        "-o",
+        s(&dir.path().join("f.waypoints")),
+        "--report",
+        s(&report),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    assert_eq!(r["area"]["rate_method"], "speed");
+    let figs = r["area"]["rate_zones"].as_array().unwrap();
+    for rate in [49.0, 300.0] {
+        let of: Vec<&Value> = figs
+            .iter()
+            .filter(|z| z["rate_l_ha"].as_f64() == Some(rate))
+            .collect();
+        let ha: f64 = of.iter().map(|z| z["ha"].as_f64().unwrap()).sum();
+        let litres: f64 = of.iter().map(|z| z["litres"].as_f64().unwrap()).sum();
+        assert!(ha > 0.0, "{rate} L/ha sprayed somewhere");
+        assert!(
+            (litres - ha * rate).abs() <= 0.01 * litres + 0.01,
+            "{litres} L on {ha} ha at {rate}"
+        );
+        // 6 L/min over a 5 m swath lays `rate` at 6 / 60 / (rate / 1e4 * 5) m/s
+        let v = 6.0 / 60.0 / (rate / 1e4 * 5.0);
+        assert!(of
+            .iter()
+            .all(|z| (z["speed_m_s"].as_f64().unwrap() - v).abs() < 0.01));
+    }
 }

@@ -205,6 +205,153 @@ fn uncross(p: &Polygon<f64>) -> Option<(Polygon<f64>, f64)> {
 /// to be repaired by cutting them off.
 pub const MAX_LOOP_SHARE: f64 = 0.01;
 
+/// A rate-zone part smaller than this (m², planar) is left to the area's rate.
+const MIN_ZONE_M2: f64 = 1.0;
+
+/// The field's prescription zones in L/ha as `area.rate_zones`: each
+/// zone's outline clipped to the imported boundary `main`, cut into parts
+/// without holes (a scenario's rate zone is one ring) by north-south lines
+/// through its holes; zones of other units, without an outline, of no
+/// rate, or overlapping a zone taken before (another task's map) are left,
+/// each said in `notes`.
+fn rate_zones(
+    f: &Field,
+    main: &Polygon<f64>,
+    opt: &ImportOptions,
+    notes: &mut Vec<String>,
+) -> Vec<Value> {
+    let mut out = vec![];
+    let mut taken: Vec<Polygon<f64>> = vec![];
+    let field = MultiPolygon(vec![main.clone()]);
+    let (lat0, k) = {
+        let r = ring_of(main.exterior());
+        let lat = r.iter().map(|p| p[1]).sum::<f64>() / r.len().max(1) as f64;
+        (lat, lat.to_radians().cos().max(1e-6))
+    };
+    let _ = lat0;
+    let m2 = |p: &Polygon<f64>| area::planar_abs(p) * 111_320.0 * 111_320.0 * k;
+    let mut left: Vec<String> = vec![];
+    for (zi, z) in f.zones.iter().enumerate() {
+        let label = format!("zone {} ({} {})", z.name, z.rate, z.unit.name());
+        if z.unit != super::RateUnit::LitresPerHa {
+            left.push(format!("{label}: not a liquid rate (L/ha)"));
+            continue;
+        }
+        if z.area.0.is_empty() {
+            left.push(format!("{label}: no outline"));
+            continue;
+        }
+        if !(z.rate > 0.0) {
+            left.push(format!(
+                "{label}: no rate; sprayed at the area's {} L/ha",
+                opt.rate_l_ha
+            ));
+            continue;
+        }
+        let clipped = z.area.intersection(&field);
+        let mut parts: Vec<Polygon<f64>> = vec![];
+        for p in clipped.0 {
+            parts.extend(without_holes(&p));
+        }
+        let before = parts.len();
+        parts.retain(|p| m2(p) >= MIN_ZONE_M2);
+        if parts.is_empty() {
+            left.push(format!("{label}: nothing of it inside the field"));
+            continue;
+        }
+        let all = MultiPolygon(parts.clone());
+        if taken
+            .iter()
+            .any(|t| m2_of(&all.intersection(&MultiPolygon(vec![t.clone()])), k) > 0.01)
+        {
+            left.push(format!(
+                "{label}: overlaps a zone taken before (another task's map)"
+            ));
+            continue;
+        }
+        let small = before - parts.len();
+        let id_base: String = z
+            .name
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                    c
+                } else {
+                    '-'
+                }
+            })
+            .collect();
+        for (j, p) in parts.iter().enumerate() {
+            let id = if parts.len() > 1 {
+                format!("z{}-{id_base}.{}", zi + 1, j + 1)
+            } else {
+                format!("z{}-{id_base}", zi + 1)
+            };
+            out.push(json!({"id": id, "polygon": ring_json(&ring_of(p.exterior())), "rate_l_ha": z.rate}));
+        }
+        notes.push(format!(
+            "{label}: {} rate zone(s) of {:.0} m² inside the field{}",
+            parts.len(),
+            parts.iter().map(m2).sum::<f64>(),
+            if small > 0 {
+                format!(" ({small} part(s) under {MIN_ZONE_M2} m² left to the area's rate)")
+            } else {
+                String::new()
+            }
+        ));
+        taken.extend(parts);
+    }
+    if !left.is_empty() {
+        notes.push(format!(
+            "{} prescription zone(s) not imported as rate zones (the area's {} L/ha there): {}",
+            left.len(),
+            opt.rate_l_ha,
+            left.join("; ")
+        ));
+    }
+    out
+}
+
+fn m2_of(mp: &MultiPolygon<f64>, k: f64) -> f64 {
+    mp.0.iter().map(area::planar_abs).sum::<f64>() * 111_320.0 * 111_320.0 * k
+}
+
+/// `p` as polygons without holes: cut by a north-south line through the
+/// middle of each hole (every hole then opens onto a cut).
+fn without_holes(p: &Polygon<f64>) -> Vec<Polygon<f64>> {
+    if p.interiors().is_empty() {
+        return vec![p.clone()];
+    }
+    use geo::BoundingRect;
+    let Some(bb) = p.bounding_rect() else {
+        return vec![];
+    };
+    let mut cuts: Vec<f64> = p
+        .interiors()
+        .iter()
+        .filter_map(|h| h.bounding_rect())
+        .map(|r| 0.5 * (r.min().x + r.max().x))
+        .collect();
+    cuts.sort_by(f64::total_cmp);
+    let mut xs = vec![bb.min().x - 1.0];
+    xs.extend(cuts);
+    xs.push(bb.max().x + 1.0);
+    let (y0, y1) = (bb.min().y - 1.0, bb.max().y + 1.0);
+    let mut out = vec![];
+    let whole = MultiPolygon(vec![p.clone()]);
+    for w in xs.windows(2) {
+        let slab = geo::Rect::new((w[0], y0), (w[1], y1)).to_polygon();
+        for q in whole.intersection(&MultiPolygon(vec![slab])).0 {
+            if q.interiors().is_empty() {
+                out.push(q);
+            } else {
+                out.extend(without_holes(&q));
+            }
+        }
+    }
+    out
+}
+
 /// The scenario JSON text for the selected field, and its notes.
 pub fn to_scenario(
     file: &str,
@@ -316,13 +463,7 @@ pub fn to_scenario(
             }
         }
     }
-    if !f.zones.is_empty() {
-        notes.push(format!(
-            "{} prescription zone(s) not imported: the scenario has one rate ({} L/ha)",
-            f.zones.len(),
-            opt.rate_l_ha
-        ));
-    }
+    let rate_zones = rate_zones(f, &main, opt, &mut notes);
     let home = match opt.home {
         Some(h) => {
             notes.push(format!("home at {}, {} (--home)", h[1], h[0]));
@@ -366,6 +507,7 @@ pub fn to_scenario(
             "headland_passes": 1,
             "angle_deg": "auto",
             "no_spray": no_spray,
+            "rate_zones": rate_zones,
         },
         "planner": {"seed": 1},
         "notes": notes,

@@ -427,6 +427,10 @@ fn partfield(ctx: &mut Ctx, pfd: Node) -> Result<Field, FieldsError> {
     })
 }
 
+/// The most distinct values of a type-2 grid whose cells are outlined
+/// per value (a prescription map of a few rates).
+const MAX_TRACED_VALUES: usize = 32;
+
 /// A TZN as read: code, name, rates, polygons.
 type TznRead = (String, String, Vec<Pdv>, Vec<Polygon<f64>>);
 
@@ -584,17 +588,45 @@ fn task(
             };
             for (p, pdv) in z.2.iter().enumerate() {
                 let mut by_value: BTreeMap<i64, f64> = BTreeMap::new();
-                for c in 0..cells {
-                    let o = (c * npdv + p) * 4;
-                    let v = i32::from_le_bytes([data[o], data[o + 1], data[o + 2], data[o + 3]]);
-                    *by_value.entry(v as i64).or_insert(0.0) += row_area[c / cols as usize];
+                let values: Vec<i64> = (0..cells)
+                    .map(|c| {
+                        let o = (c * npdv + p) * 4;
+                        i64::from(i32::from_le_bytes([
+                            data[o],
+                            data[o + 1],
+                            data[o + 2],
+                            data[o + 3],
+                        ]))
+                    })
+                    .collect();
+                for (c, v) in values.iter().enumerate() {
+                    *by_value.entry(*v).or_insert(0.0) += row_area[c / cols as usize];
+                }
+                // each value's cells traced (row 0 at the grid's south edge),
+                // for a map of a few values
+                let corner = |i: i64, j: i64| -> Result<LonLat, FieldsError> {
+                    Ok([lon0 + i as f64 * dlon, lat0 + j as f64 * dlat])
+                };
+                let traced = by_value.len() <= MAX_TRACED_VALUES;
+                if !traced {
+                    ctx.notes.push(format!(
+                        "{}: {here}: {} distinct values: their cells are not outlined (at most {MAX_TRACED_VALUES})",
+                        ctx.file,
+                        by_value.len()
+                    ));
                 }
                 for (v, a) in by_value {
+                    let area = if traced {
+                        let mask: Vec<bool> = values.iter().map(|x| *x == v).collect();
+                        super::raster::trace_cells(cols as usize, rows as usize, &mask, &corner)?
+                    } else {
+                        MultiPolygon(vec![])
+                    };
                     grid_zones.push(Zone {
                         name: format!("{gname} value {v}"),
                         rate: round_rate(v as f64 * pdv.factor),
                         unit: pdv.unit,
-                        area: MultiPolygon(vec![]),
+                        area,
                         area_m2: a,
                     });
                 }

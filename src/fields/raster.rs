@@ -171,7 +171,25 @@ fn trace(
     mask: &[bool],
     place: &dyn Fn([f64; 2]) -> Result<LonLat, FieldsError>,
 ) -> Result<MultiPolygon<f64>, FieldsError> {
-    let (w, h) = (r.width, r.height);
+    let corner = |i: i64, j: i64| {
+        place([
+            r.x0 + (i as f64 - 0.5) * r.dx,
+            r.y0 + (j as f64 - 0.5) * r.dy,
+        ])
+    };
+    trace_cells(r.width, r.height, mask, &corner)
+}
+
+/// The cells of a `w` × `h` grid (row by row) where `mask` holds, as
+/// polygons with holes: traced along the cell edges (cells touching only at
+/// a corner are apart), straight runs merged, each cell corner `(i, j)`
+/// (column, row) placed by `corner`.
+pub(super) fn trace_cells(
+    w: usize,
+    h: usize,
+    mask: &[bool],
+    corner_at: &dyn Fn(i64, i64) -> Result<LonLat, FieldsError>,
+) -> Result<MultiPolygon<f64>, FieldsError> {
     let at = |c: isize, row: isize| -> bool {
         c >= 0
             && row >= 0
@@ -287,14 +305,7 @@ fn trace(
             .sum()
     };
     let to_geo = |ring: &[(i64, i64)]| -> Result<Ring, FieldsError> {
-        ring.iter()
-            .map(|&(i, j)| {
-                place([
-                    r.x0 + (i as f64 - 0.5) * r.dx,
-                    r.y0 + (j as f64 - 0.5) * r.dy,
-                ])
-            })
-            .collect()
+        ring.iter().map(|&(i, j)| corner_at(i, j)).collect()
     };
     let mut outers: Vec<(Ring, [i64; 4], Vec<Ring>)> = vec![];
     let mut holes: Vec<(Vec<(i64, i64)>, Ring)> = vec![];
