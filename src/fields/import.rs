@@ -223,12 +223,11 @@ fn rate_zones(
     let mut out = vec![];
     let mut taken: Vec<Polygon<f64>> = vec![];
     let field = MultiPolygon(vec![main.clone()]);
-    let (lat0, k) = {
+    let k = {
         let r = ring_of(main.exterior());
         let lat = r.iter().map(|p| p[1]).sum::<f64>() / r.len().max(1) as f64;
-        (lat, lat.to_radians().cos().max(1e-6))
+        lat.to_radians().cos().max(1e-6)
     };
-    let _ = lat0;
     let m2 = |p: &Polygon<f64>| area::planar_abs(p) * 111_320.0 * 111_320.0 * k;
     let mut left: Vec<String> = vec![];
     for (zi, z) in f.zones.iter().enumerate() {
@@ -241,7 +240,7 @@ fn rate_zones(
             left.push(format!("{label}: no outline"));
             continue;
         }
-        if !(z.rate > 0.0) {
+        if z.rate.is_nan() || z.rate <= 0.0 {
             left.push(format!(
                 "{label}: no rate; sprayed at the area's {} L/ha",
                 opt.rate_l_ha
