@@ -5,7 +5,9 @@
 //! a line of the scenario's `notes`.
 
 use super::area::{self, ring_of};
-use super::{ExclusionKind, Field, FieldSet, FieldsError, LonLat};
+use super::simplify;
+use super::{ExclusionKind, Field, FieldSet, FieldsError, Format, LonLat};
+use geo::{BooleanOps, Contains, MultiPolygon, Polygon};
 use serde_json::{json, Value};
 
 /// What the operator chose on the command line.
@@ -18,6 +20,9 @@ pub struct ImportOptions {
     pub obstacle_height: Option<f64>,
     pub swath_m: f64,
     pub rate_l_ha: f64,
+    /// `--simplify`: the tolerance (metres) a raster's staircase outline is
+    /// simplified inward within; `None`: [`RASTER_SIMPLIFY_SWATHS`] swaths.
+    pub simplify_m: Option<f64>,
     /// The `vehicle` object of the scenario.
     pub vehicle: Value,
 }
@@ -140,6 +145,212 @@ fn ring_json(r: &[LonLat]) -> Value {
     Value::Array(r.iter().map(|p| json!([p[0], p[1]])).collect())
 }
 
+/// A raster's staircase outline is simplified inward within this many
+/// swaths (2.5 m at a 5 m swath: the steps of a raster of cells up to 2.5 m go).
+pub const RASTER_SIMPLIFY_SWATHS: f64 = 0.5;
+
+/// `main` with every hole that reaches beyond its outer ring (an ISOXML
+/// hole PLN drawn across the boundary) cut out of the outer ring instead,
+/// noted; the largest part left.
+fn cut_crossing_holes(main: &Polygon<f64>, notes: &mut Vec<String>) -> Polygon<f64> {
+    let outer = Polygon::new(main.exterior().clone(), vec![]);
+    let (inside, crossing): (Vec<_>, Vec<_>) = main
+        .interiors()
+        .iter()
+        .enumerate()
+        .partition(|(_, h)| outer.contains(&Polygon::new((*h).clone(), vec![])));
+    if crossing.is_empty() {
+        return main.clone();
+    }
+    let mut acc = MultiPolygon(vec![Polygon::new(
+        main.exterior().clone(),
+        inside.iter().map(|(_, h)| (*h).clone()).collect(),
+    )]);
+    for (k, h) in &crossing {
+        acc = acc.difference(&Polygon::new((*h).clone(), vec![]));
+        notes.push(format!(
+            "hole {} of the boundary reaches beyond its outer ring: cut out of the boundary",
+            k + 1
+        ));
+    }
+    acc.0
+        .into_iter()
+        .max_by(|a, b| area::planar_abs(a).total_cmp(&area::planar_abs(b)))
+        .unwrap_or_else(|| main.clone())
+}
+
+/// A boundary that crosses itself only in small loops (a recorded outline
+/// overlapping where it closes): the polygon the overlay makes of it, when
+/// its largest part keeps all but [`MAX_LOOP_SHARE`] of the area; with the
+/// area cut off (m², geodesic).
+fn uncross(p: &Polygon<f64>) -> Option<(Polygon<f64>, f64)> {
+    let parts = MultiPolygon(vec![Polygon::new(p.exterior().clone(), vec![])])
+        .union(&MultiPolygon::<f64>(vec![]));
+    let total = area::geodesic_area_m2(&parts);
+    let main = parts
+        .0
+        .into_iter()
+        .max_by(|a, b| area::planar_abs(a).total_cmp(&area::planar_abs(b)))?;
+    let kept = area::polygon_area_m2(&main);
+    let cut = total - kept;
+    let main = ring_of(main.exterior());
+    if kept <= 0.0 || cut > MAX_LOOP_SHARE * total || area::self_crossing(&main).is_some() {
+        return None;
+    }
+    let holes: Vec<_> = p.interiors().iter().map(ring_of).collect();
+    Some((area::polygon(&main, &holes), cut))
+}
+
+/// The most of a self-crossing boundary's area its loops may hold for it
+/// to be repaired by cutting them off.
+pub const MAX_LOOP_SHARE: f64 = 0.01;
+
+/// A rate-zone part smaller than this (m², planar) is left to the area's rate.
+const MIN_ZONE_M2: f64 = 1.0;
+
+/// The field's prescription zones in L/ha as `area.rate_zones`: each
+/// zone's outline clipped to the imported boundary `main`, cut into parts
+/// without holes (a scenario's rate zone is one ring) by north-south lines
+/// through its holes; zones of other units, without an outline, of no
+/// rate, or overlapping a zone taken before (another task's map) are left,
+/// each said in `notes`.
+fn rate_zones(
+    f: &Field,
+    main: &Polygon<f64>,
+    opt: &ImportOptions,
+    notes: &mut Vec<String>,
+) -> Vec<Value> {
+    let mut out = vec![];
+    let mut taken: Vec<Polygon<f64>> = vec![];
+    let field = MultiPolygon(vec![main.clone()]);
+    let k = {
+        let r = ring_of(main.exterior());
+        let lat = r.iter().map(|p| p[1]).sum::<f64>() / r.len().max(1) as f64;
+        lat.to_radians().cos().max(1e-6)
+    };
+    let m2 = |p: &Polygon<f64>| area::planar_abs(p) * 111_320.0 * 111_320.0 * k;
+    let mut left: Vec<String> = vec![];
+    for (zi, z) in f.zones.iter().enumerate() {
+        let label = format!("zone {} ({} {})", z.name, z.rate, z.unit.name());
+        if z.unit != super::RateUnit::LitresPerHa {
+            left.push(format!("{label}: not a liquid rate (L/ha)"));
+            continue;
+        }
+        if z.area.0.is_empty() {
+            left.push(format!("{label}: no outline"));
+            continue;
+        }
+        if z.rate.is_nan() || z.rate <= 0.0 {
+            left.push(format!(
+                "{label}: no rate; sprayed at the area's {} L/ha",
+                opt.rate_l_ha
+            ));
+            continue;
+        }
+        let clipped = z.area.intersection(&field);
+        let mut parts: Vec<Polygon<f64>> = vec![];
+        for p in clipped.0 {
+            parts.extend(without_holes(&p));
+        }
+        let before = parts.len();
+        parts.retain(|p| m2(p) >= MIN_ZONE_M2);
+        if parts.is_empty() {
+            left.push(format!("{label}: nothing of it inside the field"));
+            continue;
+        }
+        let all = MultiPolygon(parts.clone());
+        if taken
+            .iter()
+            .any(|t| m2_of(&all.intersection(&MultiPolygon(vec![t.clone()])), k) > 0.01)
+        {
+            left.push(format!(
+                "{label}: overlaps a zone taken before (another task's map)"
+            ));
+            continue;
+        }
+        let small = before - parts.len();
+        let id_base: String = z
+            .name
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
+                    c
+                } else {
+                    '-'
+                }
+            })
+            .collect();
+        for (j, p) in parts.iter().enumerate() {
+            let id = if parts.len() > 1 {
+                format!("z{}-{id_base}.{}", zi + 1, j + 1)
+            } else {
+                format!("z{}-{id_base}", zi + 1)
+            };
+            out.push(json!({"id": id, "polygon": ring_json(&ring_of(p.exterior())), "rate_l_ha": z.rate}));
+        }
+        notes.push(format!(
+            "{label}: {} rate zone(s) of {:.0} m² inside the field{}",
+            parts.len(),
+            parts.iter().map(m2).sum::<f64>(),
+            if small > 0 {
+                format!(" ({small} part(s) under {MIN_ZONE_M2} m² left to the area's rate)")
+            } else {
+                String::new()
+            }
+        ));
+        taken.extend(parts);
+    }
+    if !left.is_empty() {
+        notes.push(format!(
+            "{} prescription zone(s) not imported as rate zones (the area's {} L/ha there): {}",
+            left.len(),
+            opt.rate_l_ha,
+            left.join("; ")
+        ));
+    }
+    out
+}
+
+fn m2_of(mp: &MultiPolygon<f64>, k: f64) -> f64 {
+    mp.0.iter().map(area::planar_abs).sum::<f64>() * 111_320.0 * 111_320.0 * k
+}
+
+/// `p` as polygons without holes: cut by a north-south line through the
+/// middle of each hole (every hole then opens onto a cut).
+fn without_holes(p: &Polygon<f64>) -> Vec<Polygon<f64>> {
+    if p.interiors().is_empty() {
+        return vec![p.clone()];
+    }
+    use geo::BoundingRect;
+    let Some(bb) = p.bounding_rect() else {
+        return vec![];
+    };
+    let mut cuts: Vec<f64> = p
+        .interiors()
+        .iter()
+        .filter_map(|h| h.bounding_rect())
+        .map(|r| 0.5 * (r.min().x + r.max().x))
+        .collect();
+    cuts.sort_by(f64::total_cmp);
+    let mut xs = vec![bb.min().x - 1.0];
+    xs.extend(cuts);
+    xs.push(bb.max().x + 1.0);
+    let (y0, y1) = (bb.min().y - 1.0, bb.max().y + 1.0);
+    let mut out = vec![];
+    let whole = MultiPolygon(vec![p.clone()]);
+    for w in xs.windows(2) {
+        let slab = geo::Rect::new((w[0], y0), (w[1], y1)).to_polygon();
+        for q in whole.intersection(&MultiPolygon(vec![slab])).0 {
+            if q.interiors().is_empty() {
+                out.push(q);
+            } else {
+                out.extend(without_holes(&q));
+            }
+        }
+    }
+    out
+}
+
 /// The scenario JSON text for the selected field, and its notes.
 pub fn to_scenario(
     file: &str,
@@ -165,14 +376,41 @@ pub fn to_scenario(
             f.boundary.0.len()
         ));
     }
+    let main = cut_crossing_holes(main, &mut notes);
+    let main = if set.format == Format::Geotiff {
+        let tol = opt
+            .simplify_m
+            .unwrap_or(RASTER_SIMPLIFY_SWATHS * opt.swath_m);
+        let s = simplify::inward(&main, tol);
+        if s.after < s.before {
+            notes.push(format!(
+                "the raster's staircase outline ({} vertices) simplified inward within {tol} m to {} vertices (--simplify): {:.0} m² of the field's edge left unsprayed, nothing outside it",
+                s.before, s.after, s.lost_m2
+            ));
+        }
+        s.polygon
+    } else {
+        main
+    };
+    let main = match area::self_crossing(&ring_of(main.exterior())) {
+        None => main,
+        Some((i, j)) => match uncross(&main) {
+            Some((p, cut)) => {
+                notes.push(format!(
+                    "the boundary crosses itself (edges {i} and {j}): its loops of {cut:.1} m² cut off, the main ring kept"
+                ));
+                p
+            }
+            None => {
+                return Err(FieldsError::invalid(
+                    file,
+                    format!("field {} boundary", f.id),
+                    format!("the ring crosses itself (edges {i} and {j}) and cannot be repaired"),
+                ))
+            }
+        },
+    };
     let outer = ring_of(main.exterior());
-    if let Some((i, j)) = area::self_crossing(&outer) {
-        return Err(FieldsError::invalid(
-            file,
-            format!("field {} boundary", f.id),
-            format!("the ring crosses itself (edges {i} and {j}) and cannot be repaired"),
-        ));
-    }
     let mut no_spray = vec![];
     for (k, h) in main.interiors().iter().enumerate() {
         no_spray.push(json!({"id": format!("hole-{}", k + 1), "polygon": ring_json(&ring_of(h))}));
@@ -224,23 +462,27 @@ pub fn to_scenario(
             }
         }
     }
-    if !f.zones.is_empty() {
-        notes.push(format!(
-            "{} prescription zone(s) not imported: the scenario has one rate ({} L/ha)",
-            f.zones.len(),
-            opt.rate_l_ha
-        ));
-    }
+    let rate_zones = rate_zones(f, &main, opt, &mut notes);
     let home = match opt.home {
         Some(h) => {
             notes.push(format!("home at {}, {} (--home)", h[1], h[0]));
             h
         }
         None => {
-            let h = inside_near(&outer, 0, 2.0);
+            // the first vertex with room beside it (a sharp first corner, as
+            // where a repaired ring crossed itself, may have none)
+            let (i, h) = (0..outer.len())
+                .map(|i| (i, inside_near(&outer, i, 2.0)))
+                .find(|(i, h)| *h != outer[*i] && area::inside(*h, &outer))
+                .unwrap_or((0, outer[0]));
+            let which = if i == 0 {
+                "first point".to_string()
+            } else {
+                format!("vertex {} (the first with room inside it)", i + 1)
+            };
             notes.push(format!(
-                "home 2 m inside the boundary's first point {}, {} (home must be inside the field): {}, {}",
-                outer[0][1], outer[0][0], h[1], h[0]
+                "home 2 m inside the boundary's {which} {}, {} (home must be inside the field): {}, {}",
+                outer[i][1], outer[i][0], h[1], h[0]
             ));
             h
         }
@@ -264,6 +506,7 @@ pub fn to_scenario(
             "headland_passes": 1,
             "angle_deg": "auto",
             "no_spray": no_spray,
+            "rate_zones": rate_zones,
         },
         "planner": {"seed": 1},
         "notes": notes,
