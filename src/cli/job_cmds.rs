@@ -469,8 +469,17 @@ fn area_from_vehicle(
     (held, current): (Vec<sprayplan::mission::MissionItem>, u16),
 ) -> Result<(), Failure> {
     let _ = file;
+    let Some(a) = job.sortie(index).and_then(|s| s.area) else {
+        return Ok(());
+    };
+    let problem = job
+        .problem()
+        .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
+    let cov = sprayplan::coverage::plan_area(&problem)
+        .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
     let m = FollowMission::from_items(&held, None)
-        .map_err(|e| failure(anyhow!("{}: sortie {index}: {e}", job_path.display())))?;
+        .map_err(|e| failure(anyhow!("{}: sortie {index}: {e}", job_path.display())))?
+        .with_strip_ends(&super::watch_cmd::planned_ends(&problem, &cov), cov.lead_m);
     let rel = m
         .spans
         .iter()
@@ -482,14 +491,9 @@ fn area_from_vehicle(
             }
         })
         .fold(None, |a: Option<f64>, b| Some(a.map_or(b, |a| a.max(b))));
-    let (Some(rel), Some(a)) = (rel, job.sortie(index).and_then(|s| s.area)) else {
+    let Some(rel) = rel else {
         return Ok(());
     };
-    let problem = job
-        .problem()
-        .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
-    let cov = sprayplan::coverage::plan_area(&problem)
-        .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
     let to = super::watch_cmd::area_pos(&a, &cov, m.strip_m(), rel);
     job.record_area_sprayed(index, to);
     Ok(())

@@ -56,6 +56,9 @@ pub struct Sortie {
     pub ids: Option<Vec<String>>,
     /// For messages: the file or sortie.
     pub what: String,
+    /// An area job's planned strip ends and lead ([`planned_ends`]): where
+    /// a stretch flown as one leg to its lead-out ends its strip.
+    pub strip_ends: Option<(Vec<(f64, f64)>, f64)>,
 }
 
 pub fn run(args: WatchArgs) -> CliResult {
@@ -67,11 +70,13 @@ pub fn run(args: WatchArgs) -> CliResult {
             rows: Some(load(p, args.dem.as_deref())?.mission),
             ids: None,
             what: p.display().to_string(),
+            strip_ends: None,
         },
         None => Sortie {
             rows: None,
             ids: None,
             what: "the vehicle's mission".to_string(),
+            strip_ends: None,
         },
     };
     watch(&args, sortie, &mut |_| Ok(())).map(|_| ())
@@ -96,10 +101,11 @@ fn run_job(args: &WatchArgs, job_path: &std::path::Path) -> CliResult {
                 .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
             let cov = sprayplan::coverage::plan_area(&problem)
                 .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
+            let ends = planned_ends(&problem, &cov);
             let strip = FollowMission::from_items(&set.mission, None)
-                .map(|m| m.strip_m())
+                .map(|m| m.with_strip_ends(&ends, cov.lead_m).strip_m())
                 .map_err(|e| bad_input(anyhow!("{}: sortie {index}: {e}", job_path.display())))?;
-            Some((a, cov, strip))
+            Some((a, cov, strip, ends))
         }
         None => None,
     };
@@ -107,9 +113,12 @@ fn run_job(args: &WatchArgs, job_path: &std::path::Path) -> CliResult {
         rows: Some(set.mission),
         ids: Some(ids),
         what: format!("{} sortie {index}", job_path.display()),
+        strip_ends: area
+            .as_ref()
+            .map(|(_, cov, _, ends)| (ends.clone(), cov.lead_m)),
     };
     let mut record = |e: &Event| -> Result<(), Failure> {
-        if let (Event::AreaSprayed { strip_m, .. }, Some((a, cov, strip))) = (e, &area) {
+        if let (Event::AreaSprayed { strip_m, .. }, Some((a, cov, strip, _))) = (e, &area) {
             let to = area_pos(a, cov, *strip, *strip_m);
             if job.record_area_sprayed(index, to) {
                 write_atomic(job_path, job.to_json().as_bytes()).map_err(failure)?;
@@ -143,6 +152,22 @@ fn run_job(args: &WatchArgs, job_path: &std::path::Path) -> CliResult {
         }
     }
     result.map(|_| ())
+}
+
+/// The planned strips' ends of a job's coverage (latitude, longitude in
+/// degrees): [`FollowMission::with_strip_ends`] reads a stretch flown as
+/// one leg to its lead-out by them.
+pub(crate) fn planned_ends(
+    problem: &sprayplan::scenario::model::Problem,
+    cov: &sprayplan::coverage::Coverage,
+) -> Vec<(f64, f64)> {
+    let frame = sprayplan::geodesy::LocalFrame::new(problem.origin);
+    cov.stretches
+        .iter()
+        .filter(|s| s.spray)
+        .filter_map(|s| s.path.last())
+        .map(|p| frame.pt_to_latlon(*p))
+        .collect()
 }
 
 /// Metre `rel` of an area sortie's strip (of `strip` m in its mission) as
@@ -416,7 +441,12 @@ pub fn watch(
             args.link_dead_s
         )));
     }
-    let Sortie { rows, ids, what } = sortie;
+    let Sortie {
+        rows,
+        ids,
+        what,
+        strip_ends,
+    } = sortie;
     let dem = args
         .dem
         .as_deref()
@@ -442,6 +472,9 @@ pub fn watch(
         };
         let mut m = FollowMission::from_items(&held, ids.as_deref())
             .map_err(|e| bad_input(anyhow!("{what}: {e}")))?;
+        if let Some((ends, lead)) = &strip_ends {
+            m = m.with_strip_ends(ends, *lead);
+        }
         resolve_probe(&mut link, &mut m).await?;
         if !quiet && !json {
             let what_sprays = if m.spans.is_empty() {

@@ -445,6 +445,66 @@ fn approach(
     Some((path, q))
 }
 
+/// How often a swath's lead-out is placed again for the turn it changes.
+const LEAD_OUT_ITER: usize = 4;
+/// How far past the strip's end the pump OFF is planned to act, m.
+pub const LEAD_OUT_PAST_M: f64 = 0.5;
+
+/// A swath flown as one leg from its start to its lead-out (see
+/// [`crate::mission::area::one_leg`]).
+fn one_leg_swath(s: &Stretch) -> bool {
+    matches!(s.kind, StretchKind::Swath { .. }) && crate::mission::area::one_leg(s)
+}
+
+/// The first place the vehicle flies to on `leg` (from its lead-out to the
+/// next strip's start): its first corner, else the start itself (the
+/// lead-in on the straight way to the start has no waypoint).
+pub(crate) fn first_target(leg: &[Pt], start: Pt) -> Pt {
+    match leg {
+        [_, q] if geom::dist_point_segment(*q, leg[0], start) < 1e-6 => start,
+        [_, q, ..] => *q,
+        _ => start,
+    }
+}
+
+/// Swath `s`'s lead-out `want` m past its end on its line (at least
+/// `lead`, which the swath planner keeps in the sprayable region), `None`
+/// where its strip would leave the sprayable region.
+fn lead_out_at(region: &Region, s: &Stretch, want: f64, lead: f64, w: f64) -> Option<Pt> {
+    let (a, end) = (s.path[0], s.path[1]);
+    let l = geom::dist(a, end).max(1e-9);
+    let p = geom::lerp(a, end, 1.0 + want.max(lead) / l);
+    (want <= lead + 1e-9 || strip_sprayable(region, end, p, w)).then_some(p)
+}
+
+/// How far past a straight strip's end (`from` its start, lead-out now at
+/// `at`, then on to `next`, at `vehicle.speed` when `fast`) its lead-out
+/// goes so that the pump OFF after it acts [`LEAD_OUT_PAST_M`] past the
+/// end: where the flight model completes the lead-out before reaching it
+/// (ArduPilot where its blend into the next leg starts,
+/// [`crate::sortie::time::TimeModel::pass_through_m`]; PX4 at its
+/// acceptance radius, the lead, or there if that comes first), plus that
+/// margin.
+pub fn lead_out_want_m(
+    problem: &Problem,
+    model: &crate::sortie::time::TimeModel,
+    from: Pt,
+    at: Pt,
+    next: Pt,
+    fast: bool,
+    lead: f64,
+) -> f64 {
+    let v = &problem.vehicle;
+    let spray = problem.area.as_ref().map_or(v.speed, |a| a.spray_speed);
+    let blend = model.pass_through_m(from, at, next, spray, if fast { v.speed } else { spray });
+    let early = match v.autopilot {
+        Autopilot::ArduPilot => blend,
+        // within its radius, or where it turns into the next leg if sooner
+        Autopilot::Px4 => blend.max(lead),
+    };
+    (early + LEAD_OUT_PAST_M).max(lead)
+}
+
 /// Covered % below which a bearing is planned again with its slanted swath
 /// ends flown in full ([`swaths::END_TRIM_MAX`] is then 0): trimming them
 /// never takes a field below this, or below what flying them gives.
@@ -601,6 +661,7 @@ fn plan_at(
 
     // stretches with transits by the exact leg planner
     let radius = v.waypoint_radius;
+    let model = crate::sortie::time::TimeModel::new(v);
     let mut stretches: Vec<Stretch> = Vec::new();
     let mut at = problem.home;
     let mut metres = 0.0;
@@ -626,10 +687,41 @@ fn plan_at(
             }
             _ => format!("swath near ({:.1}, {:.1}) m", run.path[0].x, run.path[0].y),
         };
-        let via_lead = transit(at, run.lead_in, &what)?;
-        let via_len = geom::path_length(&via_lead) + geom::dist(run.lead_in, run.path[0]);
-        let (leg, lead_in) = approach(problem, world, region, at, run.path[0], via_len)
-            .unwrap_or((via_lead, run.lead_in));
+        let plan_leg = |at: Pt| -> Result<(Vec<Pt>, Pt), CoverageError> {
+            let via_lead = transit(at, run.lead_in, &what)?;
+            let via_len = geom::path_length(&via_lead) + geom::dist(run.lead_in, run.path[0]);
+            Ok(approach(problem, world, region, at, run.path[0], via_len)
+                .unwrap_or((via_lead, run.lead_in)))
+        };
+        let (mut leg, mut lead_in) = plan_leg(at)?;
+        // the swath before flown out to where the firmware completes its
+        // lead-out just past the strip's end (the turn into this leg
+        // decides it): as one leg from its start when its strip stays in
+        // the sprayable region that far, else with a waypoint at its end
+        // (the mission builder decides by the same rule)
+        if let Some(prev) = stretches.last_mut().filter(|s| one_leg_swath(s)) {
+            let (first, first_m) = (at, metres);
+            for _ in 0..LEAD_OUT_ITER {
+                let next = first_target(&leg, run.path[0]);
+                let fast = geom::path_length(&leg) > crate::mission::area::FAST_TRANSIT_M;
+                let want = lead_out_want_m(problem, &model, prev.path[0], at, next, fast, lead);
+                let Some(out) = lead_out_at(region, prev, want, lead, w) else {
+                    // not that far: the lead-out as planned
+                    if geom::dist(first, at) > 1e-9 {
+                        (prev.lead_out, at, metres) = (first, first, first_m);
+                        (leg, lead_in) = plan_leg(at)?;
+                    }
+                    break;
+                };
+                if geom::dist(out, at) < 0.01 {
+                    break;
+                }
+                metres += geom::dist(prev.path[1], out) - geom::dist(prev.path[1], at);
+                prev.lead_out = out;
+                at = out;
+                (leg, lead_in) = plan_leg(at)?;
+            }
+        }
         let mut run = run;
         run.lead_in = lead_in;
         if leg.len() >= 2 {

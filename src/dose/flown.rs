@@ -226,3 +226,89 @@ fn px4_accept_s(
     }
     Some(end)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geom;
+
+    /// Where each pump OFF acts, metres past its strip's end along the
+    /// strip's last side, whether the stretch is a straight swath flown as
+    /// one leg (no waypoint at its end) and the speed there.
+    fn offs_past_end(p: &Problem) -> Vec<(f64, bool, f64)> {
+        let cov = crate::coverage::plan_area(p).unwrap();
+        let built = crate::mission::area::build_area(p, &cov, None).unwrap();
+        let items = &built.set.mission;
+        let track = flown(&TimeModel::new(&p.vehicle), items, &built.enu);
+        let offs: Vec<f64> = pump_events(p, items, &built.enu, &track)
+            .iter()
+            .filter(|e| e.1 == 0.0)
+            .map(|e| e.0)
+            .collect();
+        let sprayed: Vec<_> = cov.stretches.iter().filter(|s| s.spray).collect();
+        assert_eq!(offs.len(), sprayed.len());
+        sprayed
+            .iter()
+            .zip(offs)
+            .map(|(s, t)| {
+                let n = s.path.len();
+                let (a, end) = (s.path[n - 2], s.path[n - 1]);
+                let (at, v) = track.at(t);
+                let past = geom::dot(geom::sub(at, end), geom::sub(end, a)) / geom::dist(a, end);
+                let one_leg = n == 2
+                    && !built
+                        .enu
+                        .iter()
+                        .flatten()
+                        .any(|q| geom::dist(*q, end) < 1e-6);
+                (past, one_leg, v)
+            })
+            .collect()
+    }
+
+    /// A swath flown as one leg to its lead-out: the lead-out lies where the
+    /// firmware completes it (ArduPilot at its blend into the turn, PX4 at
+    /// its acceptance radius) just past the strip's end, so the OFF acts
+    /// there, neither before the end (a gap) nor metres after it.
+    #[test]
+    fn the_pump_off_after_a_one_leg_swath_acts_just_past_its_strip_end() {
+        for ap in [Autopilot::ArduPilot, Autopilot::Px4] {
+            let pump = match ap {
+                Autopilot::Px4 => Some(Pump::Actuator {
+                    index: 1,
+                    on_value: 1.0,
+                    off_value: -1.0,
+                }),
+                Autopilot::ArduPilot => None,
+            };
+            let o = crate::scenario::Overrides {
+                autopilot: Some(ap),
+                pump,
+                ..Default::default()
+            };
+            let p = crate::scenario::parse(
+                include_str!("../../missions/area-field.json"),
+                crate::scenario::SourceKind::Json,
+                &o,
+            )
+            .unwrap();
+            let offs = offs_past_end(&p);
+            // moving on into the turn (a stop at the lead-out before the
+            // way home acts there)
+            let one_leg: Vec<f64> = offs
+                .iter()
+                .filter(|o| o.1 && o.2 > 0.5)
+                .map(|o| o.0)
+                .collect();
+            assert!(one_leg.len() >= 10, "{ap:?}: {offs:?}");
+            for &past in &one_leg {
+                assert!(
+                    (-0.05..=1.0).contains(&past),
+                    "{ap:?}: OFF {past:.2} m past the end; {offs:?}"
+                );
+            }
+            // and no OFF before a strip's end
+            assert!(offs.iter().all(|o| o.0 > -0.05), "{ap:?}: {offs:?}");
+        }
+    }
+}

@@ -199,6 +199,62 @@ fn probe_of(on: &MissionItem, off: &MissionItem) -> PumpProbe {
 }
 
 impl FollowMission {
+    /// Ends each straight stretch flown as one leg at its planned strip end.
+    ///
+    /// An area mission flies a straight stretch as one leg from the strip's
+    /// start to its lead-out, with no waypoint at the strip's end: read from
+    /// the items alone, such a span's strip runs to the lead-out. `ends`
+    /// are the planned strips' ends (latitude, longitude in degrees: the
+    /// job coverage's); a one-leg span's strip ends at the one on its leg
+    /// nearest its lead-out and at least `lead_m` before it (a sortie's cut
+    /// inside a swath, which none is: `lead_m` before the lead-out). The
+    /// leg's waypoint is its lead-out then; the spans' metres are counted
+    /// again.
+    pub fn with_strip_ends(mut self, ends: &[(f64, f64)], lead_m: f64) -> FollowMission {
+        use crate::geom::{dist, dist_point_segment, lerp};
+        let Some((lat, lon)) = self.origin else {
+            return self;
+        };
+        let frame = crate::geodesy::LocalFrame::new(crate::scenario::model::Geodetic {
+            lat,
+            lon,
+            alt: 0.0,
+        });
+        let ends: Vec<crate::geom::Pt> = ends
+            .iter()
+            .map(|&(lat, lon)| frame.latlon_to_pt(lat, lon))
+            .collect();
+        // the waypoints' centimetre rounding
+        const TOL_M: f64 = 0.05;
+        let lead = if lead_m.is_finite() {
+            lead_m.max(0.0)
+        } else {
+            0.0
+        };
+        let mut acc = 0.0;
+        for s in &mut self.spans {
+            if s.lead_out_seq.is_none() && s.strip.len() == 2 {
+                let (a, (seq, b)) = (s.strip[0].1, s.strip[1]);
+                let l = dist(a, b);
+                let planned = ends
+                    .iter()
+                    .filter(|e| dist_point_segment(**e, a, b) < TOL_M)
+                    .map(|e| dist(*e, b))
+                    .filter(|d| *d >= lead - TOL_M && *d < l)
+                    .fold(None, |m: Option<f64>, d| Some(m.map_or(d, |m| m.min(d))));
+                let back = planned.unwrap_or(lead);
+                if l > back + 1e-6 && back > 0.0 {
+                    s.strip[1] = (seq, lerp(a, b, (l - back) / l));
+                    s.lead_out_seq = Some(seq);
+                }
+            }
+            s.len_m = s.strip.windows(2).map(|w| dist(w[0].1, w[1].1)).sum();
+            s.start_m = acc;
+            acc += s.len_m;
+        }
+        self
+    }
+
     /// Metres of strip of every sprayed stretch (0 for a spot mission).
     pub fn strip_m(&self) -> f64 {
         self.spans.iter().map(|s| s.len_m).sum()

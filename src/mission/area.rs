@@ -269,7 +269,17 @@ fn items_of<'a>(
         // the rate zones' hook (issue 18): the ON at the first zone's level,
         // the path's vertices and each border's change of speed or level
         b.b.push(rate::on_item(problem, cov, s), None);
-        for e in rate::stretch_events(problem, cov, s) {
+        let mut events = rate::stretch_events(problem, cov, s);
+        if one_leg(s)
+            && off_past_end(problem, cov, k)
+            && matches!(events.last(), Some(rate::Event::Wp(p, false)) if geom::dist(*p, s.path[1]) < 1e-9)
+        {
+            // a straight stretch is one leg from its start to the lead-out:
+            // a waypoint at its end would be followed by the short leg to
+            // the lead-out, which the vehicle crawls along braking, pump on
+            events.pop();
+        }
+        for e in events {
             match e {
                 rate::Event::Wp(p, accept) => b.wp(p, accept)?,
                 rate::Event::Speed(v) => b.speed(v),
@@ -290,6 +300,54 @@ fn items_of<'a>(
     b.flush_speed();
     b.b.finish()?;
     Ok((b.b, home_e7))
+}
+
+/// Whether sprayed stretch `s` is flown as one leg from its start to its
+/// lead-out: a straight strip (two points) whose lead-out lies on its line
+/// past its end. No waypoint marks the strip's end then; `watch` and
+/// `resume` read it from the lead-out ([`crate::link::follow`]).
+pub fn one_leg(s: &crate::coverage::Stretch) -> bool {
+    s.spray
+        && s.path.len() == 2
+        && geom::dist(s.path[1], s.lead_out) > 1e-9
+        && geom::dist_point_segment(s.path[1], s.path[0], s.lead_out) < 1e-6
+}
+
+/// Whether the pump OFF after sprayed stretch `k`'s lead-out, flown as one
+/// leg from its start, acts at or past the strip's end: the firmware
+/// completes the lead-out before reaching it by
+/// [`crate::coverage::lead_out_want_m`] less its margin (ArduPilot where it
+/// blends into the next leg; nothing where it stops there), which the
+/// coverage planned the lead-out for where the sprayable region allows.
+fn off_past_end(problem: &Problem, cov: &Coverage, k: usize) -> bool {
+    let s = &cov.stretches[k];
+    let (start, end) = (s.path[0], s.path[s.path.len() - 1]);
+    let out = geom::dist(end, s.lead_out);
+    let (leg, next_start) = match cov.stretches.get(k + 1) {
+        Some(t) if !t.spray => (
+            t.path.clone(),
+            cov.stretches
+                .get(k + 2)
+                .filter(|n| n.spray)
+                .and_then(|n| n.path.first().copied()),
+        ),
+        Some(t) => (vec![s.lead_out, t.lead_in], t.path.first().copied()),
+        None => (Vec::new(), None),
+    };
+    // the way home: a stop at the lead-out unless a corner follows it
+    let next = match next_start {
+        Some(n) => Some(crate::coverage::first_target(&leg, n)),
+        None => (leg.len() > 2).then(|| leg[1]),
+    };
+    let Some(next) = next else {
+        return true;
+    };
+    let model = crate::sortie::time::TimeModel::new(&problem.vehicle);
+    let fast = geom::path_length(&leg) > FAST_TRANSIT_M;
+    let want = crate::coverage::lead_out_want_m(
+        problem, &model, start, s.lead_out, next, fast, cov.lead_m,
+    );
+    want - crate::coverage::LEAD_OUT_PAST_M <= out + 1e-3
 }
 
 /// Where a transit into a sprayed stretch slows to the spraying speed.

@@ -256,6 +256,22 @@ impl TimeModel {
         leg.mv.duration() - 0.5 * tau_in - 0.5 * tau_out + settle
     }
 
+    /// Metres before a pass-through waypoint `at` where the firmware
+    /// completes it, flying `from → at` at `speed` and then on to `next` at
+    /// `next_speed` (level legs): where ArduPilot starts its blend into the
+    /// next leg (the distance the braking target has left then; a DO item
+    /// after `at` acts there). 0 when the legs do not blend.
+    pub fn pass_through_m(&self, from: Pt, at: Pt, next: Pt, speed: f64, next_speed: f64) -> f64 {
+        let a = self.leg(from, at, speed);
+        let b = self.leg(at, next, next_speed);
+        let tau = self.corner(&a, &b);
+        if !positive(tau) {
+            return 0.0;
+        }
+        // the braking mirrors the ramp: its last τ cover the ramp's first τ
+        a.mv.ramp.at(tau.min(a.mv.ramp.duration())).0
+    }
+
     /// Ground to spray altitude (`NAV_TAKEOFF`), s.
     pub fn takeoff_s(&self) -> f64 {
         let speed = self.fw.takeoff_speed.unwrap_or(self.kin.climb_speed);
