@@ -279,8 +279,12 @@ mod props {
                 "{:?}",
                 s
             );
+            // a straight swath's lead-out may lie farther on its line (where
+            // the firmware completes it; the checks keep its strip sprayable)
+            let out = geom::dist(b, s.lead_out);
+            let straight = s.path.len() == 2 && geom::dist_point_segment(b, a, s.lead_out) < 1e-6;
             prop_assert!(
-                (geom::dist(b, s.lead_out) - c.lead_m).abs() < 1e-6,
+                (out - c.lead_m).abs() < 1e-6 || (straight && out > c.lead_m),
                 "{:?}",
                 s
             );

@@ -285,9 +285,23 @@ impl FollowMission {
                         .position(|d| crate::mission::check::is_nav(d.command))
                         .map(|k| i + 1 + k)
                         .ok_or(FollowError::Unpaired { seq: it.seq })?;
+                    // a waypoint elsewhere than the one before the ON is no
+                    // dwell: a stretch sprayed as one leg to its lead-out
+                    let before = items[..i]
+                        .iter()
+                        .rev()
+                        .find(|d| crate::mission::check::is_nav(d.command));
+                    let moves = items[dwell].command == cmd::NAV_WAYPOINT
+                        && before.is_some_and(|b| {
+                            // degrees × 1e7: 10 is about a metre's tenth
+                            (i64::from(b.x) - i64::from(items[dwell].x)).abs()
+                                + (i64::from(b.y) - i64::from(items[dwell].y)).abs()
+                                > 10
+                        });
                     let near = items
                         .iter()
                         .skip(dwell + 1)
+                        .filter(|_| !moves)
                         .take_while(|d| !crate::mission::check::is_nav(d.command))
                         .position(|d| model.effect(d) == PumpEffect::Off)
                         .map(|k| dwell + 1 + k);

@@ -685,8 +685,67 @@ fn area_mission() -> (
         crate::mission::MissionType::Mission,
         &b.set.mission,
     );
-    let m = FollowMission::from_items(&wire, None).expect("sprayed stretches");
-    (m, cov, crate::geodesy::LocalFrame::new(p.origin))
+    let frame = crate::geodesy::LocalFrame::new(p.origin);
+    let m = FollowMission::from_items(&wire, None)
+        .expect("sprayed stretches")
+        .with_strip_ends(&planned_ends(&cov, &frame), cov.lead_m);
+    (m, cov, frame)
+}
+
+/// The planned strips' ends of `cov` in degrees.
+fn planned_ends(
+    cov: &crate::coverage::Coverage,
+    frame: &crate::geodesy::LocalFrame,
+) -> Vec<(f64, f64)> {
+    cov.stretches
+        .iter()
+        .filter(|s| s.spray)
+        .filter_map(|s| s.path.last())
+        .map(|p| frame.pt_to_latlon(*p))
+        .collect()
+}
+
+#[test]
+fn a_swath_flown_as_one_leg_to_its_lead_out_ends_its_strip_at_the_planned_end() {
+    let p = crate::plan::testutil::area_problem(Autopilot::ArduPilot);
+    let cov = crate::coverage::plan_area(&p).expect("coverage");
+    let b = crate::mission::area::build_area(&p, &cov, None).expect("area mission");
+    let wire = super::super::items::to_wire(
+        Flavour::ArduPilot,
+        crate::mission::MissionType::Mission,
+        &b.set.mission,
+    );
+    let raw = FollowMission::from_items(&wire, None).expect("sprayed stretches");
+    let sprayed: Vec<_> = cov.stretches.iter().filter(|s| s.spray).collect();
+    // read alone, a one-leg swath's strip runs on to its lead-out
+    let one_leg = raw
+        .spans
+        .iter()
+        .filter(|s| s.lead_out_seq.is_none())
+        .count();
+    assert!(one_leg > 0);
+    assert!(raw.strip_m() > cov.figures.spray_m + one_leg as f64 * cov.lead_m - 0.1);
+    // with the planned ends every span is its planned strip, ending where it does
+    let plan = crate::geodesy::LocalFrame::new(p.origin);
+    let m = raw.with_strip_ends(&planned_ends(&cov, &plan), cov.lead_m);
+    let (lat, lon) = m.origin.expect("origin");
+    let held =
+        crate::geodesy::LocalFrame::new(crate::scenario::model::Geodetic { lat, lon, alt: 0.0 });
+    assert_eq!(m.spans.len(), sprayed.len());
+    for (span, st) in m.spans.iter().zip(&sprayed) {
+        let (lat, lon) = held.pt_to_latlon(span.strip.last().expect("strip").1);
+        let end = plan.latlon_to_pt(lat, lon);
+        let want = *st.path.last().expect("path");
+        assert!(
+            (span.len_m - st.length_m()).abs() < 0.05,
+            "{} vs {}",
+            span.len_m,
+            st.length_m()
+        );
+        assert!(crate::geom::dist(end, want) < 0.05, "{end:?} vs {want:?}");
+        assert!(span.lead_out_seq.is_some());
+    }
+    assert!((m.strip_m() - cov.figures.spray_m).abs() < 0.05 * sprayed.len() as f64);
 }
 
 fn position(frame: &crate::geodesy::LocalFrame, at: crate::geom::Pt) -> MavMessage {
