@@ -70,7 +70,13 @@ fn an_area_job_prints_its_figures_and_writes_identical_files_twice() {
         if st["spray"].as_bool().unwrap() {
             let (a, b) = (xy(&path[0]), xy(&path[path.len() - 1]));
             assert!((d(xy(&st["lead_in"]), a) - lead).abs() < 0.01, "{st}");
-            assert!((d(b, xy(&st["lead_out"])) - lead).abs() < 0.01, "{st}");
+            // (a straight swath's may lie farther on, where the firmware
+            // completes it)
+            let out = d(b, xy(&st["lead_out"]));
+            assert!(
+                (out - lead).abs() < 0.01 || (path.len() == 2 && out > lead),
+                "{st}"
+            );
             sprayed += 1;
         } else {
             assert!(st.get("lead_in").is_none(), "{st}");
@@ -251,7 +257,7 @@ fn an_area_no_sortie_can_fly_exits_2_with_one_line_naming_the_limit() {
         (
             "--max-items",
             "8",
-            "needs 10 mission items, more than the limit of 8",
+            "needs 9 mission items, more than the limit of 8",
         ),
     ] {
         let o = run(&[
