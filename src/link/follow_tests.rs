@@ -146,6 +146,17 @@ fn settle_streams(f: &mut Follower, now: Duration) {
     }
 }
 
+/// Armed in AUTO at the item `at` picks, the output reading the pump off.
+fn in_auto_pump_off(at: impl Fn(&FollowMission) -> u16) -> (Follower, FollowMission) {
+    let m = servo_mission();
+    let mut f = Follower::new(m.clone(), cfg(), ms(0));
+    settle_streams(&mut f, ms(0));
+    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
+    f.handle_message(ms(200), VEHICLE, &current(at(&m)));
+    f.handle_message(ms(210), VEHICLE, &servo(9, 1100));
+    (f, m)
+}
+
 /// Armed in AUTO, flown to the first point's dwell (pump on).
 fn in_first_dwell() -> (Follower, FollowMission) {
     let m = servo_mission();
@@ -460,12 +471,7 @@ fn a_heartbeat_lost_with_the_pump_off_sends_nothing() {
 
 #[test]
 fn leaving_auto_between_points_with_the_pump_off_sends_nothing() {
-    let m = servo_mission();
-    let mut f = Follower::new(m.clone(), cfg(), ms(0));
-    settle_streams(&mut f, ms(0));
-    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
-    f.handle_message(ms(200), VEHICLE, &current(m.points[0].off_seq + 1));
-    f.handle_message(ms(210), VEHICLE, &servo(9, 1100));
+    let (mut f, _) = in_auto_pump_off(|m| m.points[0].off_seq + 1);
     f.handle_message(ms(300), VEHICLE, &hb(COPTER_RTL, true));
     assert!(drain(&mut f).is_empty());
 }
@@ -888,12 +894,7 @@ fn frame_pt(
 
 #[test]
 fn leaving_auto_just_after_the_pump_on_item_sends_off_though_the_output_still_reads_off() {
-    let m = servo_mission();
-    let mut f = Follower::new(m.clone(), cfg(), ms(0));
-    settle_streams(&mut f, ms(0));
-    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
-    f.handle_message(ms(200), VEHICLE, &current(1));
-    f.handle_message(ms(210), VEHICLE, &servo(9, 1100));
+    let (mut f, m) = in_auto_pump_off(|_| 1);
     // the ON item fired: the mission is in the dwell, the output not yet reported
     f.handle_message(ms(5000), VEHICLE, &current(m.points[0].dwell_seq));
     f.handle_message(ms(5100), VEHICLE, &hb(COPTER_RTL, true));
@@ -902,12 +903,7 @@ fn leaving_auto_just_after_the_pump_on_item_sends_off_though_the_output_still_re
 
 #[test]
 fn an_on_reading_just_after_leaving_auto_with_the_pump_off_sends_off() {
-    let m = servo_mission();
-    let mut f = Follower::new(m.clone(), cfg(), ms(0));
-    settle_streams(&mut f, ms(0));
-    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
-    f.handle_message(ms(200), VEHICLE, &current(1));
-    f.handle_message(ms(210), VEHICLE, &servo(9, 1100));
+    let (mut f, _) = in_auto_pump_off(|_| 1);
     // RTL reported before both the ON item's progress and its output
     f.handle_message(ms(5000), VEHICLE, &hb(COPTER_RTL, true));
     assert!(drain(&mut f).is_empty(), "nothing on yet: nothing sent");
@@ -921,12 +917,7 @@ fn an_on_reading_just_after_leaving_auto_with_the_pump_off_sends_off() {
 
 #[test]
 fn a_pilots_own_on_well_after_leaving_auto_is_left_alone() {
-    let m = servo_mission();
-    let mut f = Follower::new(m.clone(), cfg(), ms(0));
-    settle_streams(&mut f, ms(0));
-    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
-    f.handle_message(ms(200), VEHICLE, &current(m.points[0].off_seq + 1));
-    f.handle_message(ms(210), VEHICLE, &servo(9, 1100));
+    let (mut f, _) = in_auto_pump_off(|m| m.points[0].off_seq + 1);
     f.handle_message(ms(300), VEHICLE, &hb(COPTER_LOITER, true));
     f.handle_message(ms(9000), VEHICLE, &servo(9, 1900));
     assert!(drain(&mut f).is_empty());
