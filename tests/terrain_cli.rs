@@ -325,3 +325,137 @@ fn area_jobs_over_the_dem_follow_the_ground_and_report_its_area() {
         assert!(notes.contains("interstitial waypoint"), "{ap}: {notes}");
     }
 }
+
+/// The hilly field as an area job (no obstacles, no spots) in `dir`.
+fn hilly_area(dir: &Path) -> PathBuf {
+    edited(dir, |v| {
+        let o = v.as_object_mut().unwrap();
+        o.remove("spray_points");
+        o.insert("obstacles".into(), serde_json::json!([]));
+        o["field"]["boundary"] = serde_json::json!([[0, 0], [200, 0], [200, 120], [0, 120]]);
+        o["vehicle"]["flow_lpm"] = serde_json::json!(6.0);
+        o.insert(
+            "area".into(),
+            serde_json::json!({"swath_m": 6.0, "rate_l_ha": 50.0, "headland_passes": 1}),
+        );
+    })
+}
+
+#[test]
+fn resume_over_the_dem_cuts_again_from_where_spraying_stopped_not_from_the_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = hilly_area(dir.path());
+    let job = dir.path().join("j.json");
+    let wp = dir.path().join("m.waypoints");
+    // an item limit the lifted sorties exceed: the terrain stage cuts again
+    let o = run(&[
+        "plan",
+        s(&scenario),
+        "--max-items",
+        "60",
+        "--job",
+        s(&job),
+        "-o",
+        s(&wp),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let read_job = || -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(&job).unwrap()).unwrap()
+    };
+    let mut j = read_job();
+    let n0 = j["sorties"].as_array().unwrap().len() as u64;
+    assert!(n0 >= 3, "{n0} sorties");
+    let total = j["area"]["strip_m"].as_f64().unwrap();
+    // sortie 1 flown whole, sortie 2 stopped 10 m of strip into its spraying
+    let stopped;
+    {
+        let all = j["sorties"].as_array_mut().unwrap();
+        all[0]["state"] = "flown".into();
+        all[0]["area"]["sprayed_to"] = all[0]["area"]["to"].clone();
+        all[1]["state"] = "interrupted".into();
+        let mut at = all[1]["area"]["from"].clone();
+        for key in ["strip_m", "path_m", "along_m"] {
+            at[key] = (at[key].as_f64().unwrap() + 10.0).into();
+        }
+        stopped = at["strip_m"].as_f64().unwrap();
+        all[1]["area"]["sprayed_to"] = at;
+    }
+    j["last_uploaded"] = 2.into();
+    std::fs::write(&job, serde_json::to_string_pretty(&j).unwrap()).unwrap();
+    let o = run(&["resume", s(&job)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j1 = read_job();
+    let new: Vec<&serde_json::Value> = j1["sorties"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|s| s["index"].as_u64().unwrap() > n0)
+        .collect();
+    assert!(!new.is_empty(), "{}", stdout(&o));
+    // numbered after the job's sorties, from the metre spraying stopped
+    // (or the cut just before it) to the strip's end, each within the limit
+    let from = new[0]["area"]["from"]["strip_m"].as_f64().unwrap();
+    assert!(
+        from <= stopped + 1e-6 && from >= stopped - 15.0,
+        "the new sorties start at {from} m of strip; spraying stopped at {stopped} m"
+    );
+    for (a, b) in new.iter().zip(new.iter().skip(1)) {
+        assert_eq!(a["area"]["to"]["strip_m"], b["area"]["from"]["strip_m"]);
+    }
+    let to = new.last().unwrap()["area"]["to"]["strip_m"]
+        .as_f64()
+        .unwrap();
+    assert!((to - total).abs() < 1e-6, "{to} of {total}");
+    for (k, s) in new.iter().enumerate() {
+        assert_eq!(s["index"].as_u64(), Some(n0 + 1 + k as u64), "{s}");
+        let file = dir.path().join(s["files"][0]["path"].as_str().unwrap());
+        let set = read_mission(
+            &std::fs::read_to_string(&file).unwrap(),
+            MissionFormat::Waypoints,
+        )
+        .unwrap();
+        assert!(set.mission.len() <= 60, "{}", file.display());
+    }
+}
+
+#[test]
+fn a_resumed_spot_job_cut_again_over_the_dem_keeps_its_new_sorties_after_the_jobs() {
+    let dir = tempfile::tempdir().unwrap();
+    let job = dir.path().join("j.json");
+    let o = run(&[
+        "plan",
+        s(&repo("missions/hilly-field.json")),
+        "--max-items",
+        "24",
+        "--job",
+        s(&job),
+        "-o",
+        s(&dir.path().join("m.waypoints")),
+        "--quiet",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let sorties = |j: &serde_json::Value| j["sorties"].as_array().unwrap().clone();
+    let j0: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&job).unwrap()).unwrap();
+    let n0 = sorties(&j0).len() as u64;
+    let o = run(&["resume", s(&job), "--sortie", "1"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = stdout(&o);
+    assert!(
+        out.contains(&format!("planned into sorties {}..", n0 + 1)),
+        "{out}"
+    );
+    let j1: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&job).unwrap()).unwrap();
+    let all = sorties(&j1);
+    // the job's sorties kept, the new ones numbered after them, each once
+    let idx: Vec<u64> = all.iter().map(|s| s["index"].as_u64().unwrap()).collect();
+    let want: Vec<u64> = (1..=all.len() as u64).collect();
+    assert_eq!(idx, want, "{out}");
+    assert!(all.len() as u64 > n0, "{out}");
+    for p in j1["points"].as_array().unwrap() {
+        if p["state"] != "done" {
+            assert!(p["sortie"].as_u64().unwrap() > n0, "{p}");
+        }
+    }
+}

@@ -301,9 +301,7 @@ pub fn resume(args: ResumeArgs) -> CliResult {
         job.scenario.kind.into(),
     )?;
     let first_new = job.next_index();
-    for s in &mut planned.sorties.sorties {
-        s.index += first_new - 1;
-    }
+    planned.number_from(first_new);
     let dem = lift_resumed(&args, &job, &mut planned)?;
     let outputs = write_replanned(&args, &mut job, &planned, index, dem.as_ref())?;
     if !args.quiet {

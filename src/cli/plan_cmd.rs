@@ -369,7 +369,8 @@ pub(crate) fn plan_problem(
 
 /// An area job planned again with tighter sortie budgets on the coverage
 /// path it was planned on (`report::replan_area`), timed; a spot job is
-/// planned again ([`plan_problem`]).
+/// planned again ([`plan_problem`]), its sorties numbered from the same
+/// first index (a resumed job's new sorties stay after the job's).
 pub(crate) fn replan(
     path: &Path,
     planned: &Planned,
@@ -377,14 +378,16 @@ pub(crate) fn replan(
     max_items: Option<usize>,
 ) -> Result<Planned, Failure> {
     if planned.area.is_none() {
-        return plan_problem(
+        let mut again = plan_problem(
             path,
             problem,
             max_items,
             false,
             planned.text.clone(),
             planned.kind,
-        );
+        )?;
+        again.number_from(planned.first_index());
+        return Ok(again);
     }
     let started = Instant::now();
     let mut again =

@@ -49,6 +49,23 @@ pub struct Planned {
     pub ground_ha: Option<f64>,
 }
 
+impl Planned {
+    /// The index of the job's first sortie (1 unless numbered after a
+    /// resumed job's).
+    pub fn first_index(&self) -> usize {
+        self.sorties.sorties.first().map_or(1, |s| s.index)
+    }
+
+    /// Numbers a spot job's sorties from `first` on (a resumed job's new
+    /// sorties come after the job's).
+    pub fn number_from(&mut self, first: usize) {
+        let shift = first.saturating_sub(self.first_index());
+        for s in &mut self.sorties.sorties {
+            s.index += shift;
+        }
+    }
+}
+
 /// Why a job could not be planned; the caller puts the scenario's name in
 /// front of the message.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]

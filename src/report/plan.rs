@@ -84,34 +84,46 @@ pub fn plan_area_from(
     from_m: f64,
     first_index: usize,
 ) -> Result<AreaRest, ReportError> {
-    // the area first, on the job without its spots; the spots after it
-    let mut area_problem = problem.clone();
-    area_problem.spray_points.clear();
-    let mut cov = coverage::plan_area(&area_problem)?;
-    mission::rate::apply_figures(&area_problem, &mut cov);
+    // the coverage path reads the area alone, never the spots
+    let mut cov = coverage::plan_area(&problem)?;
+    mission::rate::apply_figures(&problem, &mut cov);
     plan_area_on(problem, cov, max_items, text, kind, from_m, first_index)
 }
 
-/// An area job planned again from its start on the coverage path it was
-/// planned on (`planned.coverage`), for budgets `problem` and `max_items`
-/// tighten: the coverage path does not depend on the sortie budgets
+/// An area job planned again on the coverage path it was planned on
+/// (`planned.coverage`), for budgets `problem` and `max_items` tighten:
+/// the coverage path does not depend on the sortie budgets
 /// (`vehicle.endurance_s`, the item limit), so the job is the one
-/// [`plan_job`] plans for them, without planning the path again.
+/// [`plan_area_from`] plans for them, from the same metre of strip and
+/// numbered from the same sortie (a resumed job's rest stays the rest),
+/// without planning the path again. A job without an area sortie (a spot
+/// job, or a resumed job whose strip is sprayed) is planned again as a
+/// spot job, its sorties keeping their first index.
 pub fn replan_area(
     planned: &Planned,
     problem: Problem,
     max_items: Option<usize>,
 ) -> Result<Planned, ReportError> {
-    let Some(cov) = planned.coverage.clone() else {
-        return plan_job(
+    let (Some(cov), Some(area)) = (planned.coverage.clone(), planned.area.as_ref()) else {
+        let mut again = plan_job(
             problem,
             max_items,
             &mut |_, _| {},
             planned.text.clone(),
             planned.kind,
-        );
+        )?;
+        again.number_from(planned.first_index());
+        return Ok(again);
     };
-    match plan_area_on(problem, cov, max_items, &planned.text, planned.kind, 0.0, 1)? {
+    match plan_area_on(
+        problem,
+        cov,
+        max_items,
+        &planned.text,
+        planned.kind,
+        area.from_strip_m,
+        area.first_index,
+    )? {
         AreaRest::Planned(p) => Ok(*p),
         AreaRest::NothingLeft => Err(ReportError::NothingToSpray),
     }
@@ -141,9 +153,7 @@ fn plan_area_on(
             let mut spots = problem;
             spots.area = None;
             let mut planned = plan_job(spots, max_items, &mut |_, _| {}, text.to_string(), kind)?;
-            for s in &mut planned.sorties.sorties {
-                s.index += first_index - 1;
-            }
+            planned.number_from(first_index);
             return Ok(AreaRest::Planned(Box::new(planned)));
         }
         Err(e) => return Err(e.into()),

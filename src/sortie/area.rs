@@ -92,6 +92,11 @@ pub struct AreaSorties {
     /// Σ predicted times + `turnaround_s` between sorties.
     pub job_time_s: f64,
     pub item_limit: usize,
+    /// The metre of strip the sorties were asked to start from (0 for a
+    /// whole job; `resume` passes the last metre sprayed) and the first
+    /// sortie's index: what planning them again for other budgets keeps.
+    pub from_strip_m: f64,
+    pub first_index: usize,
 }
 
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -589,6 +594,8 @@ pub fn plan_area_sorties(
         sorties,
         job_time_s,
         item_limit: limit,
+        from_strip_m,
+        first_index,
     })
 }
 
