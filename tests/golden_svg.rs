@@ -165,7 +165,7 @@ fn an_area_picture_draws_and_names_what_an_operator_judges_a_plan_by() {
         .expect("a title");
     assert!(
         title
-            .contains(">area-field — 1.30 ha, 98.8 % covered, 69.5 L, 7 sorties, job time 46m40s<"),
+            .contains(">area-field — 1.30 ha, 98.8 % covered, 69.5 L, 7 sorties, job time 47m51s<"),
         "{title}"
     );
 }

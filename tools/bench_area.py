@@ -113,7 +113,9 @@ def ours(binary: str, scenario: Path, tmp: Path) -> dict:
         "lead_ins": on_line, "overlap_pct": a["overlap_pct"],
         "path_m": a["path_m"], "swaths": len(swath_idx), "turns": max(len(swath_idx) - 1, 0),
         "corners": a["turns"], "planning_ms": r["planning_ms"], "wall_s": wall,
-        "sprayable_ha": a["sprayable_ha"],
+        "sprayable_ha": a["sprayable_ha"], "job_s": r["job_time_s"],
+        "within_pct": 100.0 * (r.get("dose") or {}).get("dose_within_10pct_share", float("nan")),
+        "over_pct": 100.0 * (r.get("dose") or {}).get("dose_over_1_5x_share", float("nan")),
     }
 
 
@@ -189,7 +191,8 @@ def main() -> int:
         px4 = [px4_copy(f, tmp) for f in fields]
         print(f"{'field':13} {'ha':>6} {'covered %':>9} {'forbid m2':>9} {'swath path m':>12} {'F2C live m':>10} "
               f"{'F2C best m':>10} {'ratio':>6} {'turns':>5} {'F2C':>4} {'spray m':>8} {'F2C':>7} "
-              f"{'moves m':>8} {'F2C':>6} {'full path m':>11} {'plan ms':>8} {'overlap %':>9} {'lead-ins':>8}")
+              f"{'moves m':>8} {'F2C':>6} {'full path m':>11} {'plan ms':>8} {'overlap %':>9} {'lead-ins':>8} "
+              f"{'job s':>7} {'dose ±10 %':>10} {'>1.5x':>6}")
         f2c_note = None
         for f in fields + [big] + px4:
             o = ours(args.bin, f, tmp)
@@ -211,7 +214,8 @@ def main() -> int:
                   f"{o['swath_path_m'] / bp if best else float('nan'):6.3f} "
                   f"{o['turns']:5} {bt!s:>4} {o['swath_spray_m']:8.1f} {bs:7.1f} "
                   f"{o['moves_m']:8.1f} {bp - bs:6.1f} {o['path_m']:11.1f} {o['planning_ms']:8.0f} "
-                  f"{o['overlap_pct']:9.2f} {o['lead_ins']:5}/{o['swaths']:<3}")
+                  f"{o['overlap_pct']:9.2f} {o['lead_ins']:5}/{o['swaths']:<3} "
+                  f"{o['job_s']:7.0f} {o['within_pct']:10.1f} {o['over_pct']:6.1f}")
         if f2c_note is not None:
             print(f"\nFields2Cover not run here ({f2c_note}); 'F2C live' is empty")
         else:
@@ -225,6 +229,8 @@ def main() -> int:
               "sprayplan orders for the whole job (home to home), F2C's path is open at both ends")
         print("lead-ins: swaths flown in through a lead-in waypoint on their own line / swaths (the others fly "
               "straight into their start, the early pump ON landing on sprayable ground)")
+        print("job s: the job's predicted flight time; dose: the flown-spray model's shares of the sprayable "
+              "area dosed within 10 % of the planned rate and above 1.5x (fields without a flow: nan)")
     return 0
 
 

@@ -44,12 +44,16 @@
 //! (pump ON after it), ..., `lead_out` (`r` past the end, pump OFF after
 //! it): the planned strip is always sprayed, and the pump may run over
 //! `[start - r, end + r]` along the same line, which the planner keeps in S.
-//! Where the straight approach into a start (typically the diagonal from
-//! the previous swath's lead-out) has a last segment at least `r` long whose
-//! last `r` metres have a strip inside S, the lead-in waypoint is dropped:
-//! `lead_in` is then the point `r` before the start on that approach (the
-//! vehicle flies through it, the pump may start there) and the turn is
-//! `r + sqrt(spacing² + r²)` instead of `2r + spacing`.
+//! A swath always keeps its lead-in on its own line: flown straight from
+//! the previous swath's lead-out to its start (`r + sqrt(spacing² + r²)`
+//! instead of `2r + spacing`), the pump ON would fire on that diagonal,
+//! sweeping the headland band while the vehicle turns, which the flight
+//! model's dose map prices above the few seconds saved (area-field: 80.3 %
+//! instead of 78.4 % within ±10 %, 14.3 % instead of 16.1 % above 1.5×, the
+//! job 72 s longer). A headland ring, whose entry lies on a straight side,
+//! is entered straight where the approach into its start has a last
+//! segment at least `r` long whose last `r` metres have a strip inside S:
+//! its `lead_in` is then the point `r` before the start on that approach.
 
 pub mod error;
 pub mod figures;
@@ -690,6 +694,14 @@ fn plan_at(
         let plan_leg = |at: Pt| -> Result<(Vec<Pt>, Pt), CoverageError> {
             let via_lead = transit(at, run.lead_in, &what)?;
             let via_len = geom::path_length(&via_lead) + geom::dist(run.lead_in, run.path[0]);
+            // a swath is entered from its lead-in on its own line: the pump
+            // ON then fires on the strip's line, not on the diagonal from the
+            // turn, which would sweep the headland band and start the strip
+            // while the vehicle is still turning (the flight model's dose,
+            // not the shorter turn, decides); a ring may be entered straight
+            if matches!(run.kind, StretchKind::Swath { .. }) {
+                return Ok((via_lead, run.lead_in));
+            }
             Ok(approach(problem, world, region, at, run.path[0], via_len)
                 .unwrap_or((via_lead, run.lead_in)))
         };

@@ -73,19 +73,19 @@ fn a_rectangle_is_covered_with_nothing_sprayed_outside() {
             w[1].kind
         );
     }
-    // the turn between two swaths: lead-out, then straight into the next
-    // start (no lead-in waypoint), r + sqrt(spacing² + r²) in all
+    // the turn between two swaths: lead-out, then over to the next swath's
+    // lead-in on its own line, `r` before its start, so that the pump ON
+    // fires on the strip's line and not on the diagonal of the turn
     let r = lead_m(&p);
     let mut turns = 0;
     for k in 1..c.stretches.len() - 1 {
         let (a, t, b) = (&c.stretches[k - 1], &c.stretches[k], &c.stretches[k + 1]);
         let swath = |s: &Stretch| matches!(s.kind, StretchKind::Swath { .. });
         if swath(a) && swath(b) && !t.spray && t.path.len() == 2 {
-            let end = a.path[a.path.len() - 1];
-            let turn =
-                geom::dist(end, a.lead_out) + t.length_m() + geom::dist(b.lead_in, b.path[0]);
-            assert!((turn - (r + 29f64.sqrt())).abs() < 1e-6, "turn {turn} m");
-            assert!(geom::dist_point_segment(b.lead_in, a.lead_out, b.path[0]) < 1e-9);
+            let (s0, s1) = (b.path[0], b.path[b.path.len() - 1]);
+            assert!((geom::dist(b.lead_in, s0) - r).abs() < 1e-6, "{b:?}");
+            assert!(geom::dist_point_segment(s0, b.lead_in, s1) < 1e-9, "{b:?}");
+            assert!(geom::dist(*t.path.last().unwrap(), b.lead_in) < 1e-9);
             turns += 1;
         }
     }

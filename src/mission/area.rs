@@ -786,10 +786,28 @@ pub(crate) mod tests {
     fn the_early_on_is_checked_along_the_leg_flown_into_the_start() {
         use crate::scenario::model::NoSprayZone;
         // no headland: beyond a swath's end only the early-ON strip of the
-        // next swath's diagonal approach reaches
+        // next swath's diagonal approach reaches (the planner keeps every
+        // swath's lead-in on its line; each turn is made the straight way
+        // into the next start here, as a ring's entry may be)
         let mut p = problem(Autopilot::ArduPilot);
         p.area.as_mut().unwrap().headland_passes = 0;
-        let cov = plan_area(&p).unwrap();
+        let mut cov = plan_area(&p).unwrap();
+        let lead = crate::coverage::lead_m(&p);
+        for k in 1..cov.stretches.len() {
+            let (t, s) = (&cov.stretches[k - 1], &cov.stretches[k]);
+            if t.spray || t.path.len() != 2 || !s.spray || s.path.len() != 2 {
+                continue;
+            }
+            let (from, start) = (t.path[0], s.path[0]);
+            let back = geom::dist(from, start);
+            if back < 2.0 * lead {
+                continue;
+            }
+            let q = geom::lerp(start, from, lead / back);
+            cov.stretches[k - 1].path[1] = q;
+            cov.stretches[k - 1].lead_out = q;
+            cov.stretches[k].lead_in = q;
+        }
         let built = build_area(&p, &cov, Some(5000)).unwrap();
         let dropped = dropped_leads(&cov);
         assert!(!dropped.is_empty(), "no swath flown in without a lead-in");
@@ -808,7 +826,6 @@ pub(crate) mod tests {
         // every other place the pump may run, and the lead along the swath
         // line (where a check that ignored the flown leg would put it)
         let w = p.area.as_ref().unwrap().swath_m;
-        let lead = crate::coverage::lead_m(&p);
         let mut others: Vec<MultiPolygon<f64>> = Vec::new();
         for s in cov.stretches.iter().filter(|s| s.spray) {
             let (a, b) = (s.path[0], s.path[1]);
@@ -857,7 +874,7 @@ pub(crate) mod tests {
             e.contains("outside the field, over a no-spray zone or an obstacle"),
             "{e}"
         );
-        // and the planner, given the zone, keeps the lead-in there
+        // and the planner's own mission, given the zone, sprays clear of it
         let cov2 = plan_area(&p2).unwrap();
         assert!(cov2.figures.forbidden_m2 < 0.01, "{:?}", cov2.figures);
         build_area(&p2, &cov2, Some(5000)).unwrap();
