@@ -315,18 +315,35 @@ fn show_dem_prints_every_rows_height_above_the_ground_in_every_format() {
     }
 }
 
-#[test]
-fn show_dem_finds_a_flat_mission_flown_into_the_hills() {
-    let dir = tempfile::tempdir().unwrap();
-    // the hilly field planned without its DEM: heights above home only
+/// The hilly scenario without its `terrain` (no DEM), written into `dir`.
+fn flat_scenario(dir: &Path) -> PathBuf {
     let mut v: Value =
         serde_json::from_str(&std::fs::read_to_string(repo("missions/hilly-field.json")).unwrap())
             .unwrap();
     v.as_object_mut().unwrap().remove("terrain");
-    let scenario = dir.path().join("flat.json");
+    let scenario = dir.join("flat.json");
     std::fs::write(&scenario, serde_json::to_string(&v).unwrap()).unwrap();
-    let wp = dir.path().join("flat.waypoints");
-    ok(run(&["plan", s(&scenario), "-o", s(&wp), "--quiet"]));
+    scenario
+}
+
+/// [`flat_scenario`] planned: its mission, heights above home only.
+fn planned_flat(dir: &Path) -> PathBuf {
+    let wp = dir.join("flat.waypoints");
+    ok(run(&[
+        "plan",
+        s(&flat_scenario(dir)),
+        "-o",
+        s(&wp),
+        "--quiet",
+    ]));
+    wp
+}
+
+#[test]
+fn show_dem_finds_a_flat_mission_flown_into_the_hills() {
+    let dir = tempfile::tempdir().unwrap();
+    // the hilly field planned without its DEM: heights above home only
+    let wp = planned_flat(dir.path());
     let dem_path = repo("missions/hilly-field.dem.tif");
     let o = run(&["show", s(&wp), "--dem", s(&dem_path)]);
     let out = ok(o);
@@ -381,12 +398,7 @@ fn resume_lifts_the_new_sorties_over_the_dem_and_refuses_a_lifted_job_without_on
     let dir = tempfile::tempdir().unwrap();
     let dem_path = repo("missions/hilly-field.dem.tif");
     // a scenario without terrain.dem, planned with --dem: the job's sorties are AMSL
-    let mut v: Value =
-        serde_json::from_str(&std::fs::read_to_string(repo("missions/hilly-field.json")).unwrap())
-            .unwrap();
-    v.as_object_mut().unwrap().remove("terrain");
-    let scenario = dir.path().join("s.json");
-    std::fs::write(&scenario, serde_json::to_string(&v).unwrap()).unwrap();
+    let scenario = flat_scenario(dir.path());
     let job = dir.path().join("job.json");
     let wp = dir.path().join("m.waypoints");
     ok(run(&[
@@ -472,14 +484,7 @@ fn resume_lifts_the_new_sorties_over_the_dem_and_refuses_a_lifted_job_without_on
 fn show_dem_walks_the_rtl_home_at_rtl_alt_and_finds_where_it_comes_too_low() {
     let dir = tempfile::tempdir().unwrap();
     // the hilly field planned without its DEM, ending with RTL
-    let mut v: Value =
-        serde_json::from_str(&std::fs::read_to_string(repo("missions/hilly-field.json")).unwrap())
-            .unwrap();
-    v.as_object_mut().unwrap().remove("terrain");
-    let scenario = dir.path().join("flat.json");
-    std::fs::write(&scenario, serde_json::to_string(&v).unwrap()).unwrap();
-    let wp = dir.path().join("flat.waypoints");
-    ok(run(&["plan", s(&scenario), "-o", s(&wp), "--quiet"]));
+    let wp = planned_flat(dir.path());
     let set = read(&wp, MissionFormat::Waypoints);
     let rtl = set.mission.len() - 1;
     assert_eq!(set.mission[rtl].command, cmd::NAV_RETURN_TO_LAUNCH);

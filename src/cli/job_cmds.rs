@@ -485,7 +485,13 @@ fn area_from_vehicle(
         .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
     let m = FollowMission::from_items(&held, None)
         .map_err(|e| failure(anyhow!("{}: sortie {index}: {e}", job_path.display())))?
-        .with_strip_ends(&super::watch_cmd::planned_ends(&problem, &cov), cov.lead_m);
+        .with_strip_ends(
+            &sprayplan::link::follow::planned_ends(
+                &cov,
+                &sprayplan::geodesy::LocalFrame::new(problem.origin),
+            ),
+            cov.lead_m,
+        );
     let rel = m
         .spans
         .iter()

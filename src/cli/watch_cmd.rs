@@ -56,7 +56,8 @@ pub struct Sortie {
     pub ids: Option<Vec<String>>,
     /// For messages: the file or sortie.
     pub what: String,
-    /// An area job's planned strip ends and lead ([`planned_ends`]): where
+    /// An area job's planned strip ends and lead
+    /// ([`sprayplan::link::follow::planned_ends`]): where
     /// a stretch flown as one leg to its lead-out ends its strip.
     pub strip_ends: Option<(Vec<(f64, f64)>, f64)>,
 }
@@ -101,7 +102,10 @@ fn run_job(args: &WatchArgs, job_path: &std::path::Path) -> CliResult {
                 .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
             let cov = sprayplan::coverage::plan_area(&problem)
                 .map_err(|e| bad_input(anyhow!("{}: {e}", job_path.display())))?;
-            let ends = planned_ends(&problem, &cov);
+            let ends = sprayplan::link::follow::planned_ends(
+                &cov,
+                &sprayplan::geodesy::LocalFrame::new(problem.origin),
+            );
             let strip = FollowMission::from_items(&set.mission, None)
                 .map(|m| m.with_strip_ends(&ends, cov.lead_m).strip_m())
                 .map_err(|e| bad_input(anyhow!("{}: sortie {index}: {e}", job_path.display())))?;
@@ -152,22 +156,6 @@ fn run_job(args: &WatchArgs, job_path: &std::path::Path) -> CliResult {
         }
     }
     result.map(|_| ())
-}
-
-/// The planned strips' ends of a job's coverage (latitude, longitude in
-/// degrees): [`FollowMission::with_strip_ends`] reads a stretch flown as
-/// one leg to its lead-out by them.
-pub(crate) fn planned_ends(
-    problem: &sprayplan::scenario::model::Problem,
-    cov: &sprayplan::coverage::Coverage,
-) -> Vec<(f64, f64)> {
-    let frame = sprayplan::geodesy::LocalFrame::new(problem.origin);
-    cov.stretches
-        .iter()
-        .filter(|s| s.spray)
-        .filter_map(|s| s.path.last())
-        .map(|p| frame.pt_to_latlon(*p))
-        .collect()
 }
 
 /// Metre `rel` of an area sortie's strip (of `strip` m in its mission) as

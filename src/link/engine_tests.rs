@@ -1180,6 +1180,28 @@ fn counts_sent(msgs: &[MavMessage]) -> usize {
         .count()
 }
 
+/// Runs `t` on simulated time from `now` until it ends or `until` passes,
+/// answering each MISSION_COUNT it sends again with `answer` (a vehicle
+/// still busy); the time it stopped at and how many counts it sent.
+fn answer_counts(
+    t: &mut Transfer,
+    mut now: Duration,
+    until: Duration,
+    answer: MavMissionResult,
+) -> (Duration, usize) {
+    let mut asked = 0;
+    while t.outcome().is_none() && now < until {
+        now = t.poll_timeout().expect("a deadline while waiting");
+        t.handle_timeout(now);
+        let sent = counts_sent(&drain(t));
+        asked += sent;
+        if sent > 0 {
+            t.handle_message(now, VEHICLE, &ack(answer));
+        }
+    }
+    (now, asked)
+}
+
 #[test]
 fn a_busy_px4_is_asked_again_until_it_takes_the_upload() {
     let mut c = cfg();
@@ -1189,24 +1211,15 @@ fn a_busy_px4_is_asked_again_until_it_takes_the_upload() {
     // "WPM: IGN MISSION_COUNT: Busy": a download whose final ack was lost
     t.handle_message(ms(20), VEHICLE, &ack(MavMissionResult::MAV_MISSION_ERROR));
     assert!(t.outcome().is_none(), "busy is not a refusal");
-    let mut now = ms(20);
-    let mut asked = 0;
-    while now < ms(4500) {
-        now = t.poll_timeout().expect("a deadline while waiting");
-        t.handle_timeout(now);
-        let sent = counts_sent(&drain(&mut t));
-        asked += sent;
-        if sent > 0 {
-            t.handle_message(
-                now + ms(5),
-                VEHICLE,
-                &ack(MavMissionResult::MAV_MISSION_ERROR),
-            );
-        }
-    }
+    let (_, asked) = answer_counts(
+        &mut t,
+        ms(20),
+        ms(4500),
+        MavMissionResult::MAV_MISSION_ERROR,
+    );
     assert!(asked >= 3, "asked again about once a second: {asked}");
     // PX4 dropped the stale download: the next count is taken
-    now = t.poll_timeout().expect("a deadline");
+    let now = t.poll_timeout().expect("a deadline");
     t.handle_timeout(now);
     drain(&mut t);
     for seq in 0..3 {
@@ -1226,15 +1239,13 @@ fn a_px4_busy_for_good_is_named_after_the_wait() {
     c.flavour = Flavour::Px4;
     let mut t = upload(3, c);
     drain(&mut t);
-    let mut now = ms(20);
-    t.handle_message(now, VEHICLE, &ack(MavMissionResult::MAV_MISSION_ERROR));
-    while t.outcome().is_none() && now < ms(60_000) {
-        now = t.poll_timeout().expect("a deadline while waiting");
-        t.handle_timeout(now);
-        if counts_sent(&drain(&mut t)) > 0 {
-            t.handle_message(now, VEHICLE, &ack(MavMissionResult::MAV_MISSION_ERROR));
-        }
-    }
+    t.handle_message(ms(20), VEHICLE, &ack(MavMissionResult::MAV_MISSION_ERROR));
+    let (now, _) = answer_counts(
+        &mut t,
+        ms(20),
+        ms(60_000),
+        MavMissionResult::MAV_MISSION_ERROR,
+    );
     assert_eq!(
         err_text(&t),
         "upload mission: vehicle refused 3 items: MAV_MISSION_ERROR (vehicle busy with another transfer)"
@@ -1285,15 +1296,13 @@ fn an_ardupilot_another_station_uploads_to_is_named_busy_after_the_wait() {
     c.flavour = Flavour::ArduPilot;
     let mut t = upload(3, c);
     drain(&mut t);
-    let mut now = ms(4);
-    t.handle_message(now, VEHICLE, &ack(MavMissionResult::MAV_MISSION_DENIED));
-    while t.outcome().is_none() && now < ms(60_000) {
-        now = t.poll_timeout().expect("a deadline while waiting");
-        t.handle_timeout(now);
-        if counts_sent(&drain(&mut t)) > 0 {
-            t.handle_message(now, VEHICLE, &ack(MavMissionResult::MAV_MISSION_DENIED));
-        }
-    }
+    t.handle_message(ms(4), VEHICLE, &ack(MavMissionResult::MAV_MISSION_DENIED));
+    answer_counts(
+        &mut t,
+        ms(4),
+        ms(60_000),
+        MavMissionResult::MAV_MISSION_DENIED,
+    );
     assert_eq!(
         err_text(&t),
         "upload mission: vehicle refused 3 items: MAV_MISSION_DENIED (vehicle busy with another transfer)"

@@ -198,6 +198,21 @@ fn probe_of(on: &MissionItem, off: &MissionItem) -> PumpProbe {
     }
 }
 
+/// The planned strips' ends of an area job's coverage, in the order
+/// flown, as latitude and longitude (degrees) in `frame`: what
+/// [`FollowMission::with_strip_ends`] takes.
+pub fn planned_ends(
+    cov: &crate::coverage::Coverage,
+    frame: &crate::geodesy::LocalFrame,
+) -> Vec<(f64, f64)> {
+    cov.stretches
+        .iter()
+        .filter(|s| s.spray)
+        .filter_map(|s| s.path.last())
+        .map(|p| frame.pt_to_latlon(*p))
+        .collect()
+}
+
 impl FollowMission {
     /// Ends each straight stretch flown as one leg at its planned strip end.
     ///

@@ -699,18 +699,6 @@ fn area_mission() -> (
 }
 
 /// The planned strips' ends of `cov` in degrees.
-fn planned_ends(
-    cov: &crate::coverage::Coverage,
-    frame: &crate::geodesy::LocalFrame,
-) -> Vec<(f64, f64)> {
-    cov.stretches
-        .iter()
-        .filter(|s| s.spray)
-        .filter_map(|s| s.path.last())
-        .map(|p| frame.pt_to_latlon(*p))
-        .collect()
-}
-
 #[test]
 fn a_swath_flown_as_one_leg_to_its_lead_out_ends_its_strip_at_the_planned_end() {
     let p = crate::plan::testutil::area_problem(Autopilot::ArduPilot);
