@@ -267,8 +267,10 @@ fn bad_farm_files_are_refused_with_one_line_and_nothing_written() {
     );
 }
 
-/// An ISOXML prescription in L/ha (a type-2 grid of 0, 49 and 300 L/ha)
-/// imports as `area.rate_zones` inside the field, its 0 L/ha cells and the
+/// An ISOXML prescription in L/ha (a type-2 grid of 0, 49 and 300 L/ha
+/// over 1.2 x 0.8 m cells) imports with the 49 L/ha that covers most of the
+/// field as the area's rate and one rate zone per connected spot of
+/// 300 L/ha (not one per cell), inside the field, with few vertices; the
 /// TZNs without an outline said in the notes; `plan FILE --field` sprays
 /// each zone at its rate (the speed for the 6 L/min pump), litres per
 /// zone its hectares times its rate.
@@ -280,6 +282,10 @@ fn an_isoxml_prescription_in_l_ha_becomes_rate_zones_and_plans() {
     let o = run(&["import", s(&td), "-o", s(&scen)]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let sc: Value = serde_json::from_str(&std::fs::read_to_string(&scen).unwrap()).unwrap();
+    assert_eq!(
+        sc["area"]["rate_l_ha"], 49.0,
+        "the rate over most of the field"
+    );
     let zones = sc["area"]["rate_zones"].as_array().unwrap();
     let mut rates: Vec<f64> = zones
         .iter()
@@ -287,7 +293,19 @@ fn an_isoxml_prescription_in_l_ha_becomes_rate_zones_and_plans() {
         .collect();
     rates.sort_by(f64::total_cmp);
     rates.dedup();
-    assert_eq!(rates, vec![49.0, 300.0]);
+    assert_eq!(rates, vec![300.0]);
+    // the 300 L/ha cells make 43 separate spots (cells touching only at a
+    // corner apart): one zone each, at most
+    assert!(
+        !zones.is_empty() && zones.len() <= 43,
+        "{} zones",
+        zones.len()
+    );
+    let vertices: usize = zones
+        .iter()
+        .map(|z| z["polygon"].as_array().unwrap().len())
+        .sum();
+    assert!(vertices <= 8 * zones.len(), "{vertices} vertices");
     // every zone inside the field: its vertices inside or on the boundary
     let boundary: Vec<[f64; 2]> = serde_json::from_value(sc["field"]["boundary"].clone()).unwrap();
     let ls: geo::LineString<f64> = boundary.iter().map(|p| (p[0], p[1])).collect();
@@ -306,9 +324,17 @@ fn an_isoxml_prescription_in_l_ha_becomes_rate_zones_and_plans() {
         }
     }
     let notes = sc["notes"].as_array().unwrap();
-    assert!(notes
-        .iter()
-        .any(|n| n.as_str().unwrap().contains("(0 L/ha): no rate")));
+    let said = |what: &str| notes.iter().any(|n| n.as_str().unwrap().contains(what));
+    assert!(said("(0 L/ha): no outline"), "{notes:?}");
+    assert!(said("the prescription's 49 L/ha covers"), "{notes:?}");
+    // --rate keeps the operator's rate outside the zones: 49 L/ha becomes zones too
+    let o = run(&["import", s(&td), "--rate", "20", "-o", s(&scen)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sc: Value = serde_json::from_str(&std::fs::read_to_string(&scen).unwrap()).unwrap();
+    assert_eq!(sc["area"]["rate_l_ha"], 20.0);
+    let zones = sc["area"]["rate_zones"].as_array().unwrap();
+    assert!(zones.iter().any(|z| z["rate_l_ha"] == 49.0));
+    assert!(zones.iter().any(|z| z["rate_l_ha"] == 300.0));
     let report = dir.path().join("r.json");
     let o = run(&[
         "plan",
@@ -343,4 +369,132 @@ fn an_isoxml_prescription_in_l_ha_becomes_rate_zones_and_plans() {
             .iter()
             .all(|z| (z["speed_m_s"].as_f64().unwrap() - v).abs() < 0.01));
     }
+}
+
+/// A TASKDATA.XML with one square partfield (about 200 x 200 m) and a
+/// task whose type-1 grid (10 m cells, a TZN code per cell) gives code 1
+/// (30 L/ha) to the west third, code 2 (60 L/ha) to the rest, and code 3
+/// (0 L/ha) to a 40 x 40 m block in the east.
+fn grid_type_1_taskdata(dir: &Path) -> PathBuf {
+    let (lat0, lon0) = (48.0_f64, 15.0_f64);
+    let (dlat, dlon) = (
+        10.0 / 111_320.0,
+        10.0 / (111_320.0 * lat0.to_radians().cos()),
+    );
+    let (cols, rows) = (20usize, 20usize);
+    let mut bin = vec![];
+    for r in 0..rows {
+        for c in 0..cols {
+            let code: u8 = if c < 7 {
+                1
+            } else if (12..16).contains(&c) && (8..12).contains(&r) {
+                3
+            } else {
+                2
+            };
+            bin.push(code);
+        }
+    }
+    std::fs::write(dir.join("GRD00001.BIN"), &bin).unwrap();
+    let pnt = |la: f64, lo: f64| format!("<PNT A=\"2\" C=\"{la}\" D=\"{lo}\"/>");
+    // the boundary 1 m inside the grid
+    let (m_lat, m_lon) = (dlat / 10.0, dlon / 10.0);
+    let (s_, w, n, e) = (
+        lat0 + m_lat,
+        lon0 + m_lon,
+        lat0 + rows as f64 * dlat - m_lat,
+        lon0 + cols as f64 * dlon - m_lon,
+    );
+    let ring = [pnt(s_, w), pnt(s_, e), pnt(n, e), pnt(n, w), pnt(s_, w)].join("");
+    let xml = format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<ISO11783_TaskData VersionMajor="4" VersionMinor="2" DataTransferOrigin="1">
+<PFD A="PFD1" C="Grid field" D="40000"><PLN A="1"><LSG A="1">{ring}</LSG></PLN></PFD>
+<TSK A="TSK1" B="spray" E="PFD1" G="1">
+<TZN A="1"><PDV A="0001" B="300000"/></TZN>
+<TZN A="2"><PDV A="0001" B="600000"/></TZN>
+<TZN A="3"><PDV A="0001" B="0"/></TZN>
+<GRD A="{lat0}" B="{lon0}" C="{dlat}" D="{dlon}" E="{cols}" F="{rows}" G="GRD00001" H="{}" I="1"/>
+</TSK>
+</ISO11783_TaskData>
+"#,
+        cols * rows
+    );
+    let td = dir.join("TASKDATA.XML");
+    std::fs::write(&td, xml).unwrap();
+    td
+}
+
+/// A type-1 grid (a treatment-zone code per cell) imports as rate zones:
+/// the cells of one code merged into one zone per connected region, the
+/// 0 L/ha block a no-spray zone (said in the notes), the rate over most of
+/// the field the area's; the job plans and sprays nothing in the block.
+#[test]
+fn an_isoxml_type_1_grid_becomes_one_zone_per_region_and_a_no_spray_block() {
+    let dir = tempfile::tempdir().unwrap();
+    let td = grid_type_1_taskdata(dir.path());
+    let scen = dir.path().join("f.json");
+    let o = run(&["import", s(&td), "-o", s(&scen)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sc: Value = serde_json::from_str(&std::fs::read_to_string(&scen).unwrap()).unwrap();
+    assert_eq!(
+        sc["area"]["rate_l_ha"], 60.0,
+        "code 2 covers most of the field"
+    );
+    let zones = sc["area"]["rate_zones"].as_array().unwrap();
+    assert_eq!(zones.len(), 1, "{zones:?}");
+    assert_eq!(zones[0]["rate_l_ha"], 30.0);
+    assert_eq!(
+        zones[0]["polygon"].as_array().unwrap().len(),
+        4,
+        "one rectangle"
+    );
+    let ns = sc["area"]["no_spray"].as_array().unwrap();
+    assert_eq!(ns.len(), 1, "{ns:?}");
+    let ring: Vec<[f64; 2]> = serde_json::from_value(ns[0]["polygon"].clone()).unwrap();
+    let a = geodesic_ring_area(&ring);
+    assert!((a - 1600.0).abs() < 20.0, "the 40 x 40 m block: {a} m²");
+    let notes = sc["notes"].as_array().unwrap();
+    assert!(
+        notes
+            .iter()
+            .any(|n| n.as_str().unwrap().contains("(a rate of 0: not sprayed)")),
+        "{notes:?}"
+    );
+    // with --rate both codes are zones, each one region
+    let o = run(&["import", s(&td), "--rate", "45", "-o", s(&scen)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sc: Value = serde_json::from_str(&std::fs::read_to_string(&scen).unwrap()).unwrap();
+    let zones = sc["area"]["rate_zones"].as_array().unwrap();
+    let n_of = |r: f64| zones.iter().filter(|z| z["rate_l_ha"] == r).count();
+    // the 60 L/ha region has the block as a hole: cut into the fewest rings
+    assert_eq!(n_of(30.0), 1, "{zones:?}");
+    assert!((1..=3).contains(&n_of(60.0)), "{zones:?}");
+    let report = dir.path().join("r.json");
+    let o = run(&[
+        "plan",
+        s(&td),
+        "--field",
+        "1",
+        "-o",
+        s(&dir.path().join("f.waypoints")),
+        "--report",
+        s(&report),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let figs = r["area"]["rate_zones"].as_array().unwrap();
+    assert!(figs
+        .iter()
+        .any(|z| z["rate_l_ha"] == 30.0 && z["ha"].as_f64().unwrap() > 0.5));
+    // nothing sprayed in the block: the sprayable region is the field less it
+    let sprayable = r["area"]["sprayable_ha"].as_f64().unwrap();
+    let boundary: Vec<[f64; 2]> = serde_json::from_value(sc["field"]["boundary"].clone()).unwrap();
+    let field_ha = geodesic_ring_area(&boundary) / 1e4;
+    assert_eq!(r["area"]["forbidden_m2"], 0.0);
+    assert!(
+        field_ha - sprayable > 0.15,
+        "{field_ha} ha field, {sprayable} ha sprayable"
+    );
 }

@@ -156,11 +156,17 @@ pub struct ImportFlags {
     /// Spray width of one pass, metres.
     #[arg(long, default_value_t = 5.0, help_heading = "Import")]
     pub swath: f64,
-    /// Application rate, litres per hectare.
-    #[arg(long, default_value_t = 20.0, help_heading = "Import")]
-    pub rate: f64,
+    /// Application rate, litres per hectare (default: a prescription's rate
+    /// over most of the field, else 20).
+    #[arg(long, help_heading = "Import")]
+    pub rate: Option<f64>,
+    /// A zone raster's rates: VALUE=L_HA,... for each zone value, or `L/ha`
+    /// when its values are rates in litres per hectare.
+    #[arg(long, value_name = "V=L_HA,...|L/ha", help_heading = "Import")]
+    pub zone_rates: Option<String>,
     /// A raster's staircase outline is simplified inward within this many
-    /// metres (default: half the swath; 0 keeps every cell corner).
+    /// metres (default: half the swath), and grid and raster zone outlines
+    /// (default: a quarter of the swath); 0 keeps every cell corner.
     #[arg(long, value_name = "M", help_heading = "Import")]
     pub simplify: Option<f64>,
 }
@@ -244,12 +250,34 @@ pub fn import_text(
             }
         }
     };
+    let zone_rates = match flags.zone_rates.as_deref() {
+        None => None,
+        Some(t) if t.trim().eq_ignore_ascii_case("l/ha") => Some(fields::ZoneRates::Values),
+        Some(t) => {
+            let mut m = vec![];
+            for part in t.split(',') {
+                let pair = part.split_once('=').and_then(|(v, r)| {
+                    Some((v.trim().parse::<f64>().ok()?, r.trim().parse::<f64>().ok()?))
+                });
+                match pair {
+                    Some((v, r)) if v.is_finite() && r.is_finite() && r >= 0.0 => m.push((v, r)),
+                    _ => {
+                        return Err(bad_input(anyhow!(
+                            "--zone-rates {t:?}: expected VALUE=L_HA,... (a rate of 0 or more for each zone value) or L/ha, not {part:?}"
+                        )))
+                    }
+                }
+            }
+            Some(fields::ZoneRates::Map(m))
+        }
+    };
     let opt = fields::ImportOptions {
         field: field.map(str::to_string),
         home,
         obstacle_height: flags.obstacle_height,
         swath_m: flags.swath,
         rate_l_ha: flags.rate,
+        zone_rates,
         simplify_m: flags.simplify,
         vehicle: vehicle_json(overrides),
     };

@@ -189,3 +189,60 @@ pub fn self_crossing(ring: &[LonLat]) -> Option<(usize, usize)> {
     }
     best
 }
+
+/// Whether two segments share a point (crossing, touching or overlapping).
+fn segments_touch(a: LonLat, b: LonLat, c: LonLat, d: LonLat) -> bool {
+    let o = |p: LonLat, q: LonLat, r: LonLat| {
+        (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+    };
+    let on = |p: LonLat, q: LonLat, r: LonLat| {
+        r[0] >= p[0].min(q[0])
+            && r[0] <= p[0].max(q[0])
+            && r[1] >= p[1].min(q[1])
+            && r[1] <= p[1].max(q[1])
+    };
+    let (o1, o2, o3, o4) = (o(a, b, c), o(a, b, d), o(c, d, a), o(c, d, b));
+    (o1 * o2 < 0.0 && o3 * o4 < 0.0)
+        || (o1 == 0.0 && on(a, b, c))
+        || (o2 == 0.0 && on(a, b, d))
+        || (o3 == 0.0 && on(c, d, a))
+        || (o4 == 0.0 && on(c, d, b))
+}
+
+/// Whether a ring is not simple as a scenario reads it: two non-adjacent
+/// edges that cross or touch, or a repeated vertex (the sweep of
+/// [`self_crossing`], touching included).
+pub fn self_touching(ring: &[LonLat]) -> bool {
+    let n = ring.len();
+    if n < 3 {
+        return true;
+    }
+    let edge = |i: usize| (ring[i], ring[(i + 1) % n]);
+    let minx = |i: usize| {
+        let (a, b) = edge(i);
+        a[0].min(b[0])
+    };
+    let maxx = |i: usize| {
+        let (a, b) = edge(i);
+        a[0].max(b[0])
+    };
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| minx(a).total_cmp(&minx(b)));
+    for (k, &i) in order.iter().enumerate() {
+        let xi = maxx(i);
+        for &j in &order[k + 1..] {
+            if minx(j) > xi {
+                break;
+            }
+            if (i + 1) % n == j || (j + 1) % n == i {
+                continue;
+            }
+            let (a, b) = edge(i);
+            let (c, d) = edge(j);
+            if segments_touch(a, b, c, d) {
+                return true;
+            }
+        }
+    }
+    false
+}

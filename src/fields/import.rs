@@ -7,7 +7,7 @@
 use super::area::{self, ring_of};
 use super::simplify;
 use super::{ExclusionKind, Field, FieldSet, FieldsError, Format, LonLat};
-use geo::{BooleanOps, Contains, MultiPolygon, Polygon};
+use geo::{Area, BooleanOps, Contains, MultiPolygon, Polygon};
 use serde_json::{json, Value};
 
 /// What the operator chose on the command line.
@@ -19,9 +19,15 @@ pub struct ImportOptions {
     /// Height of buildings and obstacles above home, metres.
     pub obstacle_height: Option<f64>,
     pub swath_m: f64,
-    pub rate_l_ha: f64,
+    /// `--rate`; `None`: the prescription's rate over most of the field, or
+    /// [`DEFAULT_RATE_L_HA`].
+    pub rate_l_ha: Option<f64>,
+    /// `--zone-rates`: a zone raster's values as rates.
+    pub zone_rates: Option<ZoneRates>,
     /// `--simplify`: the tolerance (metres) a raster's staircase outline is
-    /// simplified inward within; `None`: [`RASTER_SIMPLIFY_SWATHS`] swaths.
+    /// simplified inward within, and a grid's or raster's zone outlines;
+    /// `None`: [`RASTER_SIMPLIFY_SWATHS`] swaths for the field,
+    /// [`ZONE_SIMPLIFY_SWATHS`] for the zones.
     pub simplify_m: Option<f64>,
     /// The `vehicle` object of the scenario.
     pub vehicle: Value,
@@ -205,106 +211,259 @@ fn uncross(p: &Polygon<f64>) -> Option<(Polygon<f64>, f64)> {
 /// to be repaired by cutting them off.
 pub const MAX_LOOP_SHARE: f64 = 0.01;
 
-/// A rate-zone part smaller than this (m², planar) is left to the area's rate.
+/// A rate-zone or no-spray part smaller than this (m², planar) is left to
+/// the area's rate.
 const MIN_ZONE_M2: f64 = 1.0;
 
-/// The field's prescription zones in L/ha as `area.rate_zones`: each
-/// zone's outline clipped to the imported boundary `main`, cut into parts
-/// without holes (a scenario's rate zone is one ring) by north-south lines
-/// through its holes; zones of other units, without an outline, of no
-/// rate, or overlapping a zone taken before (another task's map) are left,
-/// each said in `notes`.
-fn rate_zones(
+/// The area's rate when `--rate` is not given and no prescription covers
+/// most of the field, L/ha.
+pub const DEFAULT_RATE_L_HA: f64 = 20.0;
+
+/// A zone traced along grid or raster cells is simplified within this many
+/// swaths (1.25 m at a 5 m swath), unless `--simplify` says otherwise.
+pub const ZONE_SIMPLIFY_SWATHS: f64 = 0.25;
+
+/// How a zone raster's values (unit `zone`) become rates (`--zone-rates`).
+#[derive(Clone, Debug, PartialEq)]
+pub enum ZoneRates {
+    /// The values are rates in L/ha (a rate raster).
+    Values,
+    /// Each value's rate, L/ha (a management-zone map).
+    Map(Vec<(f64, f64)>),
+}
+
+/// What a field's prescription makes of the scenario's area.
+struct Prescription {
+    rate_zones: Vec<Value>,
+    no_spray: Vec<Value>,
+    rate_l_ha: f64,
+}
+
+/// One rate of the prescription: every zone of it merged, clipped to the field.
+struct RateGroup {
+    rate: f64,
+    area: MultiPolygon<f64>,
+    traced: bool,
+    labels: Vec<String>,
+}
+
+/// The field's prescription zones in L/ha (or a zone raster's values with
+/// `--zone-rates`): the zones of one rate merged and clipped to the imported
+/// boundary `main`, a traced (grid or raster) outline simplified within the
+/// tolerance (a rate zone inward, a no-spray zone outward), cut into parts
+/// without holes (a scenario's zone is one ring) by north-south lines
+/// through its holes. Rate 0: no-spray zones. Without `--rate`, the rate
+/// covering most of the field is the area's rate (its zones not written).
+/// Zones of other units, without an outline, or overlapping a rate taken
+/// before (another task's map) are left, each said in `notes`.
+fn prescription(
     f: &Field,
     main: &Polygon<f64>,
     opt: &ImportOptions,
     notes: &mut Vec<String>,
-) -> Vec<Value> {
-    let mut out = vec![];
-    let mut taken: Vec<Polygon<f64>> = vec![];
+) -> Prescription {
     let field = MultiPolygon(vec![main.clone()]);
     let k = {
         let r = ring_of(main.exterior());
         let lat = r.iter().map(|p| p[1]).sum::<f64>() / r.len().max(1) as f64;
         lat.to_radians().cos().max(1e-6)
     };
-    let m2 = |p: &Polygon<f64>| area::planar_abs(p) * 111_320.0 * 111_320.0 * k;
+    let m2 = |p: &Polygon<f64>| p.unsigned_area() * 111_320.0 * 111_320.0 * k;
+    let tol = opt.simplify_m.unwrap_or(ZONE_SIMPLIFY_SWATHS * opt.swath_m);
     let mut left: Vec<String> = vec![];
-    for (zi, z) in f.zones.iter().enumerate() {
+    let mut groups: Vec<RateGroup> = vec![];
+    for z in &f.zones {
         let label = format!("zone {} ({} {})", z.name, z.rate, z.unit.name());
-        if z.unit != super::RateUnit::LitresPerHa {
-            left.push(format!("{label}: not a liquid rate (L/ha)"));
-            continue;
-        }
+        let rate = match (z.unit, &opt.zone_rates) {
+            (super::RateUnit::LitresPerHa, _) => z.rate,
+            (super::RateUnit::Zone, Some(ZoneRates::Values)) => z.rate,
+            (super::RateUnit::Zone, Some(ZoneRates::Map(m))) => {
+                match m.iter().find(|(v, _)| *v == z.rate) {
+                    Some((_, r)) => *r,
+                    None => {
+                        left.push(format!("{label}: no rate for it in --zone-rates"));
+                        continue;
+                    }
+                }
+            }
+            (super::RateUnit::Zone, None) => {
+                left.push(format!(
+                    "{label}: a zone number, no rate (--zone-rates VALUE=L_HA,... gives each value its rate)"
+                ));
+                continue;
+            }
+            _ => {
+                left.push(format!("{label}: not a liquid rate (L/ha)"));
+                continue;
+            }
+        };
         if z.area.0.is_empty() {
             left.push(format!("{label}: no outline"));
             continue;
         }
-        if z.rate.is_nan() || z.rate <= 0.0 {
-            left.push(format!(
-                "{label}: no rate; sprayed at the area's {} L/ha",
-                opt.rate_l_ha
-            ));
+        if !rate.is_finite() || rate < 0.0 {
+            left.push(format!("{label}: no rate"));
             continue;
         }
         let clipped = z.area.intersection(&field);
-        let mut parts: Vec<Polygon<f64>> = vec![];
-        for p in clipped.0 {
-            parts.extend(without_holes(&p));
-        }
-        let before = parts.len();
-        parts.retain(|p| m2(p) >= MIN_ZONE_M2);
-        if parts.is_empty() {
+        if clipped.0.iter().map(m2).sum::<f64>() < MIN_ZONE_M2 {
             left.push(format!("{label}: nothing of it inside the field"));
             continue;
         }
-        let all = MultiPolygon(parts.clone());
+        match groups.iter_mut().find(|g| g.rate == rate) {
+            Some(g) => {
+                g.area = g.area.union(&clipped);
+                g.traced &= z.traced;
+                g.labels.push(label);
+            }
+            None => groups.push(RateGroup {
+                rate,
+                area: clipped,
+                traced: z.traced,
+                labels: vec![label],
+            }),
+        }
+    }
+    // a rate overlapping one taken before is another task's map
+    let mut taken: Vec<RateGroup> = vec![];
+    for g in groups {
         if taken
             .iter()
-            .any(|t| m2_of(&all.intersection(&MultiPolygon(vec![t.clone()])), k) > 0.01)
+            .any(|t| m2_of(&g.area.intersection(&t.area), k) > 0.01)
         {
             left.push(format!(
-                "{label}: overlaps a zone taken before (another task's map)"
+                "{}: overlaps a zone taken before (another task's map)",
+                g.labels.join(", ")
             ));
+        } else {
+            taken.push(g);
+        }
+    }
+    let field_m2 = m2(main);
+    let area_of = |g: &RateGroup| g.area.0.iter().map(m2).sum::<f64>();
+    let base = match opt.rate_l_ha {
+        Some(r) => r,
+        None => taken
+            .iter()
+            .filter(|g| g.rate > 0.0)
+            .map(|g| (g.rate, area_of(g)))
+            .filter(|(_, a)| *a > 0.5 * field_m2)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(r, a)| {
+                notes.push(format!(
+                    "the prescription's {r} L/ha covers {:.0} % of the field: the area's rate (its zones not written; --rate sets another)",
+                    100.0 * a / field_m2.max(1e-9)
+                ));
+                r
+            })
+            .unwrap_or(DEFAULT_RATE_L_HA),
+    };
+    let fmt_rate = |r: f64| {
+        let t = format!("{r}");
+        t.replace('.', "_")
+    };
+    let mut out = Prescription {
+        rate_zones: vec![],
+        no_spray: vec![],
+        rate_l_ha: base,
+    };
+    for g in &taken {
+        if g.rate == base {
             continue;
         }
-        let small = before - parts.len();
-        let id_base: String = z
-            .name
-            .chars()
-            .map(|c| {
-                if c.is_ascii_alphanumeric() || c == '.' || c == '-' {
-                    c
-                } else {
-                    '-'
+        let mut parts: Vec<Polygon<f64>> = vec![];
+        let mut simplified = 0usize;
+        let mut not_simple = 0usize;
+        for p in &g.area.0 {
+            let q = if !g.traced {
+                MultiPolygon(vec![p.clone()])
+            } else if g.rate > 0.0 {
+                let s = simplify::inward(p, tol);
+                simplified += s.before - s.after;
+                MultiPolygon(vec![s.polygon])
+            } else {
+                // a no-spray outline grows outward: every cell of it stays unsprayed
+                let s = simplify::outward(p, tol);
+                simplified += s.before - s.after;
+                MultiPolygon(vec![s.polygon]).intersection(&field)
+            };
+            for r in q.0 {
+                for part in without_holes(&r) {
+                    if !area::self_touching(&ring_of(part.exterior())) {
+                        parts.push(part);
+                        continue;
+                    }
+                    // a ring pinched at a point: the overlay's simple parts
+                    let split = MultiPolygon(vec![part]).union(&MultiPolygon::<f64>(vec![]));
+                    for sp in split.0.iter().flat_map(without_holes) {
+                        if area::self_touching(&ring_of(sp.exterior())) {
+                            not_simple += 1;
+                        } else {
+                            parts.push(sp);
+                        }
+                    }
                 }
-            })
-            .collect();
+            }
+        }
+        // a no-spray part smaller than a swath square is sprayed over anyway
+        let min = if g.rate > 0.0 {
+            MIN_ZONE_M2
+        } else {
+            (opt.swath_m * opt.swath_m).max(MIN_ZONE_M2)
+        };
+        let before = parts.len();
+        parts.retain(|p| m2(p) >= min);
+        let small = before - parts.len();
+        let id_base = format!("rate-{}", fmt_rate(g.rate));
         for (j, p) in parts.iter().enumerate() {
             let id = if parts.len() > 1 {
-                format!("z{}-{id_base}.{}", zi + 1, j + 1)
+                format!("{id_base}.{}", j + 1)
             } else {
-                format!("z{}-{id_base}", zi + 1)
+                id_base.clone()
             };
-            out.push(json!({"id": id, "polygon": ring_json(&ring_of(p.exterior())), "rate_l_ha": z.rate}));
+            let ring = ring_json(&ring_of(p.exterior()));
+            if g.rate > 0.0 {
+                out.rate_zones
+                    .push(json!({"id": id, "polygon": ring, "rate_l_ha": g.rate}));
+            } else {
+                out.no_spray.push(json!({"id": id, "polygon": ring}));
+            }
         }
+        let what = if g.rate > 0.0 {
+            "rate zone(s)"
+        } else {
+            "no-spray zone(s) (a rate of 0: not sprayed)"
+        };
         notes.push(format!(
-            "{label}: {} rate zone(s) of {:.0} m² inside the field{}",
+            "{} L/ha ({}): {} {what} of {:.0} m² inside the field{}{}{}",
+            g.rate,
+            g.labels.join(", "),
             parts.len(),
-            parts.iter().map(m2).sum::<f64>(),
+            parts.iter().map(m2).sum::<f64>().max(0.0),
+            if simplified > 0 {
+                format!(
+                    ", cell outlines simplified {} within {tol} m (--simplify)",
+                    if g.rate > 0.0 { "inward" } else { "outward" }
+                )
+            } else {
+                String::new()
+            },
             if small > 0 {
-                format!(" ({small} part(s) under {MIN_ZONE_M2} m² left to the area's rate)")
+                format!(" ({small} part(s) under {min} m² left to the area's rate)")
+            } else {
+                String::new()
+            },
+            if not_simple > 0 {
+                format!(" ({not_simple} part(s) touching themselves left to the area's rate)")
             } else {
                 String::new()
             }
         ));
-        taken.extend(parts);
     }
     if !left.is_empty() {
         notes.push(format!(
-            "{} prescription zone(s) not imported as rate zones (the area's {} L/ha there): {}",
+            "{} prescription zone(s) not imported (the area's {base} L/ha there): {}",
             left.len(),
-            opt.rate_l_ha,
             left.join("; ")
         ));
     }
@@ -312,7 +471,7 @@ fn rate_zones(
 }
 
 fn m2_of(mp: &MultiPolygon<f64>, k: f64) -> f64 {
-    mp.0.iter().map(area::planar_abs).sum::<f64>() * 111_320.0 * 111_320.0 * k
+    mp.unsigned_area() * 111_320.0 * 111_320.0 * k
 }
 
 /// `p` as polygons without holes: cut by a north-south line through the
@@ -462,7 +621,8 @@ pub fn to_scenario(
             }
         }
     }
-    let rate_zones = rate_zones(f, &main, opt, &mut notes);
+    let rx = prescription(f, &main, opt, &mut notes);
+    no_spray.extend(rx.no_spray);
     let home = match opt.home {
         Some(h) => {
             notes.push(format!("home at {}, {} (--home)", h[1], h[0]));
@@ -487,7 +647,7 @@ pub fn to_scenario(
             h
         }
     };
-    notes.push(format!("swath {} m, {} L/ha", opt.swath_m, opt.rate_l_ha));
+    notes.push(format!("swath {} m, {} L/ha", opt.swath_m, rx.rate_l_ha));
     let name = if f.name.is_empty() {
         f.id.clone()
     } else {
@@ -502,11 +662,11 @@ pub fn to_scenario(
         "vehicle": opt.vehicle,
         "area": {
             "swath_m": opt.swath_m,
-            "rate_l_ha": opt.rate_l_ha,
+            "rate_l_ha": rx.rate_l_ha,
             "headland_passes": 1,
             "angle_deg": "auto",
             "no_spray": no_spray,
-            "rate_zones": rate_zones,
+            "rate_zones": rx.rate_zones,
         },
         "planner": {"seed": 1},
         "notes": notes,

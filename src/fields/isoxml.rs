@@ -480,6 +480,7 @@ fn task(
     }
     // Grids.
     let mut cell_area_by_code: BTreeMap<String, f64> = BTreeMap::new();
+    let mut cell_polys_by_code: BTreeMap<String, Vec<Polygon<f64>>> = BTreeMap::new();
     let mut grid_zones: Vec<Zone> = vec![];
     for (k, grd) in elements(tsk, "GRD").enumerate() {
         let here = format!("{place}/GRD[{k}]");
@@ -570,6 +571,19 @@ fn task(
                 }
                 *cell_area_by_code.entry(code).or_insert(0.0) += a;
             }
+            // each code's cells traced (row 0 at the grid's south edge)
+            let corner = |i: i64, j: i64| -> Result<LonLat, FieldsError> {
+                Ok([lon0 + i as f64 * dlon, lat0 + j as f64 * dlat])
+            };
+            let codes: std::collections::BTreeSet<u8> = data.iter().copied().collect();
+            for b in codes.into_iter().filter(|b| !unknown.contains(b)) {
+                let mask: Vec<bool> = data.iter().map(|x| *x == b).collect();
+                let mp = super::raster::trace_cells(cols as usize, rows as usize, &mask, &corner)?;
+                cell_polys_by_code
+                    .entry(b.to_string())
+                    .or_default()
+                    .extend(mp.0);
+            }
             if !unknown.is_empty() {
                 ctx.notes.push(format!(
                     "{}: {here}: cells use zone codes {:?} that have no TZN; not listed",
@@ -626,6 +640,7 @@ fn task(
                         name: format!("{gname} value {v}"),
                         rate: round_rate(v as f64 * pdv.factor),
                         unit: pdv.unit,
+                        traced: !area.0.is_empty(),
                         area,
                         area_m2: a,
                     });
@@ -645,8 +660,14 @@ fn task(
     };
     let field = &mut fields[fi];
     for (code, name, pdvs, polys) in zones {
-        let mp = MultiPolygon(polys);
-        let a = area::geodesic_area_m2(&mp) + cell_area_by_code.get(&code).copied().unwrap_or(0.0);
+        let drawn = MultiPolygon(polys);
+        let a =
+            area::geodesic_area_m2(&drawn) + cell_area_by_code.get(&code).copied().unwrap_or(0.0);
+        // a type-1 grid's cells of this code, beside any polygon drawn
+        let cells = cell_polys_by_code.remove(&code).unwrap_or_default();
+        let traced = drawn.0.is_empty() && !cells.is_empty();
+        let mut mp = drawn;
+        mp.0.extend(cells);
         for p in pdvs {
             field.zones.push(Zone {
                 name: name.clone(),
@@ -654,6 +675,7 @@ fn task(
                 unit: p.unit,
                 area: mp.clone(),
                 area_m2: a,
+                traced,
             });
         }
     }

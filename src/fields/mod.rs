@@ -30,7 +30,7 @@ mod tests;
 
 pub use area::{geodesic_area_m2, Ring};
 pub use error::FieldsError;
-pub use import::{select, to_scenario, ImportOptions};
+pub use import::{select, to_scenario, ImportOptions, ZoneRates, DEFAULT_RATE_L_HA};
 pub use simplify::{inward, Simplified};
 pub use summary::{summary, FieldSummary, Summary};
 pub use vfs::{MemVfs, Vfs, ZipVfs};
@@ -155,6 +155,9 @@ pub struct Zone {
     pub area: MultiPolygon<f64>,
     /// Its area, m²: the polygons' geodesic area, or the grid cells'.
     pub area_m2: f64,
+    /// Its outline traced along grid or raster cells (a staircase, which
+    /// an importer simplifies), not drawn as polygons.
+    pub traced: bool,
 }
 
 /// One field (or ISOXML partfield).

@@ -109,6 +109,7 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<FieldSet, FieldsError> {
                 unit: RateUnit::Zone,
                 area_m2: area::geodesic_area_m2(&mp),
                 area: mp,
+                traced: true,
             });
         }
         notes.push(format!(

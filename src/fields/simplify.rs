@@ -108,6 +108,16 @@ pub struct Simplified {
 /// each by [`simplify_ring`], kept only when the result is simple and lies
 /// inside `p` (else `p` as it is).
 pub fn inward(p: &Polygon<f64>, tol_m: f64) -> Simplified {
+    simplify(p, tol_m, true)
+}
+
+/// `p` simplified outward within `tol_m` metres (a no-spray zone: the
+/// result holds all of `p`); `lost_m2` is then the area added.
+pub fn outward(p: &Polygon<f64>, tol_m: f64) -> Simplified {
+    simplify(p, tol_m, false)
+}
+
+fn simplify(p: &Polygon<f64>, tol_m: f64, inward: bool) -> Simplified {
     let outer = area::ring_of(p.exterior());
     let before = outer.len();
     let same = || Simplified {
@@ -120,32 +130,31 @@ pub fn inward(p: &Polygon<f64>, tol_m: f64) -> Simplified {
         return same();
     }
     let ccw = area::signed_planar(&outer) > 0.0;
-    let new_outer = simplify_ring(&outer, tol_m, ccw);
+    let new_outer = simplify_ring(&outer, tol_m, ccw == inward);
     let holes: Vec<Ring> = p
         .interiors()
         .iter()
         .map(|h| {
             let r = area::ring_of(h);
             let hole_ccw = area::signed_planar(&r) > 0.0;
-            simplify_ring(&r, tol_m, !hole_ccw)
+            simplify_ring(&r, tol_m, hole_ccw != inward)
         })
         .collect();
-    if area::self_crossing(&new_outer).is_some()
-        || holes.iter().any(|h| area::self_crossing(h).is_some())
-    {
+    if area::self_touching(&new_outer) || holes.iter().any(|h| area::self_touching(h)) {
         return same();
     }
     let q = area::polygon(&new_outer, &holes);
     let lat0 = outer.iter().map(|v| v[1]).sum::<f64>() / outer.len() as f64;
     let m2_per_deg2 = M_PER_DEG * M_PER_DEG * lat0.to_radians().cos().max(1e-6);
-    let outside = MultiPolygon(vec![q.clone()])
-        .difference(&MultiPolygon(vec![p.clone()]))
+    let (a, b) = if inward { (&q, p) } else { (p, &q) };
+    let outside = MultiPolygon(vec![a.clone()])
+        .difference(&MultiPolygon(vec![b.clone()]))
         .unsigned_area()
         * m2_per_deg2;
     if outside > 0.01 {
         return same();
     }
-    let lost_m2 = (p.unsigned_area() - q.unsigned_area()).max(0.0) * m2_per_deg2;
+    let lost_m2 = (p.unsigned_area() - q.unsigned_area()).abs() * m2_per_deg2;
     Simplified {
         after: new_outer.len(),
         polygon: q,
@@ -186,6 +195,19 @@ mod tests {
         assert!(out * M_PER_DEG * M_PER_DEG < 0.01);
         let diag = 40.0 * 2.0 * 2f64.sqrt();
         assert!(s.lost_m2 > 0.0 && s.lost_m2 < 1.5 * diag, "{}", s.lost_m2);
+    }
+
+    #[test]
+    fn outward_holds_all_of_the_staircase() {
+        let ring = staircase(40);
+        let p = area::polygon(&ring, &[]);
+        let s = outward(&p, 1.5);
+        assert!(s.after <= 4, "{} vertices left of {}", s.after, s.before);
+        let uncovered = MultiPolygon(vec![p.clone()])
+            .difference(&MultiPolygon(vec![s.polygon.clone()]))
+            .unsigned_area();
+        assert!(uncovered * M_PER_DEG * M_PER_DEG < 0.01);
+        assert!(s.polygon.unsigned_area() > p.unsigned_area());
     }
 
     #[test]
