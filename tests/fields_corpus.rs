@@ -353,46 +353,62 @@ fn every_corpus_file_reads_as_its_index_says() {
                 }
             }
             "geotiff" => {
-                // one field: the data cells; a zone per value of a class band
+                // the data cells, a field per separate part; a zone per
+                // value of a class band: their sums against the index
                 let band = &ex["bands"][0];
-                if ours.len() != 1 {
-                    errs.push(format!("{file}: {} fields, a raster is one", ours.len()));
+                if ours.is_empty() {
+                    errs.push(format!("{file}: no field"));
                     continue;
                 }
-                fields_checked += 1;
-                let o = &ours[0];
+                fields_checked += ours.len();
                 let near = |a: f64, b: f64| (a - b).abs() <= 0.005 * b;
                 let (got, want) = (
-                    o["area_m2"].as_f64().unwrap_or(0.0),
+                    ours.iter()
+                        .map(|o| o["area_m2"].as_f64().unwrap_or(0.0))
+                        .sum::<f64>(),
                     band["valid_area_m2"].as_f64().unwrap_or(-1.0),
                 );
                 if !near(got, want) {
                     errs.push(format!(
-                        "{file}: area {got} m², index {want} m² of data cells"
+                        "{file}: area {got} m² over {} field(s), index {want} m² of data cells",
+                        ours.len()
                     ));
                 }
-                let zones = o["zones"].as_array().cloned().unwrap_or_default();
+                let zones: Vec<Value> = ours
+                    .iter()
+                    .flat_map(|o| o["zones"].as_array().cloned().unwrap_or_default())
+                    .collect();
                 match band["area_m2_per_value"].as_object() {
                     Some(per) => {
-                        if zones.len() != per.len() {
+                        let mut values: Vec<f64> =
+                            zones.iter().filter_map(|z| z["rate"].as_f64()).collect();
+                        values.sort_by(f64::total_cmp);
+                        values.dedup();
+                        if values.len() != per.len() {
                             errs.push(format!(
-                                "{file}: {} zones, index has {} values",
-                                zones.len(),
+                                "{file}: {} zone values, index has {} values",
+                                values.len(),
                                 per.len()
                             ));
                         }
                         for (v, a) in per {
                             let rate: f64 = v.parse().unwrap_or(f64::NAN);
                             let want = a.as_f64().unwrap_or(-1.0);
-                            match zones.iter().find(|z| z["rate"].as_f64() == Some(rate)) {
-                                Some(z)
-                                    if z["unit"] == "zone"
-                                        && near(z["area_m2"].as_f64().unwrap_or(0.0), want) => {}
-                                Some(z) => errs.push(format!(
-                                    "{file}: zone {v}: {} {} m², index {want} m²",
-                                    z["unit"], z["area_m2"]
-                                )),
-                                None => errs.push(format!("{file}: no zone of value {v}")),
+                            let of: Vec<&Value> = zones
+                                .iter()
+                                .filter(|z| z["rate"].as_f64() == Some(rate))
+                                .collect();
+                            let sum: f64 = of
+                                .iter()
+                                .map(|z| z["area_m2"].as_f64().unwrap_or(0.0))
+                                .sum();
+                            if of.is_empty() {
+                                errs.push(format!("{file}: no zone of value {v}"));
+                            } else if !of.iter().all(|z| z["unit"] == "zone") || !near(sum, want) {
+                                errs.push(format!(
+                                    "{file}: zone {v}: {sum} m² over {} field(s), index {want} m²",
+                                    of.len()
+                                ));
                             }
                         }
                     }

@@ -9,7 +9,8 @@
 //! AgOpenGPS's worked-area coverage patches (the `Sections` placemarks the
 //! index tells from its `Boundaries`) and the Mission Planner no-fly zones
 //! (`kmz`, no farm data). CI plans the fields of at most
-//! [`CI_MAX_VERTICES`] outer vertices and every GeoTIFF raster field;
+//! [`CI_MAX_VERTICES`] outer vertices and each GeoTIFF raster's largest
+//! part (field 1) with its parts of at most that many vertices;
 //! `tools/plan_fields.sh` plans them all (minutes), with the same rules.
 //!
 //! A field copied into several files (the same area to the m² and the
@@ -22,7 +23,7 @@ use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// Outer vertices of the largest field CI plans (the raster fields whatever their count).
+/// Outer vertices of the largest field CI plans (a raster's largest part whatever its count).
 const CI_MAX_VERTICES: usize = 100;
 
 fn corpus() -> PathBuf {
@@ -183,6 +184,6 @@ fn every_small_corpus_field_plans_as_an_area_job() {
 
 #[test]
 fn every_raster_field_plans_as_an_area_job() {
-    let n = plan_all(|c| c.raster);
+    let n = plan_all(|c| c.raster && (c.number == 1 || c.vertices <= CI_MAX_VERTICES));
     assert!(n >= 3, "only {n} raster fields planned");
 }

@@ -93,25 +93,12 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<FieldSet, FieldsError> {
             format!("raster cell corner ({}, {})", pt[0], pt[1])
         })
     };
-    let boundary = trace(&r, &valid, &place)?;
     let mut classes: Vec<f32> = r.values.iter().copied().filter(|v| !v.is_nan()).collect();
     let whole = classes.iter().all(|v| v.fract() == 0.0);
     classes.sort_by(f32::total_cmp);
     classes.dedup();
-    let mut zones = vec![];
-    if whole && classes.len() <= MAX_CLASSES {
-        for c in &classes {
-            let mask: Vec<bool> = r.values.iter().map(|v| v == c).collect();
-            let mp = trace(&r, &mask, &place)?;
-            zones.push(Zone {
-                name: format!("value {c}"),
-                rate: f64::from(*c),
-                unit: RateUnit::Zone,
-                area_m2: area::geodesic_area_m2(&mp),
-                area: mp,
-                traced: true,
-            });
-        }
+    let zone_map = whole && classes.len() <= MAX_CLASSES;
+    if zone_map {
         notes.push(format!(
             "{file}: {} zone values ({}) read as zones, unit `zone` (a raster gives no rate unit)",
             classes.len(),
@@ -131,54 +118,149 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<FieldSet, FieldsError> {
             classes.len()
         ));
     }
-    let main = boundary
-        .0
-        .iter()
-        .max_by(|a, b| area::planar_abs(a).total_cmp(&area::planar_abs(b)));
-    let outer_vertices = main.map_or(0, |p| p.exterior().0.len().saturating_sub(1));
-    let holes = boundary.0.iter().map(|p| p.interiors().len()).sum();
-    if boundary.0.len() > 1 {
-        notes.push(format!(
-            "{file}: the data cells make {} separate parts (cells touching only at a corner are apart)",
-            boundary.0.len()
-        ));
-    }
-    let name = file
+    let stem = file
         .rsplit('/')
         .next()
         .unwrap_or(file)
         .rsplit_once('.')
         .map_or(file, |(s, _)| s)
         .to_string();
-    Ok(FieldSet {
-        format: Format::Geotiff,
-        fields: vec![Field {
-            id: "1".to_string(),
-            name,
+    let parts = components(r.width, r.height, &valid);
+    if parts.len() > 1 {
+        notes.push(format!(
+            "{file}: the data cells make {} separate parts (cells touching only at a corner are apart): each a field, the largest first",
+            parts.len()
+        ));
+    }
+    let mut fields = Vec::with_capacity(parts.len());
+    for (k, part) in parts.iter().enumerate() {
+        // the part's bounding window of cells, traced on its own
+        let (c0, r0, w, h) = (part.c0, part.r0, part.c1 - part.c0, part.r1 - part.r0);
+        let mask: Vec<bool> = part_mask(part, r.width, |_| true);
+        let corner = |i: i64, j: i64| {
+            place([
+                r.x0 + ((i + c0 as i64) as f64 - 0.5) * r.dx,
+                r.y0 + ((j + r0 as i64) as f64 - 0.5) * r.dy,
+            ])
+        };
+        let boundary = trace_cells(w, h, &mask, &corner)?;
+        let mut zones = vec![];
+        if zone_map {
+            for c in &classes {
+                let mask = part_mask(part, r.width, |i| r.values[i] == *c);
+                if !mask.iter().any(|m| *m) {
+                    continue;
+                }
+                let mp = trace_cells(w, h, &mask, &corner)?;
+                zones.push(Zone {
+                    name: format!("value {c}"),
+                    rate: f64::from(*c),
+                    unit: RateUnit::Zone,
+                    area_m2: area::geodesic_area_m2(&mp),
+                    area: mp,
+                    traced: true,
+                });
+            }
+        }
+        let main = boundary
+            .0
+            .iter()
+            .max_by(|a, b| area::planar_abs(a).total_cmp(&area::planar_abs(b)));
+        let outer_vertices = main.map_or(0, |p| p.exterior().0.len().saturating_sub(1));
+        let holes = boundary.0.iter().map(|p| p.interiors().len()).sum();
+        fields.push(Field {
+            id: (k + 1).to_string(),
+            name: if parts.len() > 1 {
+                format!("{stem} part {}", k + 1)
+            } else {
+                stem.clone()
+            },
             boundary,
             outer_vertices,
             holes,
             exclusions: vec![],
             zones,
             ignored: vec![],
-        }],
+        });
+    }
+    Ok(FieldSet {
+        format: Format::Geotiff,
+        fields,
         notes,
     })
 }
 
-/// The cells where `mask` holds, as polygons with holes, in WGS84.
-fn trace(
-    r: &Raster,
-    mask: &[bool],
-    place: &dyn Fn([f64; 2]) -> Result<LonLat, FieldsError>,
-) -> Result<MultiPolygon<f64>, FieldsError> {
-    let corner = |i: i64, j: i64| {
-        place([
-            r.x0 + (i as f64 - 0.5) * r.dx,
-            r.y0 + (j as f64 - 0.5) * r.dy,
-        ])
-    };
-    trace_cells(r.width, r.height, mask, &corner)
+/// A connected part of a raster's data cells (edge neighbours; cells
+/// touching only at a corner are apart): its cells and their window.
+struct Part {
+    cells: Vec<usize>,
+    c0: usize,
+    r0: usize,
+    c1: usize,
+    r1: usize,
+}
+
+/// The part's cells where `keep` holds, as a mask over its window.
+fn part_mask(p: &Part, width: usize, keep: impl Fn(usize) -> bool) -> Vec<bool> {
+    let (w, h) = (p.c1 - p.c0, p.r1 - p.r0);
+    let mut m = vec![false; w * h];
+    for &i in &p.cells {
+        if keep(i) {
+            let (row, c) = (i / width, i % width);
+            m[(row - p.r0) * w + (c - p.c0)] = true;
+        }
+    }
+    m
+}
+
+/// The connected parts of `mask` (a `w` x `h` grid, row by row), the
+/// largest first (then by their first cell).
+fn components(w: usize, h: usize, mask: &[bool]) -> Vec<Part> {
+    let mut seen = vec![false; mask.len()];
+    let mut parts = vec![];
+    for start in 0..mask.len() {
+        if !mask[start] || seen[start] {
+            continue;
+        }
+        let mut p = Part {
+            cells: vec![],
+            c0: usize::MAX,
+            r0: usize::MAX,
+            c1: 0,
+            r1: 0,
+        };
+        let mut stack = vec![start];
+        seen[start] = true;
+        while let Some(i) = stack.pop() {
+            let (row, c) = (i / w, i % w);
+            p.cells.push(i);
+            p.c0 = p.c0.min(c);
+            p.r0 = p.r0.min(row);
+            p.c1 = p.c1.max(c + 1);
+            p.r1 = p.r1.max(row + 1);
+            let mut visit = |j: usize| {
+                if mask[j] && !seen[j] {
+                    seen[j] = true;
+                    stack.push(j);
+                }
+            };
+            if c > 0 {
+                visit(i - 1);
+            }
+            if c + 1 < w {
+                visit(i + 1);
+            }
+            if row > 0 {
+                visit(i - w);
+            }
+            if row + 1 < h {
+                visit(i + w);
+            }
+        }
+        parts.push(p);
+    }
+    parts.sort_by_key(|p| std::cmp::Reverse(p.cells.len()));
+    parts
 }
 
 /// The cells of a `w` × `h` grid (row by row) where `mask` holds, as
