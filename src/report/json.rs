@@ -98,7 +98,8 @@ pub fn report_value(p: &Planned, files: &[Vec<String>]) -> serde_json::Value {
             a["rate_method"] = json!(mission::rate::method(problem));
             a["rate_zones"] = json!(zones
                 .iter()
-                .map(|z| {
+                .enumerate()
+                .map(|(k, z)| {
                     let mut v = json!({
                         "zone": z.zone,
                         "rate_l_ha": z.rate_l_ha,
@@ -109,6 +110,12 @@ pub fn report_value(p: &Planned, files: &[Vec<String>]) -> serde_json::Value {
                     });
                     if let Some(l) = z.level {
                         v["level"] = json!(l);
+                    }
+                    if let Some(d) = p.zone_dose.get(k) {
+                        v["dose_sprayable_m2"] = json!(r3(d.sprayable_m2));
+                        v["dose_within_10pct_share"] = json!(r3(d.within_10pct_share));
+                        v["dose_over_1_5x_share"] = json!(r3(d.over_1_5x_share));
+                        v["dose_none_share"] = json!(r3(d.none_share));
                     }
                     v
                 })

@@ -10,6 +10,7 @@ pub mod job_view;
 pub mod json;
 pub mod plan;
 pub mod table;
+pub mod zone_dose;
 
 #[cfg(test)]
 mod tests;
@@ -23,6 +24,7 @@ use crate::sortie::{self, AreaSortieError, SortieError, SortiePlan};
 
 pub use plan::{plan_area_from, plan_job, replan_area, AreaRest};
 pub use table::{fmt_duration, SortieRow, SortieTable, Sprays};
+pub use zone_dose::{zone_dose, ZoneDose};
 
 /// Everything one planning run produced, before anything is written.
 pub struct Planned {
@@ -44,6 +46,8 @@ pub struct Planned {
     /// An area job's predicted application map (the flown-spray model on
     /// its built missions) and its figures.
     pub dose: Option<(dose::DoseMap, dose::DoseFigures)>,
+    /// With rate zones: the predicted dose per zone, from `dose`'s map.
+    pub zone_dose: Vec<ZoneDose>,
     /// An area job over a DEM: its sprayable region's ground (3D surface)
     /// area, hectares (set by the terrain stage's caller).
     pub ground_ha: Option<f64>,
@@ -248,12 +252,19 @@ fn area_summary(p: &Planned, c: &Coverage) -> Vec<String> {
         f.litres,
         fmt_duration(f.spray_s)
     ));
-    for z in mission::rate::zone_figures(&p.problem, c) {
+    for (k, z) in mission::rate::zone_figures(&p.problem, c)
+        .iter()
+        .enumerate()
+    {
         let level = z
             .level
             .map_or(String::new(), |l| format!(", pump level {l}"));
+        let dose = p
+            .zone_dose
+            .get(k)
+            .map_or(String::new(), |d| format!("; as flown {}", d.line()));
         out.push(format!(
-            "rate zone {}: {} L/ha, {:.3} ha, {:.1} L at {:.3} m/s{level}",
+            "rate zone {}: {} L/ha, {:.3} ha, {:.1} L at {:.3} m/s{level}{dose}",
             z.zone.as_deref().unwrap_or("(outside every zone)"),
             z.rate_l_ha,
             z.ha,

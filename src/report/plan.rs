@@ -48,6 +48,7 @@ pub fn plan_job(
     }
     Ok(Planned {
         dose: None,
+        zone_dose: Vec::new(),
         ground_ha: None,
         problem,
         plan: sorties.whole.clone(),
@@ -203,8 +204,13 @@ fn plan_area_on(
     };
     let area_built = &built[..area.sorties.len().min(built.len())];
     let dose = dose::predict_job(&area_problem, area_built, cov.spray_speed);
+    let zone_dose = dose
+        .as_ref()
+        .map(|(map, _)| super::zone_dose(&area_problem, map))
+        .unwrap_or_default();
     Ok(AreaRest::Planned(Box::new(Planned {
         dose,
+        zone_dose,
         ground_ha: None,
         problem,
         plan,
