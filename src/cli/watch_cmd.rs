@@ -418,7 +418,11 @@ async fn resolve_probe(link: &mut Link, m: &mut FollowMission) -> Result<(), Fai
         .find(|(name, _)| v.get(name) == Some(&Some(function)));
     if let Some((_, output)) = found {
         let pwm = |x: f32| 1000.0 + (x.clamp(-1.0, 1.0) + 1.0) * 500.0;
-        let on = if value <= 0.0 { 1.0 } else { -1.0 };
+        // the mission's level nearest the OFF (a variable-rate mission's
+        // lowest zone level), else the other end of the range
+        let on = m
+            .on_nearest_off
+            .unwrap_or(if value <= 0.0 { 1.0 } else { -1.0 });
         m.probe = PumpProbe::Actuator {
             output,
             on: pwm(on),

@@ -167,6 +167,10 @@ pub struct FollowMission {
     pub origin: Option<(f64, f64)>,
     pub off: OffCommand,
     pub probe: PumpProbe,
+    /// The pump-ON value the mission sets nearest its OFF value (a servo's
+    /// PWM, an actuator's value; a variable-rate mission's lowest zone
+    /// level): an output read nearer this than the OFF is the pump on.
+    pub on_nearest_off: Option<f32>,
 }
 
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
@@ -181,6 +185,26 @@ pub enum FollowError {
     UnknownValue { seq: u16 },
     #[error("{given} point ids given for a mission with {found} spray points")]
     IdCount { given: usize, found: usize },
+}
+
+/// The value of the OFF's output that a pump-ON item of `items` sets
+/// nearest the OFF's: `DO_SET_SERVO` on the OFF's channel, or
+/// `DO_SET_ACTUATOR` on the first actuator the OFF sets.
+fn nearest_on(items: &[MissionItem], off: &OffCommand) -> Option<f32> {
+    let k = match off.command {
+        cmd::DO_SET_SERVO => 1,
+        cmd::DO_SET_ACTUATOR => off.params[..6].iter().position(|v| !v.is_nan())?,
+        _ => return None,
+    };
+    let o = off.params[k];
+    items
+        .iter()
+        .filter(|it| it.command == off.command)
+        .map(OffCommand::from_item)
+        .filter(|c| off.command != cmd::DO_SET_SERVO || c.params[0] == off.params[0])
+        .map(|c| c.params[k])
+        .filter(|v| v.is_finite() && *v != o)
+        .min_by(|a, b| (a - o).abs().total_cmp(&(b - o).abs()))
 }
 
 /// Where the pump's output is read, from a mission's ON and OFF items.
@@ -360,6 +384,21 @@ impl FollowMission {
             i += 1;
         }
         let off = off.ok_or(FollowError::NoPoints)?;
+        // a level pump's output reads on at every level the mission sets
+        let on_nearest_off = nearest_on(items, &off);
+        if let (
+            PumpProbe::Servo {
+                channel, off: o, ..
+            },
+            Some(on),
+        ) = (probe, on_nearest_off)
+        {
+            probe = PumpProbe::Servo {
+                channel,
+                on,
+                off: o,
+            };
+        }
         match ids {
             Some(ids) if ids.len() != points.len() => {
                 return Err(FollowError::IdCount {
@@ -413,6 +452,7 @@ impl FollowMission {
             origin,
             off,
             probe,
+            on_nearest_off,
         })
     }
 }

@@ -922,3 +922,201 @@ fn a_pilots_own_on_well_after_leaving_auto_is_left_alone() {
     f.handle_message(ms(9000), VEHICLE, &servo(9, 1900));
     assert!(drain(&mut f).is_empty());
 }
+
+/// The variable-rate example (a servo pump with its flow curve: a level
+/// item at each zone border inside the sprayed stretches) as one mission,
+/// as ArduPilot holds it, its sandy ridge at `sandy_l_ha` when given: the
+/// follower's view, the wire items, the problem and its coverage, the test
+/// frame.
+fn vr_mission(
+    sandy_l_ha: Option<f64>,
+) -> (
+    FollowMission,
+    Vec<MissionItem>,
+    crate::scenario::model::Problem,
+    crate::coverage::Coverage,
+    crate::geodesy::LocalFrame,
+) {
+    let text = include_str!("../../missions/vr-field.json");
+    let o = crate::scenario::Overrides {
+        iterations: Some(30),
+        ..crate::scenario::Overrides::default()
+    };
+    let mut p =
+        crate::scenario::parse(text, crate::scenario::SourceKind::Json, &o).expect("vr-field");
+    if let (Some(r), Some(a)) = (sandy_l_ha, p.area.as_mut()) {
+        for z in a.rate_zones.iter_mut().filter(|z| z.id == "sandy-ridge") {
+            z.rate_l_ha = r;
+        }
+    }
+    let mut cov = crate::coverage::plan_area(&p).expect("coverage");
+    crate::mission::rate::apply_figures(&p, &mut cov);
+    let b = crate::mission::area::build_area(&p, &cov, None).expect("area mission");
+    let wire = super::super::items::to_wire(
+        Flavour::ArduPilot,
+        crate::mission::MissionType::Mission,
+        &b.set.mission,
+    );
+    let frame = crate::geodesy::LocalFrame::new(p.origin);
+    let m = FollowMission::from_items(&wire, None)
+        .expect("sprayed stretches")
+        .with_strip_ends(&planned_ends(&cov, &frame), cov.lead_m);
+    (m, wire, p, cov, frame)
+}
+
+/// A level item inside a sprayed stretch: the span, the strip waypoints
+/// before and after it (indices in the span's strip), its PWM.
+fn level_items(m: &FollowMission, wire: &[MissionItem]) -> Vec<(usize, usize, f32)> {
+    let mut out = vec![];
+    for (k, s) in m.spans.iter().enumerate() {
+        for it in wire
+            .iter()
+            .filter(|it| s.on_seq < it.seq && it.seq < s.off_seq)
+            .filter(|it| it.command == crate::mission::item::cmd::DO_SET_SERVO)
+        {
+            // the strip waypoint it follows, and the next one
+            if let Some(j) = s.strip.iter().rposition(|(seq, _)| *seq < it.seq) {
+                if j + 1 < s.strip.len() {
+                    out.push((k, j, it.param2));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// With the pump on a stretch of a variable-rate mission, the output read
+/// at any level the mission sets (a zone's, past its border) is the pump
+/// on: the metres sprayed go on growing with the position, nothing is sent,
+/// and disarming there still sends the pump OFF. At 22 L/ha the sandy
+/// ridge's level (PWM 1264) lies nearer the OFF (1100) than the first
+/// stretch's ON level (1600) does.
+#[test]
+fn a_level_change_inside_a_stretch_is_not_read_as_the_pump_off() {
+    for sandy in [None, Some(22.0)] {
+        level_changes_read_as_the_pump_on(sandy);
+    }
+}
+
+fn level_changes_read_as_the_pump_on(sandy_l_ha: Option<f64>) {
+    let (m, wire, _, _, frame) = vr_mission(sandy_l_ha);
+    let levels = level_items(&m, &wire);
+    assert!(
+        levels.len() >= 4,
+        "level items inside stretches: {levels:?}"
+    );
+    let mut pwms: Vec<f32> = levels.iter().map(|l| l.2).collect();
+    pwms.sort_by(f32::total_cmp);
+    pwms.dedup();
+    assert!(
+        pwms.len() >= 3,
+        "the zones' and the area's levels: {pwms:?}"
+    );
+    for &(k, j, pwm) in &levels {
+        let span = &m.spans[k];
+        let (w, n) = (span.strip[j], span.strip[j + 1]);
+        let len = crate::geom::dist(w.1, n.1);
+        if len < 4.0 {
+            continue;
+        }
+        let at = |d: f64| {
+            let p = crate::geom::lerp(w.1, n.1, d / len);
+            position(&frame, frame_pt(&m, &frame, p))
+        };
+        let mut f = Follower::new(m.clone(), cfg(), ms(0));
+        settle_streams(&mut f, ms(0));
+        f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
+        f.handle_message(ms(200), VEHICLE, &current(n.0));
+        f.handle_message(ms(210), VEHICLE, &servo(9, pwm as u16));
+        f.handle_message(ms(300), VEHICLE, &at(1.0));
+        let first = f.area_sprayed_m().expect("spraying");
+        f.handle_message(ms(400), VEHICLE, &at(3.0));
+        let then = f.area_sprayed_m().expect("spraying");
+        assert!(
+            (then - first - 2.0).abs() < 0.1,
+            "{sandy_l_ha:?} PWM {pwm}: {first} then {then} m (the level read as the pump off)"
+        );
+        assert!(f.status(ms(400)).pump_on, "PWM {pwm}");
+        assert!(drain(&mut f).is_empty(), "PWM {pwm}: nothing sent");
+        // disarmed there (a crash, the pilot's kill switch): the OFF goes out
+        f.handle_message(ms(500), VEHICLE, &hb(COPTER_AUTO, false));
+        assert!(first_is_off(&mut f), "PWM {pwm}: disarmed, the OFF sent");
+    }
+}
+
+/// A sortie of a variable-rate mission interrupted inside a zone (the
+/// pilot takes over past the zone's border) is recorded to where it was,
+/// and the job planned again from that metre starts with the pump ON at
+/// that zone's level.
+#[test]
+fn an_interrupted_sortie_inside_a_zone_is_recorded_there_and_resumes_at_its_level() {
+    let (m, wire, p, cov, frame) = vr_mission(None);
+    let a = p.area.as_ref().expect("area");
+    let levels = level_items(&m, &wire);
+    // a level item into a zone, on a strip side long enough to stop 4 m in
+    let &(k, j, pwm) = levels
+        .iter()
+        .find(|(k, j, _)| {
+            let s = &m.spans[*k];
+            let (w, n) = (s.strip[*j].1, s.strip[*j + 1].1);
+            let mid = frame_pt(&m, &frame, crate::geom::lerp(w, n, 0.5));
+            crate::geom::dist(w, n) > 12.0 && crate::mission::rate::zone_at(a, mid).is_some()
+        })
+        .expect("a long side inside a zone");
+    let span = &m.spans[k];
+    let (w, n) = (span.strip[j], span.strip[j + 1]);
+    let len = crate::geom::dist(w.1, n.1);
+    let stop = crate::geom::lerp(w.1, n.1, 6.0 / len);
+    let mut f = Follower::new(m.clone(), cfg(), ms(0));
+    settle_streams(&mut f, ms(0));
+    f.handle_message(ms(100), VEHICLE, &hb(COPTER_AUTO, true));
+    f.handle_message(ms(200), VEHICLE, &current(n.0));
+    f.handle_message(ms(210), VEHICLE, &servo(9, pwm as u16));
+    f.handle_message(
+        ms(300),
+        VEHICLE,
+        &position(&frame, frame_pt(&m, &frame, stop)),
+    );
+    f.handle_message(ms(400), VEHICLE, &hb(COPTER_LOITER, true));
+    assert!(first_is_off(&mut f), "left AUTO spraying: the OFF");
+    let cum: f64 = span.strip[..=j]
+        .windows(2)
+        .map(|x| crate::geom::dist(x[0].1, x[1].1))
+        .sum();
+    let recorded = f.area_sprayed_m().expect("recorded");
+    assert!(
+        (recorded - (span.start_m + cum + 6.0)).abs() < 0.1,
+        "{recorded} m, stopped at {} m",
+        span.start_m + cum + 6.0
+    );
+    let ev = area_events(&mut f);
+    assert!(
+        ev.last().is_some_and(|e| (e - recorded).abs() < 1e-9),
+        "{ev:?}"
+    );
+    // the rest of the job from there: its first pump ON at the zone's level
+    let zone = crate::mission::rate::zone_at(a, frame_pt(&m, &frame, stop));
+    let want = crate::mission::rate::level_of(&p, &cov, zone).expect("a level");
+    assert_eq!(want, pwm, "the level item sets the zone's level");
+    let text = include_str!("../../missions/vr-field.json");
+    let rest = crate::report::plan_area_from(
+        p.clone(),
+        None,
+        text,
+        crate::scenario::SourceKind::Json,
+        recorded,
+        1,
+    )
+    .expect("the rest plans");
+    let crate::report::AreaRest::Planned(rest) = rest else {
+        panic!("something is left");
+    };
+    let model = crate::mission::pump::PumpModel::of_vehicle(&p.vehicle);
+    let on = rest.built[0]
+        .set
+        .mission
+        .iter()
+        .find(|it| model.effect(it) == crate::mission::pump::PumpEffect::On)
+        .expect("a pump ON");
+    assert_eq!(on.param2, want, "resumed at the zone's level");
+}
