@@ -190,23 +190,32 @@ pub fn self_crossing(ring: &[LonLat]) -> Option<(usize, usize)> {
     best
 }
 
-/// Whether two segments share a point (crossing, touching or overlapping).
+/// Degrees (about 0.1 mm) within which two segments count as touching:
+/// the scenario's own check runs in metres, where a vertex this near an
+/// edge may fall on it or across it.
+const TOUCH_DEG: f64 = 1e-9;
+
+/// Whether two segments share a point, or come within [`TOUCH_DEG`].
 fn segments_touch(a: LonLat, b: LonLat, c: LonLat, d: LonLat) -> bool {
     let o = |p: LonLat, q: LonLat, r: LonLat| {
         (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
     };
-    let on = |p: LonLat, q: LonLat, r: LonLat| {
-        r[0] >= p[0].min(q[0])
-            && r[0] <= p[0].max(q[0])
-            && r[1] >= p[1].min(q[1])
-            && r[1] <= p[1].max(q[1])
-    };
     let (o1, o2, o3, o4) = (o(a, b, c), o(a, b, d), o(c, d, a), o(c, d, b));
-    (o1 * o2 < 0.0 && o3 * o4 < 0.0)
-        || (o1 == 0.0 && on(a, b, c))
-        || (o2 == 0.0 && on(a, b, d))
-        || (o3 == 0.0 && on(c, d, a))
-        || (o4 == 0.0 && on(c, d, b))
+    if o1 * o2 < 0.0 && o3 * o4 < 0.0 {
+        return true;
+    }
+    // the distance of point `r` to segment `p..q`
+    let near = |p: LonLat, q: LonLat, r: LonLat| {
+        let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+        let l2 = dx * dx + dy * dy;
+        let t = if l2 > 0.0 {
+            (((r[0] - p[0]) * dx + (r[1] - p[1]) * dy) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (p[0] + t * dx - r[0]).hypot(p[1] + t * dy - r[1]) <= TOUCH_DEG
+    };
+    near(a, b, c) || near(a, b, d) || near(c, d, a) || near(c, d, b)
 }
 
 /// Whether a ring is not simple as a scenario reads it: two non-adjacent
