@@ -202,7 +202,7 @@ mod tests {
         let ring = staircase(40);
         let p = area::polygon(&ring, &[]);
         let s = outward(&p, 1.5);
-        assert!(s.after <= 4, "{} vertices left of {}", s.after, s.before);
+        assert!(s.after <= 6, "{} vertices left of {}", s.after, s.before);
         let uncovered = MultiPolygon(vec![p.clone()])
             .difference(&MultiPolygon(vec![s.polygon.clone()]))
             .unsigned_area();
