@@ -189,3 +189,69 @@ pub fn self_crossing(ring: &[LonLat]) -> Option<(usize, usize)> {
     }
     best
 }
+
+/// Degrees (about 0.1 mm) within which two segments count as touching:
+/// the scenario's own check runs in metres, where a vertex this near an
+/// edge may fall on it or across it.
+const TOUCH_DEG: f64 = 1e-9;
+
+/// Whether two segments share a point, or come within [`TOUCH_DEG`].
+fn segments_touch(a: LonLat, b: LonLat, c: LonLat, d: LonLat) -> bool {
+    let o = |p: LonLat, q: LonLat, r: LonLat| {
+        (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0])
+    };
+    let (o1, o2, o3, o4) = (o(a, b, c), o(a, b, d), o(c, d, a), o(c, d, b));
+    if o1 * o2 < 0.0 && o3 * o4 < 0.0 {
+        return true;
+    }
+    // the distance of point `r` to segment `p..q`
+    let near = |p: LonLat, q: LonLat, r: LonLat| {
+        let (dx, dy) = (q[0] - p[0], q[1] - p[1]);
+        let l2 = dx * dx + dy * dy;
+        let t = if l2 > 0.0 {
+            (((r[0] - p[0]) * dx + (r[1] - p[1]) * dy) / l2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (p[0] + t * dx - r[0]).hypot(p[1] + t * dy - r[1]) <= TOUCH_DEG
+    };
+    near(a, b, c) || near(a, b, d) || near(c, d, a) || near(c, d, b)
+}
+
+/// Whether a ring is not simple as a scenario reads it: two non-adjacent
+/// edges that cross or touch, or a repeated vertex (the sweep of
+/// [`self_crossing`], touching included).
+pub fn self_touching(ring: &[LonLat]) -> bool {
+    let n = ring.len();
+    if n < 3 {
+        return true;
+    }
+    let edge = |i: usize| (ring[i], ring[(i + 1) % n]);
+    let minx = |i: usize| {
+        let (a, b) = edge(i);
+        a[0].min(b[0])
+    };
+    let maxx = |i: usize| {
+        let (a, b) = edge(i);
+        a[0].max(b[0])
+    };
+    let mut order: Vec<usize> = (0..n).collect();
+    order.sort_by(|&a, &b| minx(a).total_cmp(&minx(b)));
+    for (k, &i) in order.iter().enumerate() {
+        let xi = maxx(i);
+        for &j in &order[k + 1..] {
+            if minx(j) > xi {
+                break;
+            }
+            if (i + 1) % n == j || (j + 1) % n == i {
+                continue;
+            }
+            let (a, b) = edge(i);
+            let (c, d) = edge(j);
+            if segments_touch(a, b, c, d) {
+                return true;
+            }
+        }
+    }
+    false
+}
