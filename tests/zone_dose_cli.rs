@@ -69,12 +69,17 @@ fn each_rate_zone_gets_its_predicted_dose_shares() {
                 .lines()
                 .find(|l| l.starts_with(&format!("rate zone {name}:")))
                 .unwrap_or_else(|| panic!("no line for {name} in:\n{printed}"));
+            // the printed figure is the report's (which keeps 3 decimals of
+            // the share) to the printed tenth of a point
+            let printed_within: f64 = line
+                .split("as flown dosed within ±10 %: ")
+                .nth(1)
+                .and_then(|r| r.split(' ').next())
+                .and_then(|v| v.parse().ok())
+                .unwrap_or_else(|| panic!("no dose in {line}"));
             assert!(
-                line.contains(&format!(
-                    "as flown dosed within ±10 %: {:.1} %",
-                    100.0 * within
-                )),
-                "{line}"
+                (printed_within - 100.0 * within).abs() <= 0.1 + 1e-9,
+                "{line}: the report says {within}"
             );
         }
     }
