@@ -168,6 +168,10 @@ pub(super) struct LocalSearch<'a> {
     /// Clock when each route was last tried first in a SWAP* pair.
     last_star: Vec<u64>,
     route_order: Vec<usize>,
+    /// Scratch of SWAP*: the arcs of a route (from, to, cost), and the
+    /// customers of a route with their removal delta, demand and service.
+    star_arcs: Vec<(usize, usize, f64)>,
+    star_side: Vec<(usize, f64, f64, f64)>,
     /// Moves applied (work counter), of them SWAP* moves.
     pub moves: u64,
     pub star_moves: u64,
@@ -212,6 +216,8 @@ impl<'a> LocalSearch<'a> {
             ins: Vec::new(),
             last_star: Vec::new(),
             route_order: Vec::new(),
+            star_arcs: Vec::new(),
+            star_side: Vec::new(),
             moves: 0,
             star_moves: 0,
             evals: 0,

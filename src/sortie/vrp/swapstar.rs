@@ -161,6 +161,10 @@ impl LocalSearch<'_> {
         let stamp = self.when_mod[into];
         let (src, dst) = (&self.routes[from].nodes, &self.routes[into].nodes);
         let table = &mut self.ins[into];
+        // The arcs of `into`, read once for every customer of `from`.
+        let arcs = &mut self.star_arcs;
+        arcs.clear();
+        arcs.extend(dst.windows(2).map(|w| (w[0], w[1], inst.c(w[0], w[1]))));
         for &u in &src[1..src.len() - 1] {
             if table[u].when > stamp {
                 continue;
@@ -169,9 +173,8 @@ impl LocalSearch<'_> {
                 when: self.clock,
                 ..Best3::default()
             };
-            for p in 0..dst.len() - 1 {
-                let (a, z) = (dst[p], dst[p + 1]);
-                b.add(inst.c(a, u) + inst.c(u, z) - inst.c(a, z), p);
+            for (p, &(a, z, az)) in arcs.iter().enumerate() {
+                b.add(inst.c(a, u) + inst.c(u, z) - az, p);
             }
             table[u] = b;
         }
@@ -228,14 +231,20 @@ impl LocalSearch<'_> {
         };
         let mut best: Option<StarMove> = None;
         let mut best_delta = -self.eps;
+        // The customers of r2 with their removal deltas, demand and
+        // service, read once for every customer of r1.
+        let mut side = std::mem::take(&mut self.star_side);
+        side.clear();
+        side.extend((1..e2).map(|pv| {
+            let v = n2[pv];
+            (v, removal(n2, pv), inst.demand[v], inst.service[v])
+        }));
         for pu in 1..e1 {
             let u = n1[pu];
             let rem_u = removal(n1, pu);
             let (du, su) = (inst.demand[u], inst.service[u]);
-            for pv in 1..e2 {
-                let v = n2[pv];
-                let rem_v = removal(n2, pv);
-                let (dv, sv) = (inst.demand[v], inst.service[v]);
+            for (k, &(v, rem_v, dv, sv)) in side.iter().enumerate() {
+                let pv = k + 1;
                 let dl1 = load_pen(w1.load - du + dv) - lp1;
                 let dl2 = load_pen(w2.load - dv + du) - lp2;
                 // Insertions add no negative arcs: a lower bound.
@@ -264,6 +273,7 @@ impl LocalSearch<'_> {
                 }
             }
         }
+        self.star_side = side;
         // Relocations: u alone into r2, v alone into r1, at the best place.
         for (ra, rb, ea, wa, wb, ca, cb, lpa, lpb, cpa, cpb) in [
             (r1, r2, e1, w1, w2, cost1, cost2, lp1, lp2, cp1, cp2),
