@@ -42,6 +42,15 @@ use swapstar::{polar_angle, Best3, Sector};
 /// passes took the solver from 2 s to about 10 s of CPU.
 const STAR_MAX_N: usize = 500;
 
+/// Work of trying the moves of one pair `(u, v)` of the granular lists,
+/// in the units of [`LocalSearch::work`], where one unit is one insertion
+/// place priced by SWAP*'s preprocessing. Fitted on the CPU time of
+/// CVRPLIB X-n101..X-n261 and random 190-300-node instances of 8-40
+/// routes (2-core machine): about 230 ns a pair, 2 ns an insertion place,
+/// the rest of the search (moves applied, SWAP*'s move loop, the split)
+/// in proportion; within 15 % of the CPU time on every one.
+pub(super) const WORK_PER_PAIR: u64 = 128;
+
 /// Weights of the excess over each limit.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Penalty {
@@ -172,7 +181,10 @@ pub(super) struct LocalSearch<'a> {
     /// customers of a route with their removal delta, demand and service.
     star_arcs: Vec<(usize, usize, f64)>,
     star_side: Vec<(usize, f64, f64, f64)>,
-    /// Moves applied (work counter), of them SWAP* moves.
+    /// Work done, in units of about 2 ns of CPU on the 2-core machine
+    /// (see [`WORK_PER_PAIR`]): what the search's budget counts.
+    pub work: u64,
+    /// Moves applied, of them SWAP* moves.
     pub moves: u64,
     pub star_moves: u64,
     pub evals: u64,
@@ -218,6 +230,7 @@ impl<'a> LocalSearch<'a> {
             route_order: Vec::new(),
             star_arcs: Vec::new(),
             star_side: Vec::new(),
+            work: 0,
             moves: 0,
             star_moves: 0,
             evals: 0,
@@ -544,6 +557,7 @@ impl<'a> LocalSearch<'a> {
             if loop_id > 0 && self.when_mod[ru].max(self.when_mod[rv]) <= last {
                 continue;
             }
+            self.work += WORK_PER_PAIR;
             if self.moves_uv(u, v) {
                 any = true;
             }

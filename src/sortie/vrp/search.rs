@@ -9,8 +9,10 @@
 //! clusters as the order optimiser is; 80 % of the moves are instead a
 //! crossover of two personal bests (binary tournament), written into the
 //! particle's keys: half an order crossover of their giant tours, half a
-//! crossover that keeps whole routes of the first ([`route_crossover`]). The number of educations (split + local search)
-//! is a budget scaled by n, spread over the iterations, particles in turn.
+//! crossover that keeps whole routes of the first ([`route_crossover`]).
+//! The educations (split + local search) are a budget ([`budget`]), a
+//! count scaled by n or (151 to 301 nodes) the local search's work, spread
+//! over the iterations, particles in turn.
 
 use super::ls::{LocalSearch, Penalty};
 use super::split::split_routes;
@@ -49,19 +51,22 @@ const CROSSOVER_SHARE: f64 = 0.8;
 /// particle and iteration. Measured on CVRPLIB X-n101-k25 (2-core machine):
 /// about 1.5 ms of CPU per education at n = 100.
 const EDUCATION_WORK: usize = 50_000;
-/// Up to `WIDE_BUDGET_N` nodes the budget is `WIDE_EDUCATION_WORK / n`
-/// (about 1 s of CPU at n = 120 on the loaded 2-core machine); above
-/// `LARGE_BUDGET_N` and up to `WIDE_BUDGET_N`, `LARGE_EDUCATION_WORK / n`
-/// (calibrated on the 2-core machine at load 12-14: 2.2-2.7 s of CPU at
-/// n = 261, 2.0-2.6 s at n = 209, within the 3 s for 300 points; with the
-/// local search's arc pre-filter, CVRPLIB X-n209-k16 +0.88 % on the mean of
-/// seeds 1-6 against +1.27 % with 75 000 / n, X-n261-k13 +1.77 % against
-/// +2.15 %). Above `WIDE_BUDGET_N`, the bundled 1000-point job keeps its
-/// 50 educations.
-const WIDE_BUDGET_N: usize = 300;
+/// Up to `LARGE_BUDGET_N` nodes the budget is `WIDE_EDUCATION_WORK / n`
+/// educations (about 1 s of CPU at n = 120 on the loaded 2-core machine).
+/// Above, and up to `WIDE_BUDGET_N` nodes (300 spray points), it is
+/// `WORK_BUDGET` units of the local search's work
+/// ([`super::ls::WORK_PER_PAIR`]) after initialisation: an education's
+/// cost grows with the routes' length (SWAP* and the insertion places are
+/// quadratic in it), so a count of educations took 1.3 s on 30 routes of
+/// 10 points and 2.1 s on 15 of 19; the work takes 1.9-2.4 s of CPU on
+/// every CVRPLIB X-n157..X-n261 instance and random 190-300-node ones of
+/// 8-40 routes (2-core machine at load 4-6), within the 3 s for 300
+/// points. Above `WIDE_BUDGET_N`, the bundled 1000-point job keeps its 50
+/// educations.
+const WIDE_BUDGET_N: usize = 301;
 const WIDE_EDUCATION_WORK: usize = 75_000;
 const LARGE_BUDGET_N: usize = 150;
-const LARGE_EDUCATION_WORK: usize = 125_000;
+const WORK_BUDGET: u64 = 1_050_000_000;
 const MIN_EDUCATIONS: usize = 50;
 const MAX_EDUCATIONS: usize = 800;
 /// Granular neighbourhood of the last local search on the best solution
@@ -386,23 +391,31 @@ pub(super) fn run(
     let mut convergence = Vec::with_capacity(iterations + 1);
     convergence.push(bests.cost);
     progress(0, iterations);
-    // The work: `budget` educations after initialisation, spread evenly
-    // over the iterations, particles taken in turn.
-    let work = if inst.n <= LARGE_BUDGET_N {
-        WIDE_EDUCATION_WORK
-    } else if inst.n <= WIDE_BUDGET_N {
-        LARGE_EDUCATION_WORK
-    } else {
-        EDUCATION_WORK
-    };
-    let budget = (work / inst.n).clamp(MIN_EDUCATIONS, MAX_EDUCATIONS);
+    // The budget after initialisation, spread evenly over the iterations,
+    // particles taken in turn, at most one education per particle and
+    // iteration: a number of educations, or (151 to 301 nodes) the local
+    // search's work.
+    let budget = budget(inst.n);
+    let work0 = edu.ls.work;
     let mut next = 0usize;
     let mut done = 0usize;
+    let per = iterations.max(1) as u64;
     for t in 1..=iterations {
         let w = inertia(cfg, t);
         let step = ((1.0 - t as f64) * cfg.beta).exp();
-        let quota = (budget * t / iterations.max(1)).min(particles * t) - done;
-        for _ in 0..quota {
+        let cap = particles * t;
+        loop {
+            let more = match budget {
+                Budget::Educations(b) => done < (b * t / iterations.max(1)).min(cap),
+                Budget::Work(b) => {
+                    done < cap
+                        && (edu.ls.work - work0 < b * t as u64 / per
+                            || done < MIN_EDUCATIONS * t / iterations.max(1))
+                }
+            };
+            if !more {
+                break;
+            }
             let i = next;
             next = (next + 1) % particles;
             done += 1;
@@ -454,6 +467,29 @@ pub(super) fn run(
         routes: bests.routes,
         cost: bests.cost,
         convergence,
+    }
+}
+
+/// What the iterations may spend after initialisation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(super) enum Budget {
+    /// This many educations.
+    Educations(usize),
+    /// Educations until the local search's work
+    /// ([`LocalSearch::work`](super::ls::LocalSearch)) reaches this much.
+    Work(u64),
+}
+
+/// The budget of an instance of `n` nodes (see [`WORK_BUDGET`]).
+pub(super) fn budget(n: usize) -> Budget {
+    let educations =
+        |work: usize| Budget::Educations((work / n).clamp(MIN_EDUCATIONS, MAX_EDUCATIONS));
+    if n <= LARGE_BUDGET_N {
+        educations(WIDE_EDUCATION_WORK)
+    } else if n <= WIDE_BUDGET_N {
+        Budget::Work(WORK_BUDGET)
+    } else {
+        educations(EDUCATION_WORK)
     }
 }
 

@@ -177,6 +177,7 @@ impl LocalSearch<'_> {
                 b.add(inst.c(a, u) + inst.c(u, z) - az, p);
             }
             table[u] = b;
+            self.work += arcs.len() as u64;
         }
         // Stamps are compared with `when_mod`, which takes the clock's
         // value: move the clock on so that a later change is later.

@@ -408,6 +408,36 @@ fn a_large_job_is_valid_and_far_better_than_its_plain_split() {
     assert_beats_its_first_split(&inst, &got);
 }
 
+/// From 151 to 301 nodes (150 to 300 spray points) the search spends a
+/// fixed amount of local-search work, whatever the routes' lengths: a
+/// 300-point job is not planned with the smaller budget of larger ones.
+#[test]
+fn jobs_of_150_to_300_points_share_one_work_budget() {
+    use search::{budget, Budget};
+    for n in [151, 200, 261, 300, 301] {
+        assert!(matches!(budget(n), Budget::Work(_)), "{n} nodes");
+        assert_eq!(budget(n), budget(151), "{n} nodes");
+    }
+    assert!(matches!(budget(150), Budget::Educations(_)));
+    assert!(matches!(budget(302), Budget::Educations(_)));
+}
+
+/// On the work budget (a 160-point job, default settings) the same seed
+/// gives the same sorties, and they are valid.
+#[test]
+fn same_seed_same_solution_on_the_work_budget() {
+    let inst = random_instance(160, 8);
+    let cfg = PlannerConfig {
+        seed: 4,
+        ..PlannerConfig::default()
+    };
+    let a = solve(&inst, &cfg, &mut |_, _| {}).expect("solvable");
+    let b = solve(&inst, &cfg, &mut |_, _| {}).expect("solvable");
+    assert_eq!(a, b);
+    assert_valid(&inst, &a);
+    assert_beats_its_first_split(&inst, &a);
+}
+
 #[test]
 fn a_node_infeasible_alone_is_named() {
     let mut inst = random_instance(6, 2);
