@@ -44,11 +44,11 @@ const STAR_MAX_N: usize = 500;
 
 /// Work of trying the moves of one pair `(u, v)` of the granular lists,
 /// in the units of [`LocalSearch::work`], where one unit is one insertion
-/// place priced by SWAP*'s preprocessing. Fitted on the CPU time of
-/// CVRPLIB X-n101..X-n261 and random 190-300-node instances of 8-40
-/// routes (2-core machine): about 230 ns a pair, 2 ns an insertion place,
-/// the rest of the search (moves applied, SWAP*'s move loop, the split)
-/// in proportion; within 15 % of the CPU time on every one.
+/// place priced by SWAP*'s preprocessing. Fitted on the CPU time of whole
+/// runs on CVRPLIB X-n101..X-n261 and random 190-300-node instances of
+/// 8-40 routes (2-core machine): about 230 ns a pair, 2 ns an insertion
+/// place, the rest of the search (moves applied, SWAP*'s move loop, the
+/// split) in proportion; within 15 % of the CPU time on every one.
 pub(super) const WORK_PER_PAIR: u64 = 128;
 
 /// Weights of the excess over each limit.

@@ -11,8 +11,8 @@
 //! particle's keys: half an order crossover of their giant tours, half a
 //! crossover that keeps whole routes of the first ([`route_crossover`]).
 //! The educations (split + local search) are a budget ([`budget`]), a
-//! count scaled by n or (151 to 301 nodes) the local search's work, spread
-//! over the iterations, particles in turn.
+//! count scaled by n (from 151 to 301 nodes capped by the local search's
+//! work), spread over the iterations, particles in turn.
 
 use super::ls::{LocalSearch, Penalty};
 use super::split::split_routes;
@@ -53,20 +53,21 @@ const CROSSOVER_SHARE: f64 = 0.8;
 const EDUCATION_WORK: usize = 50_000;
 /// Up to `LARGE_BUDGET_N` nodes the budget is `WIDE_EDUCATION_WORK / n`
 /// educations (about 1 s of CPU at n = 120 on the loaded 2-core machine).
-/// Above, and up to `WIDE_BUDGET_N` nodes (300 spray points), it is
-/// `WORK_BUDGET` units of the local search's work
-/// ([`super::ls::WORK_PER_PAIR`]) after initialisation: an education's
-/// cost grows with the routes' length (SWAP* and the insertion places are
-/// quadratic in it), so a count of educations took 1.3 s on 30 routes of
-/// 10 points and 2.1 s on 15 of 19; the work takes 1.9-2.4 s of CPU on
-/// every CVRPLIB X-n157..X-n261 instance and random 190-300-node ones of
-/// 8-40 routes (2-core machine at load 4-6), within the 3 s for 300
-/// points. Above `WIDE_BUDGET_N`, the bundled 1000-point job keeps its 50
-/// educations.
+/// Above, and up to `WIDE_BUDGET_N` nodes (300 spray points),
+/// `LARGE_EDUCATION_WORK / n` educations, fewer if the local search's work
+/// ([`super::ls::WORK_PER_PAIR`]) after initialisation reaches
+/// `WORK_BUDGET` first: an education's cost grows with the routes' length
+/// (SWAP* and its insertion places are quadratic in it), and the cap holds
+/// the CPU time of long routes (CVRPLIB X-n261-k13, 13 routes of 20
+/// points: 2.1-2.7 s of CPU on the 2-core machine at load 4-5, seeds 1-6;
+/// X-n157-k13 and X-n209-k16, where the cap does not bind, 1.2-1.7 s),
+/// within the 3 s for 300 points. Above `WIDE_BUDGET_N`, the bundled
+/// 1000-point job keeps its 50 educations.
 const WIDE_BUDGET_N: usize = 301;
 const WIDE_EDUCATION_WORK: usize = 75_000;
 const LARGE_BUDGET_N: usize = 150;
-const WORK_BUDGET: u64 = 1_050_000_000;
+const LARGE_EDUCATION_WORK: usize = 140_000;
+const WORK_BUDGET: u64 = 1_000_000_000;
 const MIN_EDUCATIONS: usize = 50;
 const MAX_EDUCATIONS: usize = 800;
 /// Granular neighbourhood of the last local search on the best solution
@@ -393,8 +394,8 @@ pub(super) fn run(
     progress(0, iterations);
     // The budget after initialisation, spread evenly over the iterations,
     // particles taken in turn, at most one education per particle and
-    // iteration: a number of educations, or (151 to 301 nodes) the local
-    // search's work.
+    // iteration: a number of educations, from 151 to 301 nodes capped by
+    // the local search's work.
     let budget = budget(inst.n);
     let work0 = edu.ls.work;
     let mut next = 0usize;
@@ -407,9 +408,9 @@ pub(super) fn run(
         loop {
             let more = match budget {
                 Budget::Educations(b) => done < (b * t / iterations.max(1)).min(cap),
-                Budget::Work(b) => {
-                    done < cap
-                        && (edu.ls.work - work0 < b * t as u64 / per
+                Budget::Capped(b, work) => {
+                    done < (b * t / iterations.max(1)).min(cap)
+                        && (edu.ls.work - work0 < work * t as u64 / per
                             || done < MIN_EDUCATIONS * t / iterations.max(1))
                 }
             };
@@ -475,19 +476,23 @@ pub(super) fn run(
 pub(super) enum Budget {
     /// This many educations.
     Educations(usize),
-    /// Educations until the local search's work
-    /// ([`LocalSearch::work`](super::ls::LocalSearch)) reaches this much.
-    Work(u64),
+    /// This many educations, fewer if the local search's work
+    /// ([`LocalSearch::work`](super::ls::LocalSearch)) reaches the second
+    /// figure first.
+    Capped(usize, u64),
 }
 
-/// The budget of an instance of `n` nodes (see [`WORK_BUDGET`]).
+/// The budget of an instance of `n` nodes (see `WIDE_BUDGET_N`).
 pub(super) fn budget(n: usize) -> Budget {
     let educations =
         |work: usize| Budget::Educations((work / n).clamp(MIN_EDUCATIONS, MAX_EDUCATIONS));
     if n <= LARGE_BUDGET_N {
         educations(WIDE_EDUCATION_WORK)
     } else if n <= WIDE_BUDGET_N {
-        Budget::Work(WORK_BUDGET)
+        match educations(LARGE_EDUCATION_WORK) {
+            Budget::Educations(b) => Budget::Capped(b, WORK_BUDGET),
+            other => other,
+        }
     } else {
         educations(EDUCATION_WORK)
     }

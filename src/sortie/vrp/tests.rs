@@ -408,24 +408,30 @@ fn a_large_job_is_valid_and_far_better_than_its_plain_split() {
     assert_beats_its_first_split(&inst, &got);
 }
 
-/// From 151 to 301 nodes (150 to 300 spray points) the search spends a
-/// fixed amount of local-search work, whatever the routes' lengths: a
-/// 300-point job is not planned with the smaller budget of larger ones.
+/// From 151 to 301 nodes (150 to 300 spray points) the educations are
+/// capped by one amount of local-search work, whatever the routes'
+/// lengths: a 300-point job is not planned with the smaller budget of
+/// larger ones.
 #[test]
-fn jobs_of_150_to_300_points_share_one_work_budget() {
+fn jobs_of_150_to_300_points_share_one_work_cap() {
     use search::{budget, Budget};
-    for n in [151, 200, 261, 300, 301] {
-        assert!(matches!(budget(n), Budget::Work(_)), "{n} nodes");
-        assert_eq!(budget(n), budget(151), "{n} nodes");
+    let cap = |n: usize| match budget(n) {
+        Budget::Capped(educations, work) => Some((educations, work)),
+        Budget::Educations(_) => None,
+    };
+    let (at151, work) = cap(151).expect("capped at 151 nodes");
+    for n in [200, 261, 300, 301] {
+        let (educations, w) = cap(n).unwrap_or_else(|| panic!("{n} nodes not capped"));
+        assert_eq!(w, work, "{n} nodes");
+        assert!(educations < at151, "{n} nodes: {educations} educations");
     }
-    assert!(matches!(budget(150), Budget::Educations(_)));
-    assert!(matches!(budget(302), Budget::Educations(_)));
+    assert!(cap(150).is_none() && cap(302).is_none());
 }
 
-/// On the work budget (a 160-point job, default settings) the same seed
+/// On the capped budget (a 160-point job, default settings) the same seed
 /// gives the same sorties, and they are valid.
 #[test]
-fn same_seed_same_solution_on_the_work_budget() {
+fn same_seed_same_solution_on_the_capped_budget() {
     let inst = random_instance(160, 8);
     let cfg = PlannerConfig {
         seed: 4,
