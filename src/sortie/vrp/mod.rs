@@ -23,7 +23,10 @@
 //!   instead of eq. 14 (beyond the paper: the swarm alone stagnates), half
 //!   of them an order crossover of the giant tours, half keeping whole
 //!   routes of one parent (those in a random polar arc around the depot)
-//!   and the other customers in the other's order.
+//!   and the other customers in the other's order;
+//! - the budget: a number of educations scaled by n, from 151 to 301 nodes
+//!   capped by the local search's work (granular pairs tried, insertion
+//!   places priced), so that jobs of long routes keep within the time.
 //!
 //! Every move is evaluated exactly on the given costs (asymmetric depot
 //! arcs, the reversed direction of a reversed path). Work is counted in
