@@ -273,17 +273,7 @@ fn area_jobs_over_the_dem_follow_the_ground_and_report_its_area() {
     let dem = hilly_dem();
     for ap in ["ardupilot", "px4"] {
         let dir = tempfile::tempdir().unwrap();
-        let p = edited(dir.path(), |v| {
-            let o = v.as_object_mut().unwrap();
-            o.remove("spray_points");
-            o.insert("obstacles".into(), serde_json::json!([]));
-            o["field"]["boundary"] = serde_json::json!([[0, 0], [200, 0], [200, 120], [0, 120]]);
-            o["vehicle"]["flow_lpm"] = serde_json::json!(6.0);
-            o.insert(
-                "area".into(),
-                serde_json::json!({"swath_m": 6.0, "rate_l_ha": 50.0, "headland_passes": 1}),
-            );
-        });
+        let p = hilly_area(dir.path());
         let mut more = vec!["--autopilot", ap];
         if ap == "px4" {
             more.extend(["--pump", "actuator"]);

@@ -12,6 +12,17 @@ use sprayplan::geom;
 use sprayplan::scenario::{self, Overrides, SourceKind};
 use std::collections::BTreeMap;
 
+/// The sprayed stretch of `cov` with the least `dist`.
+fn nearest(
+    cov: &sprayplan::coverage::Coverage,
+    dist: impl Fn(&sprayplan::coverage::Stretch) -> f64,
+) -> Option<&sprayplan::coverage::Stretch> {
+    cov.stretches
+        .iter()
+        .filter(|st| st.spray)
+        .min_by(|x, y| dist(x).total_cmp(&dist(y)))
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let Some(path) = args.get(1).map(std::path::Path::new) else {
@@ -55,43 +66,24 @@ fn main() {
                 cur.push(w[1]);
             } else if !cur.is_empty() {
                 let mid = cur[cur.len() / 2].at;
-                let k = s
-                    .coverage
-                    .stretches
-                    .iter()
-                    .filter(|st| st.spray)
-                    .min_by(|x, y| {
-                        let d = |st: &sprayplan::coverage::Stretch| {
-                            st.path
-                                .windows(2)
-                                .map(|l| geom::dist_point_segment(mid, l[0], l[1]))
-                                .fold(f64::INFINITY, f64::min)
-                        };
-                        d(x).total_cmp(&d(y))
-                    })
-                    .map(|st| match st.kind {
-                        StretchKind::Headland { .. } => "ring",
-                        _ => "swath",
-                    })
-                    .unwrap_or("?");
-                if show_runs {
+                let k = nearest(&s.coverage, |st| {
+                    st.path
+                        .windows(2)
+                        .map(|l| geom::dist_point_segment(mid, l[0], l[1]))
+                        .fold(f64::INFINITY, f64::min)
+                })
+                .map(|st| match st.kind {
+                    StretchKind::Headland { .. } => "ring",
+                    _ => "swath",
+                })
+                .unwrap_or("?");
+                let starts = nearest(&s.coverage, |st| geom::dist(st.path[0], cur[0].at));
+                if let (true, Some(st)) = (show_runs, starts) {
                     let sp = |i: usize| {
                         let (a, b) = (cur[i], cur[(i + 1).min(cur.len() - 1)]);
                         geom::dist(a.at, b.at) / (b.t - a.t).max(1e-9)
                     };
                     let n = cur.len();
-                    let st = s
-                        .coverage
-                        .stretches
-                        .iter()
-                        .filter(|st| st.spray)
-                        .min_by(|x, y| {
-                            let d = |st: &sprayplan::coverage::Stretch| {
-                                geom::dist(st.path[0], cur[0].at)
-                            };
-                            d(x).total_cmp(&d(y))
-                        })
-                        .unwrap();
                     let end = *st.path.last().unwrap();
                     eprintln!(
                         "{k:5} on ({:6.1},{:6.1}) v {:.2}  start ({:6.1},{:6.1}) d {:4.1} | off ({:6.1},{:6.1}) v {:.2} end ({:6.1},{:6.1}) d {:4.1}",

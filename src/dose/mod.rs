@@ -500,13 +500,23 @@ impl DoseMap {
 impl DoseFigures {
     /// The one line `plan` prints.
     pub fn line(&self) -> String {
-        format!(
-            "dosed within ±10 %: {:.1} %, above 1.5×: {:.1} %, not sprayed: {:.1} %",
-            100.0 * self.within_10pct_share,
-            100.0 * self.over_1_5x_share,
-            100.0 * self.none_share
+        shares_line(
+            self.within_10pct_share,
+            self.over_1_5x_share,
+            self.none_share,
         )
     }
+}
+
+/// "dosed within ±10 %: …, above 1.5×: …, not sprayed: …" of three shares
+/// (0..=1): the words every dose figure is printed in.
+pub fn shares_line(within: f64, over: f64, none: f64) -> String {
+    format!(
+        "dosed within ±10 %: {:.1} %, above 1.5×: {:.1} %, not sprayed: {:.1} %",
+        100.0 * within,
+        100.0 * over,
+        100.0 * none
+    )
 }
 
 #[cfg(test)]

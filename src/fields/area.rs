@@ -151,12 +151,31 @@ fn segments_cross(a: LonLat, b: LonLat, c: LonLat, d: LonLat) -> bool {
 /// (edge `i` runs from vertex `i` to `i + 1`). Sweeps edges sorted by
 /// their west end, so long rings stay fast.
 pub fn self_crossing(ring: &[LonLat]) -> Option<(usize, usize)> {
-    let n = ring.len();
-    if n < 4 {
+    if ring.len() < 4 {
         return None;
     }
+    let mut best: Option<(usize, usize)> = None;
+    sweep_edge_pairs(ring, |i, j, (a, b), (c, d)| {
+        if segments_cross(a, b, c, d) {
+            let pair = (i.min(j), i.max(j));
+            if best.is_none_or(|b| pair < b) {
+                best = Some(pair);
+            }
+        }
+        false
+    });
+    best
+}
+
+/// Every pair `(i, j)` of non-adjacent edges of `ring` whose west-east
+/// extents overlap, with the edges' ends, found by a sweep over the edges
+/// sorted by their west end; `visit` returns true to stop the sweep.
+fn sweep_edge_pairs(
+    ring: &[LonLat],
+    mut visit: impl FnMut(usize, usize, (LonLat, LonLat), (LonLat, LonLat)) -> bool,
+) {
+    let n = ring.len();
     let edge = |i: usize| (ring[i], ring[(i + 1) % n]);
-    let mut order: Vec<usize> = (0..n).collect();
     let minx = |i: usize| {
         let (a, b) = edge(i);
         a[0].min(b[0])
@@ -165,29 +184,22 @@ pub fn self_crossing(ring: &[LonLat]) -> Option<(usize, usize)> {
         let (a, b) = edge(i);
         a[0].max(b[0])
     };
+    let mut order: Vec<usize> = (0..n).collect();
     order.sort_by(|&a, &b| minx(a).total_cmp(&minx(b)));
-    let mut best: Option<(usize, usize)> = None;
     for (k, &i) in order.iter().enumerate() {
         let xi = maxx(i);
         for &j in &order[k + 1..] {
             if minx(j) > xi {
                 break;
             }
-            let adjacent = (i + 1) % n == j || (j + 1) % n == i;
-            if adjacent {
+            if (i + 1) % n == j || (j + 1) % n == i {
                 continue;
             }
-            let (a, b) = edge(i);
-            let (c, d) = edge(j);
-            if segments_cross(a, b, c, d) {
-                let pair = (i.min(j), i.max(j));
-                if best.is_none_or(|b| pair < b) {
-                    best = Some(pair);
-                }
+            if visit(i, j, edge(i), edge(j)) {
+                return;
             }
         }
     }
-    best
 }
 
 /// Degrees (about 0.1 mm) within which two segments count as touching:
@@ -222,36 +234,13 @@ fn segments_touch(a: LonLat, b: LonLat, c: LonLat, d: LonLat) -> bool {
 /// edges that cross or touch, or a repeated vertex (the sweep of
 /// [`self_crossing`], touching included).
 pub fn self_touching(ring: &[LonLat]) -> bool {
-    let n = ring.len();
-    if n < 3 {
+    if ring.len() < 3 {
         return true;
     }
-    let edge = |i: usize| (ring[i], ring[(i + 1) % n]);
-    let minx = |i: usize| {
-        let (a, b) = edge(i);
-        a[0].min(b[0])
-    };
-    let maxx = |i: usize| {
-        let (a, b) = edge(i);
-        a[0].max(b[0])
-    };
-    let mut order: Vec<usize> = (0..n).collect();
-    order.sort_by(|&a, &b| minx(a).total_cmp(&minx(b)));
-    for (k, &i) in order.iter().enumerate() {
-        let xi = maxx(i);
-        for &j in &order[k + 1..] {
-            if minx(j) > xi {
-                break;
-            }
-            if (i + 1) % n == j || (j + 1) % n == i {
-                continue;
-            }
-            let (a, b) = edge(i);
-            let (c, d) = edge(j);
-            if segments_touch(a, b, c, d) {
-                return true;
-            }
-        }
-    }
-    false
+    let mut hit = false;
+    sweep_edge_pairs(ring, |_, _, (a, b), (c, d)| {
+        hit = segments_touch(a, b, c, d);
+        hit
+    });
+    hit
 }

@@ -685,7 +685,17 @@ fn area_mission() -> (
 ) {
     let p = crate::plan::testutil::area_problem(Autopilot::ArduPilot);
     let cov = crate::coverage::plan_area(&p).expect("coverage");
-    let b = crate::mission::area::build_area(&p, &cov, None).expect("area mission");
+    let (m, _, frame) = followed(&p, &cov);
+    (m, cov, frame)
+}
+
+/// The ArduPilot area mission of `p` on `cov` as the vehicle holds it (its
+/// wire items) and as the follower reads it, strip ends from the coverage.
+fn followed(
+    p: &crate::scenario::model::Problem,
+    cov: &crate::coverage::Coverage,
+) -> (FollowMission, Vec<MissionItem>, crate::geodesy::LocalFrame) {
+    let b = crate::mission::area::build_area(p, cov, None).expect("area mission");
     let wire = super::super::items::to_wire(
         Flavour::ArduPilot,
         crate::mission::MissionType::Mission,
@@ -694,8 +704,8 @@ fn area_mission() -> (
     let frame = crate::geodesy::LocalFrame::new(p.origin);
     let m = FollowMission::from_items(&wire, None)
         .expect("sprayed stretches")
-        .with_strip_ends(&planned_ends(&cov, &frame), cov.lead_m);
-    (m, cov, frame)
+        .with_strip_ends(&planned_ends(cov, &frame), cov.lead_m);
+    (m, wire, frame)
 }
 
 /// The planned strips' ends of `cov` in degrees.
@@ -939,16 +949,7 @@ fn vr_mission(
     }
     let mut cov = crate::coverage::plan_area(&p).expect("coverage");
     crate::mission::rate::apply_figures(&p, &mut cov);
-    let b = crate::mission::area::build_area(&p, &cov, None).expect("area mission");
-    let wire = super::super::items::to_wire(
-        Flavour::ArduPilot,
-        crate::mission::MissionType::Mission,
-        &b.set.mission,
-    );
-    let frame = crate::geodesy::LocalFrame::new(p.origin);
-    let m = FollowMission::from_items(&wire, None)
-        .expect("sprayed stretches")
-        .with_strip_ends(&planned_ends(&cov, &frame), cov.lead_m);
+    let (m, wire, frame) = followed(&p, &cov);
     (m, wire, p, cov, frame)
 }
 

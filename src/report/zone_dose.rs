@@ -27,11 +27,10 @@ pub struct ZoneDose {
 impl ZoneDose {
     /// "dosed within ±10 %: …, above 1.5×: …, not sprayed: …".
     pub fn line(&self) -> String {
-        format!(
-            "dosed within ±10 %: {:.1} %, above 1.5×: {:.1} %, not sprayed: {:.1} %",
-            100.0 * self.within_10pct_share,
-            100.0 * self.over_1_5x_share,
-            100.0 * self.none_share
+        crate::dose::shares_line(
+            self.within_10pct_share,
+            self.over_1_5x_share,
+            self.none_share,
         )
     }
 }
