@@ -127,3 +127,53 @@ def test_an_area_sortie_interrupted_mid_swath_is_resumed_from_its_last_metre(spr
     j = json.loads(job.read_text())
     assert sortie(j, 4)["state"] == "flown", sortie(j, 4)
     assert sortie(j, 4)["area"]["sprayed_to"] == sortie(j, 4)["area"]["to"]
+
+
+# the same field with a rate zone over its east half at half the rate, a servo pump with a flow curve:
+# the zone's level (a DO_SET_SERVO between the OFF and the ON values) is set in the middle of each swath
+VR_SCENARIO = json.loads(json.dumps(SCENARIO))
+VR_SCENARIO["name"] = "area-vr-flight"
+VR_SCENARIO["vehicle"].pop("tank_l")
+VR_SCENARIO["vehicle"]["pump"]["flow_curve"] = [[1200, 2.0], [1500, 5.0], [1900, 9.0], [2000, 11.0]]
+VR_SCENARIO["area"]["rate_zones"] = [{"id": "east", "polygon": [[25, -5], [55, -5], [55, 25], [25, 25]],
+                                      "rate_l_ha": 25.0}]
+
+
+def test_a_zone_level_inside_a_swath_is_spraying_and_a_resume_inside_the_zone_starts_at_its_level(
+        sprayplan_bin, mock, tmp_path):
+    scenario = tmp_path / "vr.json"
+    scenario.write_text(json.dumps(VR_SCENARIO))
+    job = tmp_path / "job.json"
+    ok(sp(sprayplan_bin, "plan", scenario, "-o", tmp_path / "m.waypoints", "--job", job, "--quiet"))
+    j = json.loads(job.read_text())
+    assert len(j["sorties"]) == 1
+    rows = rows_of(tmp_path, j, 1)
+    servo = [(i, r["param2"]) for i, r in enumerate(rows) if r["command"] == 183 and r["param1"] == 9]
+    # the first change down to the zone's level inside a sprayed stretch
+    k = next(k for k in range(1, len(servo)) if 1100 < servo[k][1] < servo[k - 1][1])
+    level_seq, low = servo[k]
+    on_seq = servo[k - 1][0]
+    assert servo[k - 2][1] == 1100, servo
+    # RTL 1.5 vehicle seconds after the waypoint after it became current (the level is set as it does)
+    assert rows[level_seq + 1]["command"] == 16, rows[level_seq + 1]
+    m1, events, log = fly(sprayplan_bin, mock, tmp_path, job, 1, "vr1", interrupt=(level_seq + 1, 1.5),
+                          speedup=5)
+    outs = [e for e in log if e["event"] == "output" and e["output"] == "servo9"]
+    assert [e["value"] for e in outs[:k + 2]] == [v for _, v in servo[:k + 1]] + [1100], outs[:k + 3]
+    j = json.loads(job.read_text())
+    a = sortie(j, 1)["area"]
+    assert sortie(j, 1)["state"] == "interrupted", a
+    # the metres at the zone's level count as sprayed: recorded past where the level was set
+    start = rows[on_seq - 1]
+    start_at = (start["x"] / 1e7, start["y"] / 1e7)
+    at_level = metres(start_at, (outs[k]["lat"], outs[k]["lon"]))
+    assert a["sprayed_to"]["along_m"] >= at_level + 1.0, (a, at_level)
+    assert a["sprayed_to"]["strip_m"] < a["to"]["strip_m"], a
+    # the rest starts inside the zone, with the pump ON at the zone's level
+    ok(sp(sprayplan_bin, "resume", job, "--quiet"))
+    j = json.loads(job.read_text())
+    new = [s for s in j["sorties"] if s["index"] > 1]
+    assert new and new[0]["area"]["from"]["strip_m"] == a["sprayed_to"]["strip_m"]
+    rows2 = rows_of(tmp_path, j, new[0]["index"])
+    first_on = next(r for r in rows2 if r["command"] == 183 and r["param1"] == 9 and r["param2"] != 1100)
+    assert first_on["param2"] == low, first_on
