@@ -12,7 +12,7 @@ import math
 
 from missionlib import read_waypoints
 from test_e2e import FAST_LINK, ok, sp
-from test_job_flight import fly_job_sortie
+from test_job_flight import fly_job_sortie, planned_job
 
 HOME = (47.397742, 8.545594)
 # 5 swaths of about 50 m at 3.33 m/s (6 L/min, 50 L/ha, 6 m; the outer two pulled in to keep their
@@ -63,10 +63,7 @@ def pump_ons(rows):
 
 
 def test_an_area_sortie_interrupted_mid_swath_is_resumed_from_its_last_metre(sprayplan_bin, mock, tmp_path):
-    scenario = tmp_path / "field.json"
-    scenario.write_text(json.dumps(SCENARIO))
-    job = tmp_path / "job.json"
-    ok(sp(sprayplan_bin, "plan", scenario, "-o", tmp_path / "m.waypoints", "--job", job, "--quiet"))
+    job = planned_job(sprayplan_bin, tmp_path, SCENARIO)
     j = json.loads(job.read_text())
     assert len(j["sorties"]) == 3, [s["litres"] for s in j["sorties"]]
     total = j["area"]["strip_m"]
@@ -141,10 +138,7 @@ VR_SCENARIO["area"]["rate_zones"] = [{"id": "east", "polygon": [[25, -5], [55, -
 
 def test_a_zone_level_inside_a_swath_is_spraying_and_a_resume_inside_the_zone_starts_at_its_level(
         sprayplan_bin, mock, tmp_path):
-    scenario = tmp_path / "vr.json"
-    scenario.write_text(json.dumps(VR_SCENARIO))
-    job = tmp_path / "job.json"
-    ok(sp(sprayplan_bin, "plan", scenario, "-o", tmp_path / "m.waypoints", "--job", job, "--quiet"))
+    job = planned_job(sprayplan_bin, tmp_path, VR_SCENARIO)
     j = json.loads(job.read_text())
     assert len(j["sorties"]) == 1
     rows = rows_of(tmp_path, j, 1)

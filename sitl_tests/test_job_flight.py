@@ -32,6 +32,16 @@ SCENARIO = {
 }
 
 
+def planned_job(sprayplan_bin, tmp_path, scenario):
+    """`sprayplan plan` of the scenario dict into `tmp_path/job.json` (mission `m.waypoints`); the job
+    file's path."""
+    path = tmp_path / "field.json"
+    path.write_text(json.dumps(scenario))
+    job = tmp_path / "job.json"
+    ok(sp(sprayplan_bin, "plan", path, "-o", tmp_path / "m.waypoints", "--job", job, "--quiet"))
+    return job
+
+
 def fly_job_sortie(sprayplan_bin, mock, tmp_path, job, k, name, extra=(), speedup=10, exit_after=150,
                    watch_timeout=120):
     """Uploads sortie k from the job to a flying ArduPilot mock (with `extra` arguments), has the
@@ -73,10 +83,7 @@ def fly(sprayplan_bin, mock, tmp_path, job, k, name, faults=(), interrupt_seq=No
                          ids=["clean", "lossy"])
 def test_an_interrupted_job_is_resumed_and_every_point_gets_exactly_one_full_dwell(
         sprayplan_bin, mock, tmp_path, faults):
-    scenario = tmp_path / "field.json"
-    scenario.write_text(json.dumps(SCENARIO))
-    job = tmp_path / "job.json"
-    ok(sp(sprayplan_bin, "plan", scenario, "-o", tmp_path / "m.waypoints", "--job", job, "--quiet"))
+    job = planned_job(sprayplan_bin, tmp_path, SCENARIO)
     j = json.loads(job.read_text())
     assert len(j["sorties"]) == 3
     where = {p["id"]: p["at"] for p in SCENARIO["spray_points"]}
@@ -146,10 +153,7 @@ def test_an_interrupted_job_is_resumed_and_every_point_gets_exactly_one_full_dwe
 
 
 def test_job_prints_the_operation_at_a_glance(sprayplan_bin, tmp_path):
-    scenario = tmp_path / "field.json"
-    scenario.write_text(json.dumps(SCENARIO))
-    job = tmp_path / "job.json"
-    ok(sp(sprayplan_bin, "plan", scenario, "-o", tmp_path / "m.waypoints", "--job", job, "--quiet"))
+    job = planned_job(sprayplan_bin, tmp_path, SCENARIO)
     p = ok(sp(sprayplan_bin, "job", job))
     assert "0 of 6 points done, 6 left" in p.stdout
     assert p.stdout.count("planned") >= 3 and "job time left" in p.stdout

@@ -22,6 +22,24 @@ fn refused(o: &Output, names: &str, what: &str) {
     assert!(err.contains(what), "{err:?} should say {what}");
 }
 
+/// `sprayplan plan FILE --field 1` into `dir`: its report.
+fn field_1_report(dir: &Path, file: &Path) -> Value {
+    let report = dir.join("r.json");
+    let o = run(&[
+        "plan",
+        s(file),
+        "--field",
+        "1",
+        "-o",
+        s(&dir.join("f.waypoints")),
+        "--report",
+        s(&report),
+        "-q",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap()
+}
+
 fn geodesic_ring_area(ring: &[[f64; 2]]) -> f64 {
     use geo::{GeodesicArea, LineString, Polygon};
     let ls: LineString<f64> = ring.iter().map(|p| (p[0], p[1])).collect();
@@ -335,20 +353,7 @@ fn an_isoxml_prescription_in_l_ha_becomes_rate_zones_and_plans() {
     let zones = sc["area"]["rate_zones"].as_array().unwrap();
     assert!(zones.iter().any(|z| z["rate_l_ha"] == 49.0));
     assert!(zones.iter().any(|z| z["rate_l_ha"] == 300.0));
-    let report = dir.path().join("r.json");
-    let o = run(&[
-        "plan",
-        s(&td),
-        "--field",
-        "1",
-        "-o",
-        s(&dir.path().join("f.waypoints")),
-        "--report",
-        s(&report),
-        "-q",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let r = field_1_report(dir.path(), &td);
     assert_eq!(r["area"]["rate_method"], "speed");
     let figs = r["area"]["rate_zones"].as_array().unwrap();
     for rate in [49.0, 300.0] {
@@ -470,20 +475,7 @@ fn an_isoxml_type_1_grid_becomes_one_zone_per_region_and_a_no_spray_block() {
     // the 60 L/ha region has the block as a hole: cut into the fewest rings
     assert_eq!(n_of(30.0), 1, "{zones:?}");
     assert!((1..=3).contains(&n_of(60.0)), "{zones:?}");
-    let report = dir.path().join("r.json");
-    let o = run(&[
-        "plan",
-        s(&td),
-        "--field",
-        "1",
-        "-o",
-        s(&dir.path().join("f.waypoints")),
-        "--report",
-        s(&report),
-        "-q",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let r: Value = serde_json::from_str(&std::fs::read_to_string(&report).unwrap()).unwrap();
+    let r = field_1_report(dir.path(), &td);
     let figs = r["area"]["rate_zones"].as_array().unwrap();
     assert!(figs
         .iter()

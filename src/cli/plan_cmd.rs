@@ -367,31 +367,19 @@ pub(crate) fn plan_problem(
     Ok(planned)
 }
 
-/// An area job planned again with tighter sortie budgets on the coverage
-/// path it was planned on (`report::replan_area`), timed; a spot job is
-/// planned again ([`plan_problem`]), its sorties numbered from the same
-/// first index (a resumed job's new sorties stay after the job's).
+/// A job planned again with tighter sortie budgets (`report::replan`: an
+/// area job on the coverage path it was planned on, from the same metre
+/// and sortie index; a spot job's sorties numbered from the same first
+/// index), timed.
 pub(crate) fn replan(
     path: &Path,
     planned: &Planned,
     problem: Problem,
     max_items: Option<usize>,
 ) -> Result<Planned, Failure> {
-    if planned.area.is_none() {
-        let mut again = plan_problem(
-            path,
-            problem,
-            max_items,
-            false,
-            planned.text.clone(),
-            planned.kind,
-        )?;
-        again.number_from(planned.first_index());
-        return Ok(again);
-    }
     let started = Instant::now();
     let mut again =
-        report::replan_area(planned, problem, max_items).map_err(|e| plan_failure(path, e))?;
+        report::replan(planned, problem, max_items).map_err(|e| plan_failure(path, e))?;
     again.planning_ms = started.elapsed().as_secs_f64() * 1000.0;
     Ok(again)
 }

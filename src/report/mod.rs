@@ -22,7 +22,7 @@ use crate::plan::{Plan, Stop};
 use crate::scenario::{Problem, SourceKind};
 use crate::sortie::{self, AreaSortieError, SortieError, SortiePlan};
 
-pub use plan::{plan_area_from, plan_job, replan_area, AreaRest};
+pub use plan::{plan_area_from, plan_job, replan, AreaRest};
 pub use table::{fmt_duration, SortieRow, SortieTable, Sprays};
 pub use zone_dose::{zone_dose, ZoneDose};
 

@@ -91,8 +91,8 @@ pub fn plan_area_from(
     plan_area_on(problem, cov, max_items, text, kind, from_m, first_index)
 }
 
-/// An area job planned again on the coverage path it was planned on
-/// (`planned.coverage`), for budgets `problem` and `max_items` tighten:
+/// A job planned again for the budgets `problem` and `max_items` tighten:
+/// an area job on the coverage path it was planned on (`planned.coverage`):
 /// the coverage path does not depend on the sortie budgets
 /// (`vehicle.endurance_s`, the item limit), so the job is the one
 /// [`plan_area_from`] plans for them, from the same metre of strip and
@@ -100,7 +100,7 @@ pub fn plan_area_from(
 /// without planning the path again. A job without an area sortie (a spot
 /// job, or a resumed job whose strip is sprayed) is planned again as a
 /// spot job, its sorties keeping their first index.
-pub fn replan_area(
+pub fn replan(
     planned: &Planned,
     problem: Problem,
     max_items: Option<usize>,
