@@ -62,6 +62,10 @@ pub struct DoseMap {
     /// zone's, or `planned_l_m2` outside every zone); empty: `planned_l_m2`
     /// everywhere.
     pub planned_cell_l_m2: Vec<f64>,
+    /// With rate zones: each cell's zone (the first of `area.rate_zones`
+    /// holding its centre, as `mission::rate::zone_at`; their count for a
+    /// cell outside every zone); empty without zones.
+    pub cell_zone: Vec<usize>,
 }
 
 /// What a [`DoseMap`] says of a job (shares of the sprayable area, 0..=1).
@@ -153,10 +157,12 @@ pub fn predict_job(
     let mut map = lay_all(&refs, &region, a.swath_m, flow, a.rate_l_ha);
     if !a.rate_zones.is_empty() {
         // each cell measured against its own zone's rate
-        map.planned_cell_l_m2 = (0..map.l_m2.len())
-            .map(|i| {
-                let z = crate::mission::rate::zone_at(a, map.centre(i));
-                crate::mission::rate::rate_of(a, z) / 10_000.0
+        map.cell_zone = map.zones_of_cells(a);
+        map.planned_cell_l_m2 = map
+            .cell_zone
+            .iter()
+            .map(|&z| {
+                crate::mission::rate::rate_of(a, (z < a.rate_zones.len()).then_some(z)) / 10_000.0
             })
             .collect();
     }
@@ -337,6 +343,7 @@ pub fn lay_all(
         sprayable,
         planned_l_m2: planned_l_ha / 10_000.0,
         planned_cell_l_m2: Vec::new(),
+        cell_zone: Vec::new(),
     }
 }
 
@@ -453,47 +460,105 @@ impl DoseMap {
 
     /// The shares (see [`DoseFigures`]).
     pub fn figures(&self) -> DoseFigures {
+        let mut one = self.figures_by(1, |_| 0);
+        one.remove(0)
+    }
+
+    /// [`Self::figures`] of each of `groups` groups of cells, cell `i` in
+    /// group `group(i)` (below `groups`; a cell of another group counts in
+    /// none): one pass over the map.
+    pub fn figures_by(&self, groups: usize, group: impl Fn(usize) -> usize) -> Vec<DoseFigures> {
         let a = self.cell_m * self.cell_m;
-        let (mut n, mut within, mut over, mut none, mut forbidden) = (0usize, 0, 0, 0, 0usize);
-        let mut ratios: Vec<f64> = Vec::new();
+        // per group: sprayable, within, over, none, forbidden cells
+        let mut count = vec![[0usize; 5]; groups];
+        let mut ratios: Vec<Vec<f64>> = vec![Vec::new(); groups];
         for i in 0..self.l_m2.len() {
-            let r = self.ratio(i);
+            let g = group(i);
+            let Some(c) = count.get_mut(g) else {
+                continue;
+            };
             if !self.sprayable[i] {
                 if self.l_m2[i] > 0.0 {
-                    forbidden += 1;
+                    c[4] += 1;
                 }
                 continue;
             }
-            n += 1;
+            c[0] += 1;
             if self.l_m2[i] <= 0.0 {
-                none += 1;
+                c[3] += 1;
                 continue;
             }
-            ratios.push(r);
+            let r = self.ratio(i);
+            ratios[g].push(r);
             if (r - 1.0).abs() <= WITHIN {
-                within += 1;
+                c[1] += 1;
             } else if r > OVER {
-                over += 1;
+                c[2] += 1;
             }
         }
-        ratios.sort_by(f64::total_cmp);
-        let q = |p: f64| -> f64 {
-            if ratios.is_empty() {
-                return 0.0;
+        count
+            .iter()
+            .zip(ratios.iter_mut())
+            .map(|(&[n, within, over, none, forbidden], ratios)| {
+                ratios.sort_by(f64::total_cmp);
+                let q = |p: f64| -> f64 {
+                    if ratios.is_empty() {
+                        return 0.0;
+                    }
+                    let k = ((ratios.len() - 1) as f64 * p).round() as usize;
+                    ratios[k.min(ratios.len() - 1)]
+                };
+                let share = |k: usize| if n > 0 { k as f64 / n as f64 } else { 0.0 };
+                DoseFigures {
+                    sprayable_m2: n as f64 * a,
+                    covered_pct: 100.0 * share(n - none),
+                    within_10pct_share: share(within),
+                    over_1_5x_share: share(over),
+                    none_share: share(none),
+                    forbidden_m2: forbidden as f64 * a,
+                    ratio_p5_p50_p95: [q(0.05), q(0.5), q(0.95)],
+                }
+            })
+            .collect()
+    }
+
+    /// Each cell's rate zone of `area` (the first holding the cell's
+    /// centre, as `mission::rate::zone_at`; `area.rate_zones.len()` for a
+    /// cell outside every zone), each zone tested on the cells of its box.
+    pub fn zones_of_cells(&self, area: &crate::scenario::model::Area) -> Vec<usize> {
+        let n = area.rate_zones.len();
+        let mut owner = vec![n; self.l_m2.len()];
+        let (nx, ny) = (self.nx, self.ny);
+        let index = |v: f64, o: f64, max: usize| -> usize {
+            let i = ((v - o) / self.cell_m).floor();
+            if i.is_nan() || i < 0.0 {
+                0
+            } else {
+                (i as usize).min(max)
             }
-            let k = ((ratios.len() - 1) as f64 * p).round() as usize;
-            ratios[k.min(ratios.len() - 1)]
         };
-        let share = |k: usize| if n > 0 { k as f64 / n as f64 } else { 0.0 };
-        DoseFigures {
-            sprayable_m2: n as f64 * a,
-            covered_pct: 100.0 * share(n - none),
-            within_10pct_share: share(within),
-            over_1_5x_share: share(over),
-            none_share: share(none),
-            forbidden_m2: forbidden as f64 * a,
-            ratio_p5_p50_p95: [q(0.05), q(0.5), q(0.95)],
+        for (z, rz) in area.rate_zones.iter().enumerate() {
+            let (lo_x, hi_x, lo_y, hi_y) = rz.ring.iter().fold(
+                (
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                    f64::INFINITY,
+                    f64::NEG_INFINITY,
+                ),
+                |b, p| (b.0.min(p.x), b.1.max(p.x), b.2.min(p.y), b.3.max(p.y)),
+            );
+            let (ix0, ix1) = (index(lo_x, self.x0, nx), index(hi_x, self.x0, nx) + 1);
+            let (iy0, iy1) = (index(lo_y, self.y0, ny), index(hi_y, self.y0, ny) + 1);
+            for iy in iy0..iy1.min(ny) {
+                for ix in ix0..ix1.min(nx) {
+                    let i = iy * nx + ix;
+                    if owner[i] == n && geom::point_in_ring(self.centre(i), &rz.ring) {
+                        owner[i] = z;
+                    }
+                }
+            }
         }
+        owner
     }
 }
 

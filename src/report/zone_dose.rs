@@ -5,8 +5,7 @@
 //! each in the first zone holding its centre (as `mission::rate::zone_at`),
 //! so the zones' cells add up to the map's figures. Pure.
 
-use crate::dose::{self, DoseMap};
-use crate::geom;
+use crate::dose::DoseMap;
 use crate::scenario::Problem;
 use serde::Serialize;
 
@@ -42,77 +41,23 @@ pub fn zone_dose(problem: &Problem, map: &DoseMap) -> Vec<ZoneDose> {
         return Vec::new();
     };
     let n = a.rate_zones.len();
-    let cells = map.l_m2.len();
-    let mut owner = vec![n; cells];
-    let (nx, ny) = (map.nx, map.ny);
-    let index = |v: f64, o: f64, max: usize| -> usize {
-        let i = ((v - o) / map.cell_m).floor();
-        if i.is_nan() || i < 0.0 {
-            0
-        } else {
-            (i as usize).min(max)
-        }
+    let computed;
+    let owner = if map.cell_zone.len() == map.l_m2.len() {
+        &map.cell_zone
+    } else {
+        computed = map.zones_of_cells(a);
+        &computed
     };
-    for (z, rz) in a.rate_zones.iter().enumerate() {
-        let (lo_x, hi_x, lo_y, hi_y) = rz.ring.iter().fold(
-            (
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-                f64::INFINITY,
-                f64::NEG_INFINITY,
-            ),
-            |b, p| (b.0.min(p.x), b.1.max(p.x), b.2.min(p.y), b.3.max(p.y)),
-        );
-        let (ix0, ix1) = (index(lo_x, map.x0, nx), index(hi_x, map.x0, nx) + 1);
-        let (iy0, iy1) = (index(lo_y, map.y0, ny), index(hi_y, map.y0, ny) + 1);
-        for iy in iy0..iy1.min(ny) {
-            for ix in ix0..ix1.min(nx) {
-                let i = iy * nx + ix;
-                if owner[i] == n && geom::point_in_ring(map.centre(i), &rz.ring) {
-                    owner[i] = z;
-                }
-            }
-        }
-    }
-    // per zone: sprayable cells, within, above, none
-    let mut count = vec![[0usize; 4]; n + 1];
-    for i in 0..cells {
-        if !map.sprayable[i] {
-            continue;
-        }
-        let c = &mut count[owner[i]];
-        c[0] += 1;
-        if map.l_m2[i] <= 0.0 {
-            c[3] += 1;
-            continue;
-        }
-        let r = map.ratio(i);
-        if (r - 1.0).abs() <= dose::WITHIN {
-            c[1] += 1;
-        } else if r > dose::OVER {
-            c[2] += 1;
-        }
-    }
-    let cell_m2 = map.cell_m * map.cell_m;
-    count
+    map.figures_by(n + 1, |i| owner[i])
         .iter()
         .enumerate()
-        .map(|(z, c)| {
-            let share = |k: usize| {
-                if c[0] > 0 {
-                    k as f64 / c[0] as f64
-                } else {
-                    0.0
-                }
-            };
-            ZoneDose {
-                zone: a.rate_zones.get(z).map(|rz| rz.id.clone()),
-                rate_l_ha: a.rate_zones.get(z).map_or(a.rate_l_ha, |rz| rz.rate_l_ha),
-                sprayable_m2: c[0] as f64 * cell_m2,
-                within_10pct_share: share(c[1]),
-                over_1_5x_share: share(c[2]),
-                none_share: share(c[3]),
-            }
+        .map(|(z, f)| ZoneDose {
+            zone: a.rate_zones.get(z).map(|rz| rz.id.clone()),
+            rate_l_ha: a.rate_zones.get(z).map_or(a.rate_l_ha, |rz| rz.rate_l_ha),
+            sprayable_m2: f.sprayable_m2,
+            within_10pct_share: f.within_10pct_share,
+            over_1_5x_share: f.over_1_5x_share,
+            none_share: f.none_share,
         })
         .collect()
 }
