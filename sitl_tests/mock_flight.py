@@ -59,9 +59,12 @@ Enabled with --fly (mock_autopilot.py calls the hooks here). Both personalities:
   terrain-frame item.
 - Altitude frames: relative (3, 6) is above home, AMSL (0, 5) above sea level
   (home's altitude taken off); terrain (10, 11, ArduPilot) above the ground
-  the vehicle's terrain database holds under it, followed as it flies (the
-  terrain offset of AC_WPNav), climbing or descending to the item's height at
-  the climb / descent rate. With no terrain data under it the terrain
+  the vehicle's terrain database holds under it, relative to the same at home
+  (AP_Terrain's height_above_terrain: the height above home plus the
+  database's home ground less its ground here), followed as it flies (the
+  terrain offset of AC_WPNav), the height interpolated along the leg from the
+  one it starts at to the item's (AC_WPNav's 3D track), at most at the climb
+  / descent rate. With no terrain data under it the terrain
   failsafe switches to RTL ("Terrain data missing"). Arming refuses a
   terrain-frame mission while terrain data is pending ("PreArm: Waiting for
   Terrain data") or with TERRAIN_ENABLE 0 and no downward rangefinder
@@ -689,8 +692,13 @@ class Flight:
             if ground is None:
                 self.terrain_failsafe()
                 return
+            # heights above terrain are relative to the database's ground at home
+            home_db = self.vehicle.terrain.height_amsl(self.vehicle.terrain.home(), self.mock.now)
+            if home_db is None:
+                self.terrain_failsafe()
+                return
             if kind == "tclimb":
-                self.plan[0] = act = ("climb", ground + act[1] - self.home_alt)
+                self.plan[0] = act = ("climb", ground - home_db + act[1])
                 kind = "climb"
         if kind not in ("px4", "px4hold", "px4creep"):
             self.nom = None
@@ -725,15 +733,17 @@ class Flight:
                 self.pos[2] += dz / length * h
                 moved = True
         elif kind == "tgo":
-            # height above the database's ground, held as the ground moves under it
-            _, e, n, hag_want = act
-            hag = self.amsl() - ground
+            # height above the database's ground (relative to home), held as
+            # the ground moves under it, interpolated along the leg
+            hag = self.pos[2] - (ground - home_db)
+            if len(act) == 4:
+                self.plan[0] = act = act + (self.pos[0], self.pos[1], hag)
+            _, e, n, hag_want, e0, n0, hag0 = act
             de, dn = e - self.pos[0], n - self.pos[1]
             dist = math.hypot(de, dn)
-            dz = hag_want - hag
-            if dist < 1e-3 and abs(dz) < 1e-3:
+            if dist < 1e-3 and abs(hag_want - hag) < 1e-3:
                 self.pos[0], self.pos[1] = e, n
-                self.pos[2] = ground + hag_want - self.home_alt
+                self.pos[2] = ground - home_db + hag_want
                 self.plan.pop(0)
             else:
                 self.landed = False
@@ -741,13 +751,16 @@ class Flight:
                 if dist > 0:
                     self.pos[0] += de / dist * h
                     self.pos[1] += dn / dist * h
+                total = math.hypot(e - e0, n - n0)
+                done = 1.0 if total < 1e-6 else min(1.0, math.hypot(self.pos[0] - e0, self.pos[1] - n0) / total)
+                dz = hag0 + (hag_want - hag0) * done - hag
                 vs = CLIMB_MS if dz > 0 else DESCENT_MS
                 hag += max(-vs * dt, min(vs * dt, dz))
                 under = self.db_ground()
                 if under is None:
                     self.terrain_failsafe()
                     return
-                self.pos[2] = under + hag - self.home_alt
+                self.pos[2] = under - home_db + hag
                 moved = True
         elif kind == "wait":
             if act[1] is None or act[1] <= 1e-9:

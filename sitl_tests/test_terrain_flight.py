@@ -31,18 +31,21 @@ CENTRE = offset(*ORIGIN, 150.0, -80.0)
 GROUND = hills(*CENTRE)
 SPRAY_AGL = SCENARIO["vehicle"]["altitude"]
 BAND = 0.5
+# the vehicle's TERRAIN_SPACING, and the scenario's terrain.spacing_m planned for it
+SPACING = 30
 
 
 def hilly_job(tmp_path):
-    """The hilly scenario over a DEM of the mock's ground (8 m cells, 1.2 km around the field)."""
-    south, west = offset(*ORIGIN, -1200.0, -1200.0)
-    north, east = offset(*ORIGIN, 1400.0, 1500.0)
+    """The hilly scenario over a DEM of the mock's ground (8 m cells, 2 km around the field:
+    the grid blocks the vehicle asks for at TERRAIN_SPACING 30)."""
+    south, west = offset(*ORIGIN, -2000.0, -2000.0)
+    north, east = offset(*ORIGIN, 2200.0, 2300.0)
     dem = tmp_path / "hills.tif"
     write_geotiff(dem, south, west, north, east, 8.0 / 111320.0,
                   8.0 / (111320.0 * math.cos(math.radians(ORIGIN[0]))), GROUND)
     s = json.loads(json.dumps(SCENARIO))
     s["origin"]["alt"] = round(GROUND(*ORIGIN), 2)
-    s["terrain"] = {"dem": dem.name}
+    s["terrain"] = {"dem": dem.name, "spacing_m": SPACING}
     path = tmp_path / "hills.json"
     path.write_text(json.dumps(s))
     return path, dem
@@ -56,7 +59,7 @@ def fly(sprayplan_bin, mock, tmp_path, mission, dem, name):
     m = mock("--personality", "ardupilot", "--fly", "--speedup", "10", "--link2-udp", "127.0.0.1:0",
              "--output-log", str(log), "--store", str(store), "--exit-after", "200",
              "--home", str(home["x"] / 1e7), str(home["y"] / 1e7), f"{home['z']:.2f}",
-             "--ground", f"hills:{CENTRE[0]},{CENTRE[1]}", "--param", "TERRAIN_SPACING=20", name=name)
+             "--ground", f"hills:{CENTRE[0]},{CENTRE[1]}", "--param", f"TERRAIN_SPACING={SPACING}", name=name)
     r = ok(sp(sprayplan_bin, "upload", mission, "--dem", dem, "--check-params", "--connect", m.url, "--json",
               *FAST_LINK))
     report = json.loads(r.stdout)
@@ -125,7 +128,10 @@ def test_a_planned_terrain_frame_job_holds_the_spray_height_over_the_hills(spray
     ok(sp(sprayplan_bin, "plan", scenario, "--alt-frame", "terrain", "--pump", "servo", "-o", mission, "--quiet"))
     rows, log, report, store = fly(sprayplan_bin, mock, tmp_path, mission, dem, "terrainjob")
     navs = [r for r in rows[1:] if r["command"] in (16, 19, 22)]
-    assert navs and all(r["frame"] == 10 and r["z"] == SPRAY_AGL for r in navs), navs
+    assert navs and all(r["frame"] == 10 for r in navs), navs
+    # planned over the ground the database will hold: each height is the spray
+    # height plus that ground's error there (relative to home), and some differ
+    assert len({r["z"] for r in navs}) > 1 and all(abs(r["z"] - SPRAY_AGL) < 3.0 for r in navs), navs
     assert report["terrain"]["places"] >= len({(r["x"], r["y"]) for r in navs}), report["terrain"]
     assert held_terrain(store)["pending"] == 0
     assert not [e for e in log if e["event"] == "terrain_failsafe"]
@@ -136,6 +142,10 @@ def test_a_planned_terrain_frame_job_holds_the_spray_height_over_the_hills(spray
     assert len(held) > 100, len(held)
     err = [e["db_ground"] - (e["amsl"] - e["agl"]) for e in held]
     assert max(abs(x) for x in err) <= BAND, f"the database is {min(err):+.2f}..{max(err):+.2f} m off the ground"
+    # the mission was planned over that ground, not over the DEM: the pump-on
+    # heights hold the terrain tolerance (0.3 m) though the database is off by more
+    assert max(abs(x) for x in err) > 0.3, "the database's error is visible here"
+    assert -0.35 <= lo and hi <= 0.35, f"pump on at {lo:+.2f}..{hi:+.2f} m"
     print(f"terrain frame: pump on {SPRAY_AGL + lo:.2f}..{SPRAY_AGL + hi:.2f} m, lowest {lowest:.2f} m, "
           f"database ground {min(err):+.2f}..{max(err):+.2f} m off the true ground ({len(held)} samples)")
 
@@ -163,7 +173,7 @@ def test_resume_upload_of_a_terrain_frame_job_serves_the_vehicle_its_terrain_dat
     store = tmp_path / "resume-store.json"
     m = mock("--personality", "ardupilot", "--fly", "--speedup", "10", "--store", str(store),
              "--exit-after", "120", "--home", str(home["x"] / 1e7), str(home["y"] / 1e7), f"{home['z']:.2f}",
-             "--ground", f"hills:{CENTRE[0]},{CENTRE[1]}", "--param", "TERRAIN_SPACING=20", name="resume")
+             "--ground", f"hills:{CENTRE[0]},{CENTRE[1]}", "--param", f"TERRAIN_SPACING={SPACING}", name="resume")
     ok(sp(sprayplan_bin, "upload", "--job", job, "--connect", m.url, *FAST_LINK))
     before = json.loads(store.read_text())["terrain"]
     assert before["data_received"] == 0 and before["pending"] > 0, before

@@ -225,6 +225,8 @@ fn lifted(
         frame: sprayplan::scenario::AltFrame::Amsl,
         tolerance: p.terrain.tolerance,
         item_limit: sprayplan::mission::item_limit(p.vehicle.autopilot, None).0,
+        follow: p.terrain.follow,
+        spacing: p.terrain.spacing_m,
     };
     lift::check_problem(p, &dem, &s).expect("the DEM fits the scenario");
     let l = lift::lift(p, built, &dem, &s).unwrap_or_else(|e| panic!("{}: {e}", path.display()));

@@ -82,6 +82,8 @@ pub(crate) fn apply(
         tolerance: planned.problem.terrain.tolerance,
         // the item limit is checked below, where a sortie over it is cut again
         item_limit: usize::MAX,
+        follow: planned.problem.terrain.follow,
+        spacing: planned.problem.terrain.spacing_m,
     };
     lift::check_problem(&planned.problem, &dem, &settings).map_err(named)?;
     let endurance = planned.problem.vehicle.endurance_s;

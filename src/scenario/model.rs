@@ -336,7 +336,28 @@ pub struct Terrain {
     pub frame: Option<AltFrame>,
     /// `vehicle.terrain_tolerance`, metres (default 0.3).
     pub tolerance: f64,
+    /// `terrain.follow`: what a terrain-frame mission's vehicle holds its
+    /// height over (default: its terrain database).
+    pub follow: TerrainFollow,
+    /// `terrain.spacing_m`: the vehicle's `TERRAIN_SPACING` (metres, default
+    /// 100, ArduPilot's), the grid its terrain database holds.
+    pub spacing_m: u16,
 }
+
+/// What an ArduPilot vehicle flying the terrain frame measures the ground by.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum TerrainFollow {
+    /// Its terrain database (`TERRAIN_ENABLE = 1`), filled from the DEM at
+    /// `TERRAIN_SPACING` in whole metres: the missions are planned over the
+    /// ground it will hold.
+    Database,
+    /// A downward rangefinder (`WPNAV_RFND_USE = 1`): the real ground.
+    Rangefinder,
+}
+
+/// ArduPilot's default `TERRAIN_SPACING`, metres.
+pub const DEFAULT_TERRAIN_SPACING_M: u16 = 100;
 
 /// The default `vehicle.terrain_tolerance`, metres.
 pub const DEFAULT_TERRAIN_TOLERANCE: f64 = 0.3;
@@ -347,6 +368,8 @@ impl Default for Terrain {
             dem: None,
             frame: None,
             tolerance: DEFAULT_TERRAIN_TOLERANCE,
+            follow: TerrainFollow::Database,
+            spacing_m: DEFAULT_TERRAIN_SPACING_M,
         }
     }
 }

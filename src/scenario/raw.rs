@@ -58,6 +58,10 @@ pub struct RawTerrain {
     pub dem: Option<String>,
     #[serde(default)]
     pub frame: Option<super::model::AltFrame>,
+    #[serde(default)]
+    pub follow: Option<super::model::TerrainFollow>,
+    #[serde(default)]
+    pub spacing_m: Option<f64>,
 }
 
 /// The `area` object (issue 10).

@@ -938,10 +938,24 @@ fn terrain(draft: &Draft, vehicle: &Vehicle) -> Result<Terrain, ScenarioError> {
             });
         }
     }
+    let spacing_m = match raw.spacing_m {
+        None => DEFAULT_TERRAIN_SPACING_M,
+        Some(v) if v.is_finite() && v.fract() == 0.0 && (1.0..=65535.0).contains(&v) => v as u16,
+        Some(v) => {
+            return Err(ScenarioError::Invalid {
+                key: "terrain.spacing_m".to_string(),
+                message: format!(
+                    "must be the vehicle's TERRAIN_SPACING, a whole number of metres from 1 to 65535, got {v}"
+                ),
+            })
+        }
+    };
     Ok(Terrain {
         dem: raw.dem,
         frame: raw.frame,
         tolerance,
+        follow: raw.follow.unwrap_or(TerrainFollow::Database),
+        spacing_m,
     })
 }
 

@@ -8,8 +8,17 @@
 //!   ([`super::profile`]): within the tolerance while the pump is on, never
 //!   lower than `altitude - tolerance` otherwise.
 //! - Terrain frame (ArduPilot only): every navigation item in
-//!   `MAV_FRAME_GLOBAL_TERRAIN_ALT` at `altitude`; the vehicle follows its
-//!   own terrain data or rangefinder between them, so no interstitials.
+//!   `MAV_FRAME_GLOBAL_TERRAIN_ALT`. The vehicle follows the ground it
+//!   measures between them, holding the height interpolated along the leg:
+//!   - with a rangefinder (`terrain.follow: "rangefinder"`) the real ground,
+//!     so every item is at `altitude` and no interstitials are needed;
+//!   - with its terrain database (the default) the ground it was sent,
+//!     whole metres at `TERRAIN_SPACING` ([`super::grid::held_height`]),
+//!     relative to the same at home (`height_above_terrain`). That ground
+//!     is off the DEM by the rounding and by what a bilinear at the spacing
+//!     misses, so each item is at `altitude` plus that error (the DEM less
+//!     the held ground, less the same at home) and interstitials hold the
+//!     band where the error bends, as the AMSL profile does over the DEM.
 //!
 //! Then the 3D walk ([`walk`]) proves the written mission safe over the DEM:
 //! every leg and every rounded corner (the chord across the waypoint radius)
@@ -35,7 +44,7 @@ pub const MAX_ORIGIN_OFFSET_M: f64 = 10.0;
 /// Obstacles flown over are cleared by at least this, metres.
 pub const OBSTACLE_CLEARANCE_M: f64 = 1.0;
 
-pub use crate::scenario::model::AltFrame;
+pub use crate::scenario::model::{AltFrame, TerrainFollow};
 
 /// How a mission is lifted.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -45,6 +54,18 @@ pub struct Settings {
     pub tolerance: f64,
     /// The mission item capacity the sortie must fit.
     pub item_limit: usize,
+    /// What the vehicle follows in the terrain frame (`terrain.follow`).
+    pub follow: TerrainFollow,
+    /// Its `TERRAIN_SPACING` (`terrain.spacing_m`), metres.
+    pub spacing: u16,
+}
+
+impl Settings {
+    /// Whether the terrain-frame heights are planned over the ground the
+    /// vehicle's terrain database will hold.
+    pub fn over_database(&self) -> bool {
+        self.frame == AltFrame::Terrain && self.follow == TerrainFollow::Database
+    }
 }
 
 /// The share of the tolerance the interstitials use; the rest covers the
@@ -54,9 +75,50 @@ const PLAN_SHARE: f64 = 0.8;
 struct Ground<'a> {
     dem: &'a Dem,
     frame: LocalFrame,
+    /// Terrain frame over the vehicle's database: its `TERRAIN_SPACING`
+    /// and, at home, the DEM less the ground it holds.
+    held: Option<(u16, f64)>,
 }
 
-impl Ground<'_> {
+impl<'a> Ground<'a> {
+    fn new(problem: &Problem, dem: &'a Dem, s: &Settings) -> Result<Ground<'a>, TerrainError> {
+        let mut g = Ground {
+            dem,
+            frame: LocalFrame::new(problem.origin),
+            held: None,
+        };
+        if s.over_database() {
+            let home = g.error_at(problem.home, s.spacing, "home")?;
+            g.held = Some((s.spacing, home));
+        }
+        Ok(g)
+    }
+
+    /// The DEM less the ground the vehicle's database holds at `p`.
+    fn error_at(&self, p: Pt, spacing: u16, what: &str) -> Result<f64, TerrainError> {
+        let z = self.at(p, what)?;
+        let (lat, lon) = self.frame.pt_to_latlon(p);
+        let held = super::grid::held_height(&|a, b| self.dem.elevation(a, b), lat, lon, spacing)
+            .ok_or_else(|| TerrainError::NoData {
+                file: self.dem.name().to_string(),
+                what: format!(
+                    "the terrain grid point (TERRAIN_SPACING {spacing} m) next to {what} \
+                     ({lat:.7}, {lon:.7})"
+                ),
+            })?;
+        Ok(z - held)
+    }
+
+    /// The ground the items' heights are planned over: the DEM (AMSL), or
+    /// in the terrain frame over the vehicle's database the DEM less the
+    /// ground it holds, relative to home (0 where it holds the DEM).
+    fn line_at(&self, p: Pt, what: &str) -> Result<f64, TerrainError> {
+        match self.held {
+            None => self.at(p, what),
+            Some((spacing, home)) => Ok(self.error_at(p, spacing, what)? - home),
+        }
+    }
+
     fn at(&self, p: Pt, what: &str) -> Result<f64, TerrainError> {
         let (lat, lon) = self.frame.pt_to_latlon(p);
         if let Some(z) = self.dem.elevation(lat, lon) {
@@ -87,6 +149,7 @@ pub fn check_problem(problem: &Problem, dem: &Dem, s: &Settings) -> Result<(), T
     let g = Ground {
         dem,
         frame: LocalFrame::new(o),
+        held: None,
     };
     let at_origin = g.at(Pt { x: 0.0, y: 0.0 }, "the origin")?;
     if (o.alt - at_origin).abs() > MAX_ORIGIN_OFFSET_M {
@@ -139,14 +202,13 @@ pub fn lift_items(
     dem: &Dem,
     s: &Settings,
 ) -> Result<BuiltMission, TerrainError> {
-    let g = Ground {
-        dem,
-        frame: LocalFrame::new(problem.origin),
-    };
+    let g = Ground::new(problem, dem, s)?;
     let v = &problem.vehicle;
     let alt = v.altitude;
     let home = problem.home;
     let home_ground = g.at(home, "home")?;
+    // interstitials: AMSL over the DEM, the terrain frame over the database
+    let profiled = s.frame == AltFrame::Amsl || s.over_database();
     let pump = PumpModel::of_vehicle(v);
     let step = (dem.resolution_m(problem.origin.lat) / 4.0).clamp(0.05, 1.0);
     let yaw = match v.autopilot {
@@ -205,18 +267,26 @@ pub fn lift_items(
                     continue;
                 };
                 let landing = it.command == cmd::NAV_LAND;
-                if let (Some(q), false) = (here, terrain) {
+                if let (Some(q), true) = (here, profiled) {
                     let band = if on { Band::Spray } else { Band::Transit };
                     for (w, zw) in
                         leg_waypoints(&g, q, p, alt, s.tolerance, band, step, v.waypoint_radius, i)?
                     {
                         interstitials += 1;
-                        push(&mut items, nav_item(w, zw, &g.frame, i, yaw)?, Some(w));
+                        push(
+                            &mut items,
+                            nav_item(w, zw, &g.frame, i, yaw, nav_frame)?,
+                            Some(w),
+                        );
                     }
-                    if landing && dist(q, p) > 0.01 {
+                    if landing && dist(q, p) > 0.01 && !terrain {
                         // NAV_LAND flies there level: arrive above home first
                         let zh = g.at(p, "the landing point")? + alt;
-                        push(&mut items, nav_item(p, zh, &g.frame, i, yaw)?, Some(p));
+                        push(
+                            &mut items,
+                            nav_item(p, zh, &g.frame, i, yaw, nav_frame)?,
+                            Some(p),
+                        );
                     }
                 }
                 let z = if landing {
@@ -225,10 +295,10 @@ pub fn lift_items(
                     } else {
                         g.at(p, "the landing point")?
                     }
-                } else if terrain {
+                } else if terrain && !profiled {
                     alt
                 } else {
-                    g.at(p, &format!("item {i}"))? + alt
+                    g.line_at(p, &format!("item {i}"))? + alt
                 };
                 push(
                     &mut items,
@@ -270,7 +340,7 @@ pub fn lift_items(
                              returns by terrain-following waypoints and lands",
                             v.kinematics.rtl_alt, low.x, low.y
                         ));
-                        if !terrain {
+                        if profiled {
                             for (w, zw) in leg_waypoints(
                                 &g,
                                 from,
@@ -283,7 +353,11 @@ pub fn lift_items(
                                 i,
                             )? {
                                 interstitials += 1;
-                                push(&mut items, nav_item(w, zw, &g.frame, i, yaw)?, Some(w));
+                                push(
+                                    &mut items,
+                                    nav_item(w, zw, &g.frame, i, yaw, nav_frame)?,
+                                    Some(w),
+                                );
                             }
                         }
                         let (x, y) = (src[0].x, src[0].y);
@@ -340,13 +414,36 @@ pub fn lift_items(
             s.tolerance
         ));
     }
+    let mut params = built.params.clone();
+    if s.over_database() {
+        notes.push(format!(
+            "terrain frame over the vehicle's terrain database: the heights are planned over \
+             the ground it holds at TERRAIN_SPACING {} m (whole metres, bilinear), \
+             terrain.spacing_m",
+            s.spacing
+        ));
+        for (name, v, why) in [
+            ("TERRAIN_ENABLE", 1.0, "terrain data"),
+            (
+                "TERRAIN_SPACING",
+                f32::from(s.spacing),
+                "the grid the heights are planned over",
+            ),
+        ] {
+            params.push(crate::mission::ParamRequirement {
+                names: vec![name.to_string()],
+                rule: crate::mission::ParamRule::Eq(v),
+                text: format!("{name} = {v} ({why})"),
+            });
+        }
+    }
     Ok(BuiltMission {
         set: crate::mission::MissionSet {
             mission: items,
             ..built.set.clone()
         },
         notes,
-        params: built.params.clone(),
+        params,
         enu,
     })
 }
@@ -497,6 +594,7 @@ fn nav_item(
     f: &LocalFrame,
     seq: usize,
     yaw: f32,
+    nav_frame: u8,
 ) -> Result<MissionItem, TerrainError> {
     let (x, y) = crate::mission::build::latlon_e7(f, p).ok_or(TerrainError::Position { seq })?;
     Ok(MissionItem {
@@ -504,15 +602,23 @@ fn nav_item(
         y,
         z: z as f32,
         param4: yaw,
-        ..MissionItem::new(frame::GLOBAL, cmd::NAV_WAYPOINT)
+        ..MissionItem::new(nav_frame, cmd::NAV_WAYPOINT)
     })
 }
 
 /// A sampled leg: distances along it, ground heights, positions.
 type Samples = (Vec<f64>, Vec<f64>, Vec<Pt>);
 
-/// The ground profile of the leg `q → p` every `step` metres.
-fn profile(g: &Ground, q: Pt, p: Pt, step: f64, seq: usize) -> Result<Samples, TerrainError> {
+/// The ground profile of the leg `q → p` every `step` metres: the line
+/// ground the heights are planned over (`line`), else the DEM.
+fn profile(
+    g: &Ground,
+    q: Pt,
+    p: Pt,
+    step: f64,
+    seq: usize,
+    line: bool,
+) -> Result<Samples, TerrainError> {
     let len = dist(q, p);
     let n = ((len / step).ceil() as usize).max(1) + 1;
     let mut d = Vec::with_capacity(n);
@@ -522,7 +628,12 @@ fn profile(g: &Ground, q: Pt, p: Pt, step: f64, seq: usize) -> Result<Samples, T
         let t = k as f64 / (n - 1) as f64;
         let w = lerp(q, p, t);
         d.push(len * t);
-        gz.push(g.at(w, &format!("the leg into item {seq}"))?);
+        let what = format!("the leg into item {seq}");
+        gz.push(if line {
+            g.line_at(w, &what)?
+        } else {
+            g.at(w, &what)?
+        });
         pts.push(w);
     }
     Ok((d, gz, pts))
@@ -544,7 +655,7 @@ fn leg_waypoints(
     if dist(q, p) < 0.01 {
         return Ok(Vec::new());
     }
-    let (d, gz, pts) = profile(g, q, p, step, seq)?;
+    let (d, gz, pts) = profile(g, q, p, step, seq, true)?;
     let h: Vec<f64> = gz.iter().map(|z| z + alt).collect();
     let knots = fewest_waypoints(&d, &h, tol * PLAN_SHARE, band);
     let len = dist(q, p);
@@ -557,7 +668,7 @@ fn leg_waypoints(
             tol: tol * PLAN_SHARE,
             band,
             // the ground between samples (a DEM cell's edge)
-            h_at: &|x| g.at(lerp(q, p, x / len), "").ok().map(|z| z + alt),
+            h_at: &|x| g.line_at(lerp(q, p, x / len), "").ok().map(|z| z + alt),
             fine: step / 4.0,
         },
     )
@@ -580,7 +691,7 @@ fn rtl_clearance(
     tol: f64,
     step: f64,
 ) -> Result<Option<(Pt, f64)>, TerrainError> {
-    let (_, gz, pts) = profile(g, from, home, step, 0)?;
+    let (_, gz, pts) = profile(g, from, home, step, 0, false)?;
     let mut worst: Option<(Pt, f64)> = None;
     for (w, ground) in pts.iter().zip(&gz) {
         let by = ground + alt - tol - z;
@@ -599,15 +710,13 @@ pub fn walk(
     dem: &Dem,
     s: &Settings,
 ) -> Result<(), TerrainError> {
-    if s.frame == AltFrame::Terrain {
-        // the vehicle holds `altitude` over its own terrain data; the
-        // checks above placed every item over data
+    if s.frame == AltFrame::Terrain && !s.over_database() {
+        // the vehicle holds `altitude` over the ground its rangefinder sees
         return Ok(());
     }
-    let g = Ground {
-        dem,
-        frame: LocalFrame::new(problem.origin),
-    };
+    // over its database it holds the item heights over the ground it was
+    // sent, relative to home: planned over the line ground
+    let g = Ground::new(problem, dem, s)?;
     let v = &problem.vehicle;
     let alt = v.altitude;
     let tol = s.tolerance;
@@ -661,7 +770,7 @@ pub fn walk(
             let t = k as f64 / n as f64;
             let w = lerp(a, b, t);
             let z = za + (zb - za) * t;
-            let ground = g.at(w, leg)?;
+            let ground = g.line_at(w, leg)?;
             let above = z - ground;
             let off = above - alt;
             let bad = if spraying {

@@ -1,7 +1,7 @@
 //! The terrain stage on random smooth DEMs: an independent dense 3D walk of
 //! the lifted missions, and the refusals.
 
-use super::lift::{check_problem, lift, AltFrame, Settings, GLOBAL_TERRAIN_ALT};
+use super::lift::{check_problem, lift, AltFrame, Settings, TerrainFollow, GLOBAL_TERRAIN_ALT};
 use super::{Crs, Dem, GridLayout, TerrainError};
 use crate::geodesy::LocalFrame;
 use crate::geom::{dist, lerp};
@@ -83,6 +83,8 @@ fn settings(frame: AltFrame) -> Settings {
         frame,
         tolerance: 0.3,
         item_limit: 700,
+        follow: TerrainFollow::Rangefinder,
+        spacing: 100,
     }
 }
 
@@ -566,4 +568,98 @@ fn a_sprayed_leg_over_a_terrace_step_holds_the_band_with_the_sprayer_and_names_w
     let at = err.split("(at (").nth(1).unwrap();
     let x: f64 = at.split(',').next().unwrap().parse().unwrap();
     assert!((x - 150.0).abs() < 3.0, "{err}");
+}
+
+/// How a terrain-frame mission flies over a vehicle's terrain database at
+/// `spacing`: the item heights interpolated along each leg over the ground
+/// the database holds, relative to home (`height_above_terrain`); returns
+/// the lowest and highest height above the real ground, every half metre
+/// after the take-off, and the worst distance from the spray height at the
+/// spray points' waypoints.
+fn flown_over_database(p: &Problem, m: &BuiltMission, dem: &Dem, spacing: u16) -> (f64, f64, f64) {
+    let f = LocalFrame::new(p.origin);
+    let dem_at = |q| {
+        let (lat, lon) = f.pt_to_latlon(q);
+        dem.elevation(lat, lon).unwrap()
+    };
+    let held = |q| {
+        let (lat, lon) = f.pt_to_latlon(q);
+        crate::terrain::grid::held_height(&|a, b| dem.elevation(a, b), lat, lon, spacing).unwrap()
+    };
+    let home = p.home;
+    let above = |q: Pt, a: f64| a + held(q) - held(home) + dem_at(home) - dem_at(q);
+    let nodes: Vec<(Pt, f64)> = m
+        .set
+        .mission
+        .iter()
+        .enumerate()
+        .skip(1)
+        .filter(|(_, it)| matches!(it.command, cmd::NAV_WAYPOINT | cmd::NAV_LOITER_TIME))
+        .filter_map(|(i, it)| m.enu[i].map(|q| (q, f64::from(it.z))))
+        .collect();
+    let (mut lo, mut hi, mut at_points) = (f64::INFINITY, f64::NEG_INFINITY, 0.0f64);
+    for w in nodes.windows(2) {
+        let ((a, za), (b, zb)) = (w[0], w[1]);
+        let n = ((dist(a, b) / 0.5).ceil() as usize).max(1);
+        for k in 0..=n {
+            let t = k as f64 / n as f64;
+            let h = above(lerp(a, b, t), za + (zb - za) * t);
+            lo = lo.min(h);
+            hi = hi.max(h);
+        }
+    }
+    for sp in &p.spray_points {
+        if let Some(&(q, z)) = nodes.iter().find(|(q, _)| dist(*q, sp.at) < 1e-6) {
+            at_points = at_points.max((above(q, z) - p.vehicle.altitude).abs());
+        }
+    }
+    (lo, hi, at_points)
+}
+
+#[test]
+fn over_the_vehicles_terrain_database_the_terrain_frame_holds_the_real_ground() {
+    // hills of 8 m: the database at TERRAIN_SPACING 30 (whole metres,
+    // bilinear) is off the DEM by up to about a metre
+    let p = problem(
+        &[(60.0, 80.0), (150.0, 220.0), (260.0, 120.0), (230.0, 40.0)],
+        Autopilot::ArduPilot,
+        Finish::Rtl,
+    );
+    let dem = smooth_dem(
+        p.origin.alt,
+        &[(8.0, 0.035, 0.025, 0.7), (3.0, 0.02, 0.05, 0.2)],
+    );
+    let flat = built(&p);
+    let alt = p.vehicle.altitude;
+    // items at the spray height, as for a rangefinder: off by the database's error
+    let naive = lift(&p, &flat, &dem, &settings(AltFrame::Terrain)).unwrap();
+    let (lo, hi, pts) = flown_over_database(&p, &naive, &dem, 30);
+    assert!(
+        lo < alt - 0.5 || hi > alt + 0.5 || pts > 0.5,
+        "{lo} {hi} {pts}"
+    );
+    // planned over the database it will hold
+    let s = Settings {
+        follow: TerrainFollow::Database,
+        spacing: 30,
+        ..settings(AltFrame::Terrain)
+    };
+    let m = lift(&p, &flat, &dem, &s).unwrap();
+    for it in m.set.mission.iter().skip(1) {
+        if crate::mission::check::is_nav(it.command) && it.command != cmd::NAV_RETURN_TO_LAUNCH {
+            assert_eq!(it.frame, GLOBAL_TERRAIN_ALT, "{it:?}");
+        }
+    }
+    let (lo, _, pts) = flown_over_database(&p, &m, &dem, 30);
+    assert!(lo >= alt - 0.3 - 1e-6, "lowest {lo}");
+    assert!(pts <= 0.3 * 0.8 + 1e-6, "at the points off by {pts}");
+    assert!(
+        m.set.mission.len() > naive.set.mission.len(),
+        "interstitials where the error bends"
+    );
+    assert!(
+        m.notes.iter().any(|n| n.contains("interstitial")),
+        "{:?}",
+        m.notes
+    );
 }

@@ -8,6 +8,7 @@
 
 mod error;
 mod geotiff;
+pub mod grid;
 pub mod heights;
 mod hgt;
 pub mod lift;
