@@ -193,3 +193,23 @@ def test_uploading_a_scenario_with_a_dem_sends_the_amsl_mission_plan_writes(spra
     stored = m.store()["mission"]
     assert_same_items(stored, golden, "mission")
     assert {r["frame"] for r in golden[1:] if r["command"] in (16, 19, 22)} == {0}, "AMSL NAV items"
+
+
+def test_upload_refuses_a_vehicle_whose_terrain_spacing_the_mission_was_not_planned_for(
+        sprayplan_bin, mock, tmp_path):
+    """Terrain-frame heights planned over the database at one TERRAIN_SPACING are wrong at another."""
+    dem = dem_around_home(tmp_path, 1200.0)
+    mission = tmp_path / "hills.waypoints"
+    terrain_mission(mission)
+    m, _, store = ardupilot(mock, tmp_path, "spacing")
+    r = sp(sprayplan_bin, "upload", mission, "--dem", dem, "--terrain-spacing", "30", "--connect", m.url,
+           *FAST_LINK)
+    assert r.returncode == 1, r.stderr
+    line = r.stderr.strip().splitlines()[-1]
+    assert "TERRAIN_SPACING 30 m" in line and "TERRAIN_SPACING 20 m" in line and "nothing uploaded" in line, line
+    assert not json.loads(store.read_text()).get("mission"), "nothing reached the vehicle"
+    # the spacing it has: uploaded and loaded
+    r = ok(sp(sprayplan_bin, "upload", mission, "--dem", dem, "--terrain-spacing", "20", "--connect", m.url,
+              "--json", *FAST_LINK))
+    assert json.loads(r.stdout)["terrain"]["spacing_m"] == 20
+

@@ -77,6 +77,11 @@ pub struct UploadArgs {
     /// holds the ground under every item.
     #[arg(long, value_name = "FILE")]
     pub dem: Option<PathBuf>,
+    /// The TERRAIN_SPACING (metres) a terrain-frame mission was planned
+    /// over (the scenario's terrain.spacing_m): a vehicle with another one
+    /// is refused before anything is sent.
+    #[arg(long, value_name = "M")]
+    pub terrain_spacing: Option<u16>,
 }
 
 #[derive(Args, Debug)]
@@ -403,6 +408,26 @@ pub fn upload(args: UploadArgs) -> CliResult {
             check_params(&mut link, &set.mission).await?;
         }
         let terrain_mission = terrain::uses_terrain_frame(&set.mission);
+        if let (Some(want), true) = (args.terrain_spacing, terrain_mission) {
+            let name = "TERRAIN_SPACING".to_string();
+            let values = link
+                .read_params(std::slice::from_ref(&name))
+                .await
+                .map_err(link_failure)?;
+            let has = values.get(&name).copied().flatten();
+            if has.is_none_or(|v| (v - f32::from(want)).abs() > 0.5) {
+                let has = has.map_or("no TERRAIN_SPACING".to_string(), |v| {
+                    format!("TERRAIN_SPACING {v} m")
+                });
+                return Err(failure(anyhow!(
+                    "{}: its terrain-frame heights were planned over the vehicle's terrain \
+                     database at TERRAIN_SPACING {want} m (terrain.spacing_m) and the vehicle has \
+                     {has}: nothing uploaded; plan again with terrain.spacing_m set to the \
+                     vehicle's, or set TERRAIN_SPACING",
+                    file.display()
+                )));
+            }
+        }
         if dem.is_some() && terrain_mission && vehicle.flavour == Flavour::Px4 {
             return Err(bad_input(anyhow!(
                 "{}: terrain-frame items on PX4, which has no terrain frame in missions (plan with AMSL altitudes)",
