@@ -490,3 +490,110 @@ fn an_isoxml_type_1_grid_becomes_one_zone_per_region_and_a_no_spray_block() {
         "{field_ha} ha field, {sprayable} ha sprayable"
     );
 }
+
+/// A TASKDATA.XML with one partfield about 100 x 100 m and a task whose
+/// treatment-zone polygons give `west` L/ha to its west 40 m and `east`
+/// L/ha to its east 40 m (the area's rate in between).
+fn two_zone_taskdata(dir: &Path, west: f64, east: f64) -> PathBuf {
+    let (lat0, lon0) = (48.0f64, 16.0f64);
+    let dlat = 1.0 / 111_200.0;
+    let dlon = 1.0 / (111_320.0 * lat0.to_radians().cos());
+    let pnt = |x: f64, y: f64| {
+        format!(
+            "<PNT A=\"2\" C=\"{}\" D=\"{}\"/>",
+            lat0 + y * dlat,
+            lon0 + x * dlon
+        )
+    };
+    let rect = |x0: f64, x1: f64| {
+        [
+            pnt(x0, 0.0),
+            pnt(x1, 0.0),
+            pnt(x1, 100.0),
+            pnt(x0, 100.0),
+            pnt(x0, 0.0),
+        ]
+        .join("")
+    };
+    let rate = |r: f64| (r * 1e4).round() as i64;
+    let xml = format!(
+        r#"<?xml version="1.0" encoding="UTF-8"?>
+<ISO11783_TaskData VersionMajor="4" VersionMinor="2" DataTransferOrigin="1">
+<PFD A="PFD1" C="Two zones" D="10000"><PLN A="1"><LSG A="1">{}</LSG></PLN></PFD>
+<TSK A="TSK1" B="spray" E="PFD1" G="1">
+<TZN A="1"><PDV A="0001" B="{}"/><PLN A="2"><LSG A="1">{}</LSG></PLN></TZN>
+<TZN A="2"><PDV A="0001" B="{}"/><PLN A="2"><LSG A="1">{}</LSG></PLN></TZN>
+</TSK>
+</ISO11783_TaskData>
+"#,
+        rect(0.0, 100.0),
+        rate(west),
+        rect(0.0, 40.0),
+        rate(east),
+        rect(60.0, 100.0)
+    );
+    let td = dir.join("TASKDATA.XML");
+    std::fs::write(&td, xml).unwrap();
+    td
+}
+
+/// A prescription of 19 and 21 L/ha beside the default 20 L/ha needs more
+/// than 10 m/s from the 6 L/min pump: without `--flow-lpm` the import
+/// takes the flow that gives 20 L/ha at 5 m/s (3 L/min, noted) and the job
+/// plans, each zone at its speed; with `--flow-lpm 6` it is refused naming
+/// the zone. Rates 0.03 and 20 L/ha (667× apart, the speeds 20×) cannot
+/// be flown by any flow: refused in one line saying so, nothing written.
+#[test]
+fn an_imported_prescription_gets_a_flow_that_gives_its_rates_or_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let td = two_zone_taskdata(dir.path(), 19.0, 21.0);
+    let scen = dir.path().join("f.json");
+    let o = run(&["import", s(&td), "-o", s(&scen)]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sc: Value = serde_json::from_str(&std::fs::read_to_string(&scen).unwrap()).unwrap();
+    assert_eq!(sc["area"]["rate_l_ha"], 20.0);
+    assert_eq!(sc["vehicle"]["flow_lpm"], 3.0);
+    let notes = sc["notes"].as_array().unwrap();
+    assert!(
+        notes.iter().any(|n| n
+            .as_str()
+            .unwrap()
+            .starts_with("pump flow 3 L/min (no --flow-lpm")),
+        "{notes:?}"
+    );
+    let r = field_1_report(dir.path(), &td);
+    for z in r["area"]["rate_zones"].as_array().unwrap() {
+        let rate = z["rate_l_ha"].as_f64().unwrap();
+        let v = 3.0 / 60.0 / (rate / 1e4 * 5.0);
+        assert!((z["speed_m_s"].as_f64().unwrap() - v).abs() < 0.01, "{z}");
+    }
+    // a field whose rates the 6 L/min pump gives keeps 6 L/min, not noted
+    let keep = dir.path().join("keep");
+    std::fs::create_dir_all(&keep).unwrap();
+    let o = run(&[
+        "import",
+        s(&two_zone_taskdata(&keep, 30.0, 40.0)),
+        "-o",
+        s(&scen),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let sc: Value = serde_json::from_str(&std::fs::read_to_string(&scen).unwrap()).unwrap();
+    assert_eq!(sc["vehicle"]["flow_lpm"], 6.0);
+    assert!(!String::from_utf8_lossy(&o.stdout).contains("pump flow"));
+    let out = dir.path().join("g.json");
+    let o = run(&["import", s(&td), "--flow-lpm", "6", "-o", s(&out)]);
+    refused(&o, "rate-19", "needs a spraying speed of 10.526 m/s");
+    assert!(!out.exists());
+    let bad = dir.path().join("bad");
+    std::fs::create_dir_all(&bad).unwrap();
+    let td = two_zone_taskdata(&bad, 0.03, 0.04);
+    for cmd in ["import", "plan"] {
+        let o = run(&[cmd, s(&td), "-o", s(&out)]);
+        refused(
+            &o,
+            "field PFD1 (\"Two zones\") prescription",
+            "cannot be flown",
+        );
+        assert!(!out.exists());
+    }
+}

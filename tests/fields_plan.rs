@@ -7,8 +7,8 @@
 //! `SPRAYPLAN_FIELDS_CORPUS`), read by `sprayplan fields --json`: every
 //! field with a boundary under 100 ha, of every farm format, except
 //! AgOpenGPS's worked-area coverage patches (the `Sections` placemarks the
-//! index tells from its `Boundaries`) and the Mission Planner no-fly zones
-//! (`kmz`, no farm data). CI plans the fields of at most
+//! index tells from its `Boundaries`) and the files the index notes as "not
+//! farm data" (the Mission Planner no-fly-zone KMZs). CI plans the fields of at most
 //! [`CI_MAX_VERTICES`] outer vertices and each GeoTIFF raster's largest
 //! part (field 1) with its parts of at most that many vertices;
 //! `tools/plan_fields.sh` plans them all (minutes), with the same rules.
@@ -17,7 +17,10 @@
 //! same vertex count) is planned once.
 //!
 //! A field narrower than the default 5 m swath is refused naming that; it
-//! is planned again with a 2 m swath (and 1.2 L/min: 20 L/ha at 5 m/s).
+//! is planned again with a 2 m swath. The pump's flow is the import's
+//! choice. A field whose prescription "cannot be flown" (rates further
+//! apart than the speeds a constant-flow pump has) may be refused so, in
+//! one line; nothing else.
 
 use serde_json::Value;
 use std::path::{Path, PathBuf};
@@ -60,7 +63,12 @@ fn candidates(root: &Path) -> Vec<Candidate> {
         let kind = e["kind"].as_str().unwrap_or("");
         let rel = e["file"].as_str().unwrap_or("");
         let file = root.join(rel);
-        if e["role"] != "main" || kind == "kmz" || !file.exists() {
+        let not_farm = e["notes"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .any(|n| n.as_str().is_some_and(|n| n.contains("not farm data")));
+        if e["role"] != "main" || not_farm || !file.exists() {
             continue;
         }
         let boundaries: Option<Vec<&str>> = e["expected"]["placemarks_in_Boundaries_folders"]
@@ -100,7 +108,7 @@ fn plan(c: &Candidate, dir: &Path) -> Result<(), String> {
     let out = dir.join(format!("f{}.waypoints", c.number));
     let report = dir.join(format!("f{}.json", c.number));
     let n = c.number.to_string();
-    let run = |swath: &str, flow: &str| {
+    let run = |swath: &str| {
         sprayplan(&[
             "plan",
             c.file.to_str().unwrap_or(""),
@@ -110,8 +118,6 @@ fn plan(c: &Candidate, dir: &Path) -> Result<(), String> {
             "10",
             "--swath",
             swath,
-            "--flow-lpm",
-            flow,
             "-o",
             out.to_str().unwrap_or(""),
             "--report",
@@ -119,13 +125,18 @@ fn plan(c: &Candidate, dir: &Path) -> Result<(), String> {
             "-q",
         ])
     };
-    let mut o = run("5", "6");
+    let mut o = run("5");
     let err = String::from_utf8_lossy(&o.stderr).to_string();
     if !o.status.success() && err.contains("no 5 m swath fits") {
-        o = run("2", "1.2");
+        o = run("2");
     }
     if !o.status.success() {
-        return Err(String::from_utf8_lossy(&o.stderr).trim().to_string());
+        let err = String::from_utf8_lossy(&o.stderr).trim().to_string();
+        if o.status.code() == Some(2) && err.contains("cannot be flown") && err.lines().count() == 1
+        {
+            return Ok(());
+        }
+        return Err(err);
     }
     // one file per sortie (`f1-s1.waypoints`, ...) or the one sortie's
     let stem = format!("f{}", c.number);

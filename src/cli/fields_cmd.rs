@@ -172,7 +172,8 @@ pub struct ImportFlags {
 }
 
 /// The scenario's `vehicle` object: what was given, else the GeoJSON
-/// scenarios' defaults (ardupilot, 5 m, 5 m/s, servo 9 at 1900/1100, 6 L/min).
+/// scenarios' defaults (ardupilot, 5 m, 5 m/s, servo 9 at 1900/1100); the
+/// pump's flow only when given (the import chooses it otherwise).
 pub fn vehicle_json(o: &sprayplan::scenario::Overrides) -> serde_json::Value {
     use sprayplan::scenario::{Autopilot, Pump};
     let mut v = serde_json::Map::new();
@@ -183,7 +184,6 @@ pub fn vehicle_json(o: &sprayplan::scenario::Overrides) -> serde_json::Value {
     v.insert("autopilot".into(), ap.into());
     v.insert("altitude".into(), o.altitude.unwrap_or(5.0).into());
     v.insert("speed".into(), o.speed.unwrap_or(5.0).into());
-    v.insert("flow_lpm".into(), o.flow_lpm.unwrap_or(6.0).into());
     let default_pump = if ap == "px4" {
         Pump::Actuator {
             index: 1,
@@ -217,6 +217,7 @@ pub fn vehicle_json(o: &sprayplan::scenario::Overrides) -> serde_json::Value {
     };
     v.insert("pump".into(), pump);
     for (k, x) in [
+        ("flow_lpm", o.flow_lpm),
         ("tank_l", o.tank_l),
         ("max_speed", o.max_speed),
         ("endurance_s", o.endurance_s),

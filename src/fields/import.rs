@@ -29,8 +29,89 @@ pub struct ImportOptions {
     /// `None`: [`RASTER_SIMPLIFY_SWATHS`] swaths for the field,
     /// [`ZONE_SIMPLIFY_SWATHS`] for the zones.
     pub simplify_m: Option<f64>,
-    /// The `vehicle` object of the scenario.
+    /// The `vehicle` object of the scenario; without `flow_lpm` the import
+    /// chooses the pump's flow ([`DEFAULT_FLOW_LPM`] when it gives every rate).
     pub vehicle: Value,
+}
+
+/// The pump flow an import writes when none is given and it gives every
+/// rate of the field at a speed within `0.5..=max_speed`, L/min.
+pub const DEFAULT_FLOW_LPM: f64 = 6.0;
+
+/// The top speed a scenario gets without `vehicle.max_speed`, m/s.
+const DEFAULT_MAX_SPEED: f64 = 10.0;
+
+/// The vehicle's speed without `vehicle.speed`, m/s.
+const DEFAULT_SPEED: f64 = 5.0;
+
+/// The scenario's vehicle with its pump flow: every import's pump (no flow
+/// curve) sets a rate by the speed, `flow / (rate × swath)`, which must lie
+/// in 0.5..=`max_speed` for the area's rate and every zone's. Without a
+/// given flow: [`DEFAULT_FLOW_LPM`] when it gives them all, else the flow
+/// that gives the area's rate at the vehicle's speed (kept within the
+/// flows that give them all), noted. Rates further apart than the speeds
+/// are (a prescription of 0.03 and 20 L/ha) cannot be flown: refused.
+fn with_flow(
+    file: &str,
+    f: &Field,
+    opt: &ImportOptions,
+    rx: &Prescription,
+    notes: &mut Vec<String>,
+) -> Result<Value, FieldsError> {
+    let mut vehicle = opt.vehicle.clone();
+    let num = |k: &str, d: f64| vehicle.get(k).and_then(Value::as_f64).unwrap_or(d);
+    let v_max = num("max_speed", DEFAULT_MAX_SPEED);
+    let v_min = crate::scenario::validate::MIN_SPRAY_SPEED;
+    let rates = std::iter::once(rx.rate_l_ha).chain(
+        rx.rate_zones
+            .iter()
+            .filter_map(|z| z.get("rate_l_ha").and_then(Value::as_f64)),
+    );
+    let (r_min, r_max) = rates
+        .filter(|r| r.is_finite() && *r > 0.0)
+        .fold((f64::INFINITY, 0.0f64), |(a, b), r| (a.min(r), b.max(r)));
+    if r_max <= 0.0 || !opt.swath_m.is_finite() || opt.swath_m <= 0.0 || v_max < v_min {
+        return Ok(vehicle); // the scenario's own checks name what is wrong
+    }
+    let flow_at = |rate: f64, v: f64| crate::scenario::flow_for_rate(rate, opt.swath_m, v);
+    // the flows that give the highest rate at 0.5 m/s or faster and the lowest at max_speed or slower
+    let (lo, hi) = (flow_at(r_max, v_min), flow_at(r_min, v_max));
+    if lo > hi * (1.0 + 1e-9) {
+        return Err(FieldsError::invalid(
+            file,
+            format!("field {} ({:?}) prescription", f.id, f.name),
+            format!(
+                "cannot be flown with a constant-flow pump: its rates {r_min} to {r_max} L/ha (the area's {} L/ha and its zones') need speeds {:.0}× apart, and 0.5..={v_max} m/s spans {:.0}× (--rate sets the area's rate)",
+                rx.rate_l_ha,
+                r_max / r_min,
+                v_max / v_min
+            ),
+        ));
+    }
+    if vehicle.get("flow_lpm").is_some() {
+        return Ok(vehicle);
+    }
+    let flow = if (lo..=hi).contains(&DEFAULT_FLOW_LPM) {
+        DEFAULT_FLOW_LPM
+    } else {
+        let v = num("speed", DEFAULT_SPEED).clamp(v_min, v_max);
+        let exact = flow_at(rx.rate_l_ha, v).clamp(lo, hi);
+        let rounded = (exact * 1000.0).round() / 1000.0;
+        let flow = if (lo..=hi).contains(&rounded) {
+            rounded
+        } else {
+            exact
+        };
+        notes.push(format!(
+            "pump flow {flow} L/min (no --flow-lpm; {DEFAULT_FLOW_LPM} L/min cannot give {r_min} to {r_max} L/ha over a {} m swath within 0.5..={v_max} m/s): the area's {} L/ha at {v} m/s",
+            opt.swath_m, rx.rate_l_ha
+        ));
+        flow
+    };
+    if let Some(m) = vehicle.as_object_mut() {
+        m.insert("flow_lpm".into(), flow.into());
+    }
+    Ok(vehicle)
 }
 
 /// The field `select` names (id, name or 1-based number), or the only
@@ -622,6 +703,7 @@ pub fn to_scenario(
         }
     }
     let rx = prescription(f, &main, opt, &mut notes);
+    let vehicle = with_flow(file, f, opt, &rx, &mut notes)?;
     no_spray.extend(rx.no_spray);
     let home = match opt.home {
         Some(h) => {
@@ -659,7 +741,7 @@ pub fn to_scenario(
         "field": {"boundary": ring_json(&outer)},
         "home": [home[0], home[1]],
         "obstacles": obstacles,
-        "vehicle": opt.vehicle,
+        "vehicle": vehicle,
         "area": {
             "swath_m": opt.swath_m,
             "rate_l_ha": rx.rate_l_ha,
