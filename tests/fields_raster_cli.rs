@@ -161,3 +161,152 @@ fn every_part_of_a_zone_raster_is_a_field_and_zone_rates_give_their_rates() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("--zone-rates"));
 }
+
+/// A float32 rate raster written here: 60 × 40 cells of 2 m in UTM 33N
+/// (EPSG:32633), nodata (-9999) in a 3-cell border, the rest a smooth
+/// 25..55 L/ha field with ±1 L/ha of seeded noise (every cell its own
+/// value: no zone map).
+fn continuous_rate_tif(path: &Path) -> Vec<f32> {
+    use tiff::encoder::{colortype, TiffEncoder};
+    use tiff::tags::Tag;
+    let (w, h) = (60u32, 40u32);
+    let mut seed: u64 = 7;
+    let mut noise = || {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        ((seed >> 33) as f64 / (1u64 << 31) as f64) * 2.0 - 1.0
+    };
+    let mut v = Vec::with_capacity((w * h) as usize);
+    for r in 0..h {
+        for c in 0..w {
+            let border = r < 3 || c < 3 || r >= h - 3 || c >= w - 3;
+            let (x, y) = (f64::from(c) * 2.0, f64::from(r) * 2.0);
+            let rate = 40.0 + 10.0 * (x / 25.0).sin() + 5.0 * (y / 18.0).cos() + noise();
+            v.push(if border { -9999.0 } else { rate as f32 });
+        }
+    }
+    let mut buf = std::io::Cursor::new(Vec::new());
+    {
+        let mut enc = TiffEncoder::new(&mut buf).unwrap_or_else(|e| panic!("{e}"));
+        let mut img = enc
+            .new_image::<colortype::Gray32Float>(w, h)
+            .unwrap_or_else(|e| panic!("{e}"));
+        let keys: [u16; 16] = [1, 1, 0, 3, 1024, 0, 1, 1, 1025, 0, 1, 1, 3072, 0, 1, 32633];
+        let scale = [2.0f64, 2.0, 0.0];
+        let tie = [0.0f64, 0.0, 0.0, 500_000.0, 5_300_000.0, 0.0];
+        img.encoder()
+            .write_tag(Tag::GeoKeyDirectoryTag, &keys[..])
+            .unwrap_or_else(|e| panic!("{e}"));
+        img.encoder()
+            .write_tag(Tag::ModelPixelScaleTag, &scale[..])
+            .unwrap_or_else(|e| panic!("{e}"));
+        img.encoder()
+            .write_tag(Tag::ModelTiepointTag, &tie[..])
+            .unwrap_or_else(|e| panic!("{e}"));
+        img.encoder()
+            .write_tag(Tag::GdalNodata, "-9999")
+            .unwrap_or_else(|e| panic!("{e}"));
+        img.write_data(&v[..]).unwrap_or_else(|e| panic!("{e}"));
+    }
+    std::fs::write(path, buf.into_inner()).unwrap_or_else(|e| panic!("{e}"));
+    v
+}
+
+/// A continuous rate raster (more values than a zone map holds) lists its
+/// outline only; read as rates (`--rate-step`, or `--zone-rates L/ha` with
+/// the default step) its values are classed into zones in L/ha whose
+/// litres (rate × area) are the raster's own within 1 %, a bounded number
+/// of them, every choice noted; `import` writes the classes' regions as
+/// rate zones (each at least four swath squares before simplifying), the
+/// same bytes every time, and the job plans.
+#[test]
+fn a_continuous_rate_raster_is_classed_into_rate_zones_keeping_its_litres() {
+    let d = tempfile::tempdir().unwrap_or_else(|e| panic!("{e}"));
+    let tif = d.path().join("rates.tif");
+    let values = continuous_rate_tif(&tif);
+    let fields = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["fields", s(&tif), "--json"];
+        args.extend_from_slice(extra);
+        serde_json::from_str(&ok(run(&args))).unwrap_or_else(|e| panic!("{e}"))
+    };
+    let plain = fields(&[]);
+    assert_eq!(
+        plain["fields"][0]["zones"].as_array().map(Vec::len),
+        Some(0)
+    );
+    let cells: Vec<f64> = values
+        .iter()
+        .filter(|v| **v > -9000.0)
+        .map(|v| f64::from(*v))
+        .collect();
+    let area = plain["fields"][0]["area_m2"].as_f64().unwrap_or(0.0);
+    let cell_m2 = area / cells.len() as f64;
+    let integral: f64 = cells.iter().sum::<f64>() * cell_m2;
+    for (step, most) in [("auto", 9), ("5", 8), ("2", 17)] {
+        let j = fields(&["--rate-step", step]);
+        let zones = j["fields"][0]["zones"]
+            .as_array()
+            .cloned()
+            .unwrap_or_default();
+        assert!(
+            zones.len() >= 2 && zones.len() <= most,
+            "step {step}: {} zones",
+            zones.len()
+        );
+        assert!(zones.iter().all(|z| z["unit"] == "L/ha"), "{zones:?}");
+        let litres: f64 = zones
+            .iter()
+            .map(|z| z["rate"].as_f64().unwrap_or(0.0) * z["area_m2"].as_f64().unwrap_or(0.0))
+            .sum();
+        assert!(
+            (litres - integral).abs() <= 0.01 * integral,
+            "step {step}: zones {litres}, raster {integral}"
+        );
+        let notes = j["notes"].to_string();
+        assert!(notes.contains("classed by rounding to a"), "{notes}");
+        assert!(notes.contains("area-weighted mean"), "{notes}");
+    }
+    let scen = d.path().join("a.json");
+    let again = d.path().join("b.json");
+    for out in [&scen, &again] {
+        ok(run(&[
+            "import",
+            s(&tif),
+            "--zone-rates",
+            "L/ha",
+            "-o",
+            s(out),
+        ]));
+    }
+    let text = std::fs::read_to_string(&scen).unwrap_or_default();
+    assert_eq!(
+        text,
+        std::fs::read_to_string(&again).unwrap_or_default(),
+        "deterministic"
+    );
+    let sc: serde_json::Value = serde_json::from_str(&text).unwrap_or_else(|e| panic!("{e}"));
+    let zones = sc["area"]["rate_zones"]
+        .as_array()
+        .cloned()
+        .unwrap_or_default();
+    // 8736 m² of data cells in regions of at least 100 m²
+    assert!(
+        !zones.is_empty() && zones.len() <= 87,
+        "{} rate zones",
+        zones.len()
+    );
+    assert!(sc["notes"]
+        .to_string()
+        .contains("classed by rounding to a 5 L/ha step"));
+    let report = d.path().join("r.json");
+    ok(run(&[
+        "plan",
+        s(&scen),
+        "-o",
+        s(&d.path().join("m.waypoints")),
+        "--report",
+        s(&report),
+        "-q",
+    ]));
+}

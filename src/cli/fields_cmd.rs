@@ -15,6 +15,24 @@ pub struct FieldsArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     pub json: bool,
+    /// A continuous raster's values are rates in L/ha: class them into
+    /// rate zones by rounding to this step (`auto`: 1, 2, 2.5 or 5 × 10^k,
+    /// at most 8 classes).
+    #[arg(long, value_name = "L_HA|auto")]
+    pub rate_step: Option<String>,
+}
+
+/// `--rate-step`: a step in L/ha above 0, or `auto`.
+fn rate_step(t: &str) -> Result<fields::RateStep, Failure> {
+    if t.trim().eq_ignore_ascii_case("auto") {
+        return Ok(fields::RateStep::Auto);
+    }
+    match t.trim().parse::<f64>() {
+        Ok(s) if s.is_finite() && s > 0.0 => Ok(fields::RateStep::Given(s)),
+        _ => Err(bad_input(anyhow!(
+            "--rate-step {t:?}: expected a step in L/ha above 0, or auto"
+        ))),
+    }
 }
 
 /// The files on disk beside the main file (GDAL's habit: companions are
@@ -62,7 +80,7 @@ impl Vfs for DirVfs {
 
 /// Reads a farm file (or folder) into its fields; refuses a file without
 /// any field. Errors are bad input (exit 2).
-pub fn read_fields(path: &Path) -> Result<(String, FieldSet), Failure> {
+pub fn read_fields(path: &Path, opt: &fields::ReadOptions) -> Result<(String, FieldSet), Failure> {
     if !path.exists() {
         return Err(bad_input(anyhow!(
             "{}: no such file or folder",
@@ -101,7 +119,7 @@ pub fn read_fields(path: &Path) -> Result<(String, FieldSet), Failure> {
             .replace('\\', "/");
         (DirVfs { root: parent }, main)
     };
-    let set = fields::read(&vfs, &main).map_err(bad_input)?;
+    let set = fields::read_with(&vfs, &main, opt).map_err(bad_input)?;
     Ok((main, set))
 }
 
@@ -110,7 +128,11 @@ fn ha(m2: f64) -> String {
 }
 
 pub fn run(args: FieldsArgs) -> CliResult {
-    let (main, set) = read_fields(&args.file)?;
+    let opt = fields::ReadOptions {
+        rate_step: args.rate_step.as_deref().map(rate_step).transpose()?,
+        ..Default::default()
+    };
+    let (main, set) = read_fields(&args.file, &opt)?;
     let s = fields::summary(&main, &set);
     if args.json {
         let text = serde_json::to_string_pretty(&s)
@@ -169,6 +191,12 @@ pub struct ImportFlags {
     /// (default: a quarter of the swath); 0 keeps every cell corner.
     #[arg(long, value_name = "M", help_heading = "Import")]
     pub simplify: Option<f64>,
+    /// A continuous raster's values are rates in L/ha: class them into rate
+    /// zones by rounding to this step (default with `--zone-rates L/ha`:
+    /// `auto`, 1, 2, 2.5 or 5 × 10^k, at most 8 classes); regions under
+    /// four swath squares join a neighbouring class.
+    #[arg(long, value_name = "L_HA|auto", help_heading = "Import")]
+    pub rate_step: Option<String>,
 }
 
 /// The scenario's `vehicle` object: what was given, else the GeoJSON
@@ -236,7 +264,16 @@ pub fn import_text(
     flags: &ImportFlags,
     overrides: &sprayplan::scenario::Overrides,
 ) -> Result<(String, Vec<String>), Failure> {
-    let (main, set) = read_fields(path)?;
+    let step = flags.rate_step.as_deref().map(rate_step).transpose()?;
+    let values = flags
+        .zone_rates
+        .as_deref()
+        .is_some_and(|t| t.trim().eq_ignore_ascii_case("l/ha"));
+    let read = fields::ReadOptions {
+        rate_step: step.or(values.then_some(fields::RateStep::Auto)),
+        min_zone_m2: (4.0 * flags.swath * flags.swath).max(1.0),
+    };
+    let (main, set) = read_fields(path, &read)?;
     let home = match &flags.home {
         None => None,
         Some(s) => {

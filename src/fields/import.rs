@@ -617,6 +617,10 @@ pub fn to_scenario(
         ));
     }
     let main = cut_crossing_holes(main, &mut notes);
+    if set.format == Format::Geotiff {
+        // how the raster was read: its CRS, its values, zones or classes
+        notes.extend(set.notes.iter().cloned());
+    }
     let main = if set.format == Format::Geotiff {
         let tol = opt
             .simplify_m

@@ -12,6 +12,7 @@
 //! order the file used; areas are geodesic on the WGS84 ellipsoid.
 
 mod area;
+mod classes;
 mod error;
 mod import;
 mod isoxml;
@@ -29,6 +30,7 @@ mod vfs;
 mod tests;
 
 pub use area::{geodesic_area_m2, Ring};
+pub use classes::{RateStep, AUTO_CLASSES};
 pub use error::FieldsError;
 pub use import::{select, to_scenario, ImportOptions, ZoneRates, DEFAULT_RATE_L_HA};
 pub use simplify::{inward, Simplified};
@@ -210,7 +212,35 @@ pub struct FieldSet {
 /// Reads `main` (a name in `vfs`) with the reader its name and content
 /// call for; a file without any field is refused.
 pub fn read(vfs: &dyn Vfs, main: &str) -> Result<FieldSet, FieldsError> {
-    let set = read_any(vfs, main)?;
+    read_with(vfs, main, &ReadOptions::default())
+}
+
+/// How a reader treats what a file leaves open.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ReadOptions {
+    /// A continuous raster (not a zone map) read as rates in L/ha, classed
+    /// into rate zones by this step; `None`: its outline only.
+    pub rate_step: Option<RateStep>,
+    /// A classed raster's regions smaller than this (m²) join a neighbour.
+    pub min_zone_m2: f64,
+}
+
+/// A classed raster's regions under this area join a neighbour, m²: four
+/// squares of the default 5 m swath.
+pub const MIN_CLASS_ZONE_M2: f64 = 100.0;
+
+impl Default for ReadOptions {
+    fn default() -> Self {
+        ReadOptions {
+            rate_step: None,
+            min_zone_m2: MIN_CLASS_ZONE_M2,
+        }
+    }
+}
+
+/// [`read`] with options.
+pub fn read_with(vfs: &dyn Vfs, main: &str, opt: &ReadOptions) -> Result<FieldSet, FieldsError> {
+    let set = read_any(vfs, main, opt)?;
     if set.fields.is_empty() {
         let why = match set.format {
             Format::Isoxml => "no partfield (PFD)",
@@ -227,7 +257,7 @@ pub fn read(vfs: &dyn Vfs, main: &str) -> Result<FieldSet, FieldsError> {
     Ok(set)
 }
 
-fn read_any(vfs: &dyn Vfs, main: &str) -> Result<FieldSet, FieldsError> {
+fn read_any(vfs: &dyn Vfs, main: &str, opt: &ReadOptions) -> Result<FieldSet, FieldsError> {
     let bytes = vfs.read(main)?;
     let lower = main.to_ascii_lowercase();
     let ext = lower.rsplit_once('.').map(|(_, e)| e).unwrap_or("");
@@ -237,7 +267,7 @@ fn read_any(vfs: &dyn Vfs, main: &str) -> Result<FieldSet, FieldsError> {
         "kml" => kml::read_kml(main, &bytes, Format::Kml),
         "shp" => shp::read(vfs, main, &bytes),
         "plan" => qgc::read(main, &bytes),
-        "tif" | "tiff" => raster::read(main, &bytes),
+        "tif" | "tiff" => raster::read(main, &bytes, opt),
         "toml" => scenario_src::read(main, &bytes),
         "json" | "geojson" => scenario_src::read(main, &bytes),
         "xml" => isoxml::read(vfs, main, &bytes),

@@ -8,12 +8,16 @@
 //!   corner are apart), straight runs merged.
 //! - A band of whole numbers with at most [`MAX_CLASSES`] distinct values is
 //!   a zone map: each value is a zone (unit `zone`, its rate the value), its
-//!   cells traced the same way. A band of other values (yield, NDVI) is
-//!   no prescription: the field's outline only, said in a note.
+//!   cells traced the same way. A band of other values (yield, NDVI, a
+//!   continuous rate map) is no prescription: the field's outline only,
+//!   said in a note; unless read as rates (a rate step given,
+//!   [`ReadOptions::rate_step`]): then its classes (see [`super::classes`])
+//!   are zones in L/ha, traced the same way.
 
 use super::area::{self, Ring};
+use super::classes::{self, RateStep};
 use super::shp::{crs_from_epsg, crs_from_projstring, to_wgs84, Crs};
-use super::{Field, FieldSet, FieldsError, Format, LonLat, RateUnit, Zone};
+use super::{Field, FieldSet, FieldsError, Format, LonLat, RateUnit, ReadOptions, Zone};
 use crate::terrain::{read_geotiff_raster, Raster, RasterCrs};
 use geo::{MultiPolygon, Polygon};
 
@@ -72,7 +76,7 @@ fn user_defined(file: &str, r: &Raster, notes: &mut Vec<String>) -> Result<Crs, 
     crs_from_projstring(file, "GeoKeys", &projstr, notes)
 }
 
-pub fn read(file: &str, bytes: &[u8]) -> Result<FieldSet, FieldsError> {
+pub fn read(file: &str, bytes: &[u8], opt: &ReadOptions) -> Result<FieldSet, FieldsError> {
     let r = read_geotiff_raster(file, bytes)
         .map_err(|e| FieldsError::invalid(file, "GeoTIFF", e.to_string()))?;
     let mut notes = vec![];
@@ -98,7 +102,28 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<FieldSet, FieldsError> {
     classes.sort_by(f32::total_cmp);
     classes.dedup();
     let zone_map = whole && classes.len() <= MAX_CLASSES;
-    if zone_map {
+    let (lo, hi) = (
+        f64::from(classes.first().copied().unwrap_or(0.0)),
+        f64::from(classes.last().copied().unwrap_or(0.0)),
+    );
+    let step = match opt.rate_step {
+        Some(s) if !zone_map => Some(classes::step_for(s, lo, hi)),
+        _ => None,
+    };
+    if let Some(step) = step {
+        let how = match opt.rate_step {
+            Some(RateStep::Given(_)) => "--rate-step".to_string(),
+            _ => format!(
+                "the default step: 1, 2, 2.5 or 5 × 10^k, at most {} classes over the range; --rate-step sets it",
+                classes::AUTO_CLASSES
+            ),
+        };
+        notes.push(format!(
+            "{file}: {} distinct values from {lo} to {hi} read as rates in L/ha, classed by rounding to a {step} L/ha step ({how}); each class's rate is the area-weighted mean of its cells (the raster's litres kept); regions under {} m² merged into the neighbouring class they share the most border with",
+            classes.len(),
+            opt.min_zone_m2
+        ));
+    } else if zone_map {
         notes.push(format!(
             "{file}: {} zone values ({}) read as zones, unit `zone` (a raster gives no rate unit)",
             classes.len(),
@@ -109,12 +134,8 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<FieldSet, FieldsError> {
                 .join(", ")
         ));
     } else {
-        let (lo, hi) = (
-            classes.first().copied().unwrap_or(0.0),
-            classes.last().copied().unwrap_or(0.0),
-        );
         notes.push(format!(
-            "{file}: {} distinct values from {lo} to {hi}: not a zone map (whole numbers, at most {MAX_CLASSES}); the data cells' outline only, no zones",
+            "{file}: {} distinct values from {lo} to {hi}: not a zone map (whole numbers, at most {MAX_CLASSES}); the data cells' outline only, no zones (a rate map: --rate-step L/ha or --zone-rates L/ha classes it into rate zones)",
             classes.len()
         ));
     }
@@ -145,7 +166,65 @@ pub fn read(file: &str, bytes: &[u8]) -> Result<FieldSet, FieldsError> {
         };
         let boundary = trace_cells(w, h, &mask, &corner)?;
         let mut zones = vec![];
-        if zone_map {
+        if let Some(step) = step {
+            // a cell's area: its row's cell at the part's middle column
+            let mid = (w / 2) as i64;
+            let mut row_m2 = vec![0.0; h];
+            for (j, a) in row_m2.iter_mut().enumerate() {
+                let j = j as i64;
+                let ring: Vec<LonLat> = [
+                    (mid, j),
+                    (mid + 1, j),
+                    (mid + 1, j + 1),
+                    (mid, j + 1),
+                    (mid, j),
+                ]
+                .iter()
+                .map(|&(i, j)| corner(i, j))
+                .collect::<Result<_, _>>()?;
+                *a = area::geodesic_area_m2(&MultiPolygon(vec![area::polygon(&ring, &[])]));
+            }
+            let local = |i: usize| (i / r.width - r0) * w + (i % r.width - c0);
+            let cells: Vec<usize> = part.cells.iter().map(|&i| local(i)).collect();
+            let value = |l: usize| f64::from(r.values[(l / w + r0) * r.width + l % w + c0]);
+            let weight = |l: usize| row_m2[l / w];
+            let c = classes::classify(w, &cells, &value, &weight, step, opt.min_zone_m2);
+            if c.merged > 0 {
+                notes.push(format!(
+                    "{file}: part {}: {} region(s) under {} m² merged into a neighbouring class; {} classes",
+                    k + 1,
+                    c.merged,
+                    opt.min_zone_m2,
+                    c.classes.len()
+                ));
+            }
+            let decimals = (2.0 - step.log10().floor()).max(0.0) as usize;
+            for cl in &c.classes {
+                let mut mask = vec![false; w * h];
+                for &l in &cl.cells {
+                    mask[l] = true;
+                }
+                let mp = trace_cells(w, h, &mask, &corner)?;
+                let rate: f64 = format!("{:.*}", decimals, cl.rate)
+                    .parse()
+                    .unwrap_or(cl.rate);
+                let half = 0.5 * step;
+                let centre = cl.index as f64 * step;
+                zones.push(Zone {
+                    name: format!(
+                        "class {} ({}..{} L/ha)",
+                        cl.index,
+                        centre - half,
+                        centre + half
+                    ),
+                    rate,
+                    unit: RateUnit::LitresPerHa,
+                    area_m2: area::geodesic_area_m2(&mp),
+                    area: mp,
+                    traced: true,
+                });
+            }
+        } else if zone_map {
             for c in &classes {
                 let mask = part_mask(part, r.width, |i| r.values[i] == *c);
                 if !mask.iter().any(|m| *m) {
