@@ -84,3 +84,49 @@ fn each_rate_zone_gets_its_predicted_dose_shares() {
         }
     }
 }
+
+/// A field of east-west strips at 50 L/ha (4 m/s from 6 L/min over 5 m)
+/// with a wide zone at 60 L/ha (3.33 m/s) and a zone 8 m wide along the
+/// strips at 30 L/ha (6.67 m/s, near the 7 m/s top speed): the vehicle
+/// cannot reach the thin zone's speed on its 8 m pieces, so `plan` warns
+/// that its speed is the cause, naming it and not the wide zone; with a
+/// flow curve (the level method) there is no speed change and no warning.
+#[test]
+fn a_zone_whose_speed_cannot_be_reached_on_its_strips_is_warned_about() {
+    let dir = tempdir();
+    let scen = |curve: &str| {
+        format!(
+            r#"{{"name": "thin-zone", "origin": {{"lat": 47.4, "lon": 8.55, "alt": 470.0}}, "frame": "enu",
+  "field": {{"boundary": [[0, 0], [200, 0], [200, 100], [0, 100]]}}, "home": [4, 4],
+  "vehicle": {{"autopilot": "ardupilot", "altitude": 5.0, "speed": 5.0, "flow_lpm": 6.0, "max_speed": 7.0,
+              "pump": {{"method": "servo", "channel": 9, "on_pwm": 1900, "off_pwm": 1100{curve}}}}},
+  "area": {{"swath_m": 5.0, "rate_l_ha": 50.0, "headland_passes": 1, "angle_deg": 90,
+           "rate_zones": [
+             {{"id": "wide", "polygon": [[20, 10], [90, 10], [90, 90], [20, 90]], "rate_l_ha": 60.0}},
+             {{"id": "thin", "polygon": [[130, 10], [138, 10], [138, 90], [130, 90]], "rate_l_ha": 30.0}}
+           ]}},
+  "planner": {{"seed": 1}}}}"#
+        )
+    };
+    let plan = |text: String| {
+        let f = dir.path().join("s.json");
+        std::fs::write(&f, text).unwrap();
+        let out = dir.path().join("m.waypoints");
+        ok(run(&["plan", s(&f), "-o", s(&out)]))
+    };
+    let printed = plan(scen(""));
+    let warnings: Vec<&str> = printed
+        .lines()
+        .filter(|l| l.starts_with("warning: rate zone"))
+        .collect();
+    assert_eq!(warnings.len(), 1, "{printed}");
+    let w = warnings[0];
+    assert!(
+        w.contains("rate zone thin (30 L/ha at 6.667 m/s, near vehicle.max_speed 7 m/s)"),
+        "{w}"
+    );
+    assert!(w.contains("its speed is the cause"), "{w}");
+    let curve = r#", "flow_curve": [[1200, 2.0], [1500, 5.0], [1900, 9.0], [2000, 11.0]]"#;
+    let printed = plan(scen(curve));
+    assert!(!printed.contains("warning: rate zone"), "{printed}");
+}

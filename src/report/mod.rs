@@ -24,7 +24,7 @@ use crate::sortie::{self, AreaSortieError, SortieError, SortiePlan};
 
 pub use plan::{plan_area_from, plan_job, replan, AreaRest};
 pub use table::{fmt_duration, SortieRow, SortieTable, Sprays};
-pub use zone_dose::{zone_dose, ZoneDose};
+pub use zone_dose::{speed_warnings, zone_dose, ZoneDose, SPEED_WARN_GAP};
 
 /// Everything one planning run produced, before anything is written.
 pub struct Planned {
@@ -291,6 +291,9 @@ fn area_summary(p: &Planned, c: &Coverage) -> Vec<String> {
     }
     if let Some((_, d)) = &p.dose {
         out.push(format!("dose as flown (flight model): {}", d.line()));
+    }
+    for w in zone_dose::speed_warnings(&p.problem, c, &p.zone_dose) {
+        out.push(format!("warning: {w}"));
     }
     out.extend(SortieTable::of(p).lines());
     if !p.plan.overflown.is_empty() {

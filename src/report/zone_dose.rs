@@ -61,3 +61,77 @@ pub fn zone_dose(problem: &Problem, map: &DoseMap) -> Vec<ZoneDose> {
         })
         .collect()
 }
+
+/// A rate zone flown at its own speed (the speed method) and dosed within
+/// ±10 % on this much less of it than the rest of the area is warned about.
+pub const SPEED_WARN_GAP: f64 = 0.2;
+
+/// With the speed method (a constant-flow pump or the sprayer), a line per
+/// rate zone whose within-±10 % share lies [`SPEED_WARN_GAP`] or more below
+/// the rest of the area's (area-weighted) and whose speed differs from the
+/// area's: the vehicle spends its pieces of strip in the zone changing
+/// speed (the jerk-limited change as `scurve::change_m` gives it, against
+/// the pieces' mean length), so the speed is the cause. Empty otherwise.
+pub fn speed_warnings(
+    problem: &Problem,
+    cov: &crate::coverage::Coverage,
+    doses: &[ZoneDose],
+) -> Vec<String> {
+    use crate::mission::rate;
+    let Some(a) = problem.area.as_ref().filter(|a| !a.rate_zones.is_empty()) else {
+        return Vec::new();
+    };
+    if rate::method(problem) != rate::Method::Speed || doses.len() != a.rate_zones.len() + 1 {
+        return Vec::new();
+    }
+    let n = a.rate_zones.len();
+    let mut pieces = vec![(0usize, 0.0f64); n + 1];
+    for s in cov.stretches.iter().filter(|s| s.spray) {
+        for p in rate::split(a, &s.path) {
+            let e = &mut pieces[p.zone.unwrap_or(n)];
+            e.0 += 1;
+            e.1 += p.s1 - p.s0;
+        }
+    }
+    let v = &problem.vehicle;
+    let v0 = cov.spray_speed;
+    let total: f64 = doses.iter().map(|d| d.sprayable_m2).sum();
+    let within: f64 = doses
+        .iter()
+        .map(|d| d.within_10pct_share * d.sprayable_m2)
+        .sum();
+    let mut out = vec![];
+    for (k, d) in doses.iter().enumerate().take(n) {
+        let rest_m2 = total - d.sprayable_m2;
+        if d.sprayable_m2 <= 0.0 || rest_m2 <= 0.0 || pieces[k].0 == 0 {
+            continue;
+        }
+        let rest = (within - d.within_10pct_share * d.sprayable_m2) / rest_m2;
+        let vk = rate::speed_of(problem, cov, Some(k));
+        if d.within_10pct_share > rest - SPEED_WARN_GAP || (vk - v0).abs() <= 0.05 * v0 {
+            continue;
+        }
+        let lim = crate::scurve::Limits {
+            speed: v0.max(vk),
+            accel: v.kinematics.accel,
+            jerk: v.kinematics.jerk,
+            jerk_time: crate::scurve::jerk_time_s(v.autopilot),
+        };
+        let change = crate::scurve::change_m(v0, vk, &lim);
+        let top = if vk >= 0.9 * v.max_speed {
+            format!(", near vehicle.max_speed {} m/s", v.max_speed)
+        } else {
+            String::new()
+        };
+        out.push(format!(
+            "rate zone {} ({} L/ha at {vk:.3} m/s{top}) is dosed within ±10 % on {:.1} % of it, the rest of the area on {:.1} %: its speed is the cause: from the area's {v0:.3} m/s the change takes {change:.1} m, its {} pieces of strip average {:.1} m (a pump level from vehicle.pump.flow_curve sets the rate without a speed change)",
+            a.rate_zones[k].id,
+            a.rate_zones[k].rate_l_ha,
+            100.0 * d.within_10pct_share,
+            100.0 * rest,
+            pieces[k].0,
+            pieces[k].1 / pieces[k].0 as f64
+        ));
+    }
+    out
+}
