@@ -304,6 +304,18 @@ impl Bbox {
 /// sorted, with 0 and 1 added. Between two consecutive parameters the
 /// segment is entirely on one side of the boundary.
 fn cut_params(a: Pt, b: Pt, ring: &[Pt], tol: f64) -> Vec<f64> {
+    cut_params_of(a, b, edges(ring), ring.iter().copied(), tol)
+}
+
+/// [`cut_params`] over the edges and vertices given (those of a ring that
+/// can lie within the tolerance of the segment: the same parameters).
+fn cut_params_of(
+    a: Pt,
+    b: Pt,
+    ring_edges: impl Iterator<Item = (Pt, Pt)>,
+    vertices: impl Iterator<Item = Pt>,
+    tol: f64,
+) -> Vec<f64> {
     let r = sub(b, a);
     let rr = dot(r, r);
     let mut ts = vec![0.0, 1.0];
@@ -311,7 +323,7 @@ fn cut_params(a: Pt, b: Pt, ring: &[Pt], tol: f64) -> Vec<f64> {
         return ts;
     }
     let rlen = rr.sqrt();
-    for (c, d) in edges(ring) {
+    for (c, d) in ring_edges {
         let s = sub(d, c);
         let denom = cross2(r, s);
         let slen = dot(s, s).sqrt();
@@ -326,7 +338,7 @@ fn cut_params(a: Pt, b: Pt, ring: &[Pt], tol: f64) -> Vec<f64> {
         }
     }
     let vtol = tol.max(1e-9 * rlen);
-    for &v in ring {
+    for v in vertices {
         let av = sub(v, a);
         // distance to the segment's line first (cheap), then the exact one
         if cross2(r, av).abs() > vtol * rlen * 1.000001 {
@@ -386,6 +398,212 @@ pub fn segment_leaves_ring(a: Pt, b: Pt, ring: &[Pt], tol: f64) -> bool {
     let ts = cut_params(a, b, ring, tol);
     ts.windows(2)
         .any(|w| outside_beyond(lerp(a, b, 0.5 * (w[0] + w[1])), ring, tol))
+}
+
+/// A ring's edges bucketed in a uniform grid of cells, each edge in every
+/// cell its bounding box (grown by the pad) meets: the point and segment
+/// tests of a ring of many vertices look only at the edges near them, with
+/// the same answers as [`outside_beyond`] and [`segment_leaves_ring`] for
+/// tolerances up to the pad.
+#[derive(Clone, Debug)]
+pub struct EdgeGrid {
+    ring: Vec<Pt>,
+    x0: f64,
+    y0: f64,
+    cell: f64,
+    nx: usize,
+    ny: usize,
+    pad: f64,
+    cells: Vec<Vec<u32>>,
+}
+
+impl EdgeGrid {
+    /// The grid of `ring` for tests within `tol` (about one cell per vertex).
+    pub fn new(ring: &[Pt], tol: f64) -> EdgeGrid {
+        let ring: Vec<Pt> = ring.to_vec();
+        let n = ring.len().max(1);
+        let (mut lo, mut hi) = (
+            pt(f64::INFINITY, f64::INFINITY),
+            pt(f64::NEG_INFINITY, f64::NEG_INFINITY),
+        );
+        for p in &ring {
+            lo = pt(lo.x.min(p.x), lo.y.min(p.y));
+            hi = pt(hi.x.max(p.x), hi.y.max(p.y));
+        }
+        if !(is_finite(lo) && is_finite(hi)) {
+            lo = pt(0.0, 0.0);
+            hi = pt(0.0, 0.0);
+        }
+        let diag = dist(lo, hi);
+        // a segment's vertex tolerance grows to 1e-9 of its length (cut_params)
+        let pad = tol.max(0.0).max(2e-9 * (diag + 1.0)) + 1e-9;
+        let (x0, y0) = (lo.x - 2.0 * pad, lo.y - 2.0 * pad);
+        let (w, h) = (hi.x - lo.x + 4.0 * pad, hi.y - lo.y + 4.0 * pad);
+        let side = (n as f64).sqrt().ceil().clamp(1.0, 512.0);
+        let cell = (w.max(h) / side).max(1e-6);
+        let nx = ((w / cell).ceil() as usize).clamp(1, 1024);
+        let ny = ((h / cell).ceil() as usize).clamp(1, 1024);
+        let mut g = EdgeGrid {
+            ring,
+            x0,
+            y0,
+            cell,
+            nx,
+            ny,
+            pad,
+            cells: vec![Vec::new(); nx * ny],
+        };
+        for i in 0..g.ring.len() {
+            let (a, b) = g.edge(i as u32);
+            let (c0, c1) = (g.col(a.x.min(b.x) - pad), g.col(a.x.max(b.x) + pad));
+            let (r0, r1) = (g.row(a.y.min(b.y) - pad), g.row(a.y.max(b.y) + pad));
+            for r in r0..=r1 {
+                for c in c0..=c1 {
+                    g.cells[r * nx + c].push(i as u32);
+                }
+            }
+        }
+        g
+    }
+
+    fn edge(&self, i: u32) -> (Pt, Pt) {
+        let n = self.ring.len();
+        let i = i as usize;
+        (self.ring[i], self.ring[(i + 1) % n])
+    }
+
+    fn col(&self, x: f64) -> usize {
+        let c = ((x - self.x0) / self.cell).floor();
+        if c.is_nan() || c < 0.0 {
+            0
+        } else {
+            (c as usize).min(self.nx - 1)
+        }
+    }
+
+    fn row(&self, y: f64) -> usize {
+        let r = ((y - self.y0) / self.cell).floor();
+        if r.is_nan() || r < 0.0 {
+            0
+        } else {
+            (r as usize).min(self.ny - 1)
+        }
+    }
+
+    /// Whether `p` lies in the grid's box (the ring's, grown by the pad).
+    fn covers(&self, p: Pt) -> bool {
+        p.x >= self.x0
+            && p.y >= self.y0
+            && p.x <= self.x0 + self.nx as f64 * self.cell
+            && p.y <= self.y0 + self.ny as f64 * self.cell
+    }
+
+    /// [`point_in_ring`]: the edges of the cells on `p`'s row from `p` east.
+    pub fn point_in_ring(&self, p: Pt) -> bool {
+        if !self.covers(p) {
+            return false;
+        }
+        let r = self.row(p.y);
+        let mut cand: Vec<u32> = (self.col(p.x)..self.nx)
+            .flat_map(|c| self.cells[r * self.nx + c].iter().copied())
+            .collect();
+        cand.sort_unstable();
+        cand.dedup();
+        let mut inside = false;
+        for i in cand {
+            let (a, b) = self.edge(i);
+            if (a.y > p.y) != (b.y > p.y) {
+                let x = a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x);
+                if p.x < x {
+                    inside = !inside;
+                }
+            }
+        }
+        inside
+    }
+
+    /// [`outside_beyond`] for `tol` up to the pad.
+    pub fn outside_beyond(&self, p: Pt, tol: f64) -> bool {
+        if !is_finite(p) {
+            return true;
+        }
+        if !self.covers(p) || tol > self.pad {
+            return outside_beyond(p, &self.ring, tol);
+        }
+        if self.point_in_ring(p) {
+            return false;
+        }
+        let cell = &self.cells[self.row(p.y) * self.nx + self.col(p.x)];
+        let d2 = cell
+            .iter()
+            .map(|&i| {
+                let (a, b) = self.edge(i);
+                dist2_point_segment(p, a, b)
+            })
+            .fold(f64::INFINITY, f64::min);
+        d2.sqrt() > tol
+    }
+
+    /// The edges in every cell the segment `a b` passes through.
+    fn near_segment(&self, a: Pt, b: Pt) -> Vec<u32> {
+        let pad = self.pad;
+        let (xl, xh) = (a.x.min(b.x), a.x.max(b.x));
+        let mut out = vec![];
+        for c in self.col(xl - pad)..=self.col(xh + pad) {
+            let cx0 = (self.x0 + c as f64 * self.cell - pad).max(xl);
+            let cx1 = (self.x0 + (c + 1) as f64 * self.cell + pad).min(xh);
+            let y_at = |x: f64| {
+                if b.x == a.x {
+                    None
+                } else {
+                    Some(a.y + (x - a.x) / (b.x - a.x) * (b.y - a.y))
+                }
+            };
+            let (yl, yh) = match (y_at(cx0), y_at(cx1)) {
+                (Some(u), Some(v)) if cx0 <= cx1 => (u.min(v), u.max(v)),
+                _ => (a.y.min(b.y), a.y.max(b.y)),
+            };
+            for r in self.row(yl - pad)..=self.row(yh + pad) {
+                out.extend_from_slice(&self.cells[r * self.nx + c]);
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+
+    /// [`segment_leaves_ring`] for `tol` up to the pad.
+    pub fn segment_leaves(&self, a: Pt, b: Pt, tol: f64) -> bool {
+        if !is_finite(a) || !is_finite(b) {
+            return true;
+        }
+        if !(self.covers(a) && self.covers(b)) || tol > self.pad {
+            return segment_leaves_ring(a, b, &self.ring, tol);
+        }
+        if self.outside_beyond(a, tol) || self.outside_beyond(b, tol) {
+            return true;
+        }
+        if dist(a, b) <= 0.0 {
+            return false;
+        }
+        let cand = self.near_segment(a, b);
+        let n = self.ring.len();
+        let mut verts: Vec<usize> = cand
+            .iter()
+            .flat_map(|&i| [i as usize, (i as usize + 1) % n])
+            .collect();
+        verts.sort_unstable();
+        verts.dedup();
+        let ts = cut_params_of(
+            a,
+            b,
+            cand.iter().map(|&i| self.edge(i)),
+            verts.iter().map(|&v| self.ring[v]),
+            tol,
+        );
+        ts.windows(2)
+            .any(|w| self.outside_beyond(lerp(a, b, 0.5 * (w[0] + w[1])), tol))
+    }
 }
 
 /// True if `p` lies inside the triangle `a b c` deeper than `tol` from every side.
@@ -553,5 +771,62 @@ mod tests {
         assert!(b.meets_segment(pt(-1.0, 0.5), pt(2.0, 0.5)));
         assert!(!b.meets_segment(pt(-1.0, 2.0), pt(2.0, 2.0)));
         assert!(!b.meets_segment(pt(2.0, -1.0), pt(3.0, 3.0)));
+    }
+}
+
+#[cfg(test)]
+mod edge_grid_tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    /// A star-shaped ring of `n` vertices at random radii about (50, 50).
+    fn star(rng: &mut rand_chacha::ChaCha8Rng, n: usize) -> Vec<Pt> {
+        (0..n)
+            .map(|i| {
+                let t = i as f64 / n as f64 * std::f64::consts::TAU;
+                let r = rng.random_range(10.0..50.0);
+                pt(50.0 + r * t.cos(), 50.0 + r * t.sin())
+            })
+            .collect()
+    }
+
+    /// The grid answers as the plain tests do: random rings of 3 to 800
+    /// vertices, random segments and points, segments between vertices
+    /// (grazing the boundary) and points on it.
+    #[test]
+    fn edge_grid_answers_as_the_plain_ring_tests() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(18);
+        let tol = 1e-6;
+        for n in [3, 4, 7, 30, 200, 800] {
+            let ring = star(&mut rng, n);
+            let g = EdgeGrid::new(&ring, tol);
+            for _ in 0..400 {
+                let p = pt(rng.random_range(-5.0..105.0), rng.random_range(-5.0..105.0));
+                let q = pt(rng.random_range(-5.0..105.0), rng.random_range(-5.0..105.0));
+                assert_eq!(
+                    g.outside_beyond(p, tol),
+                    outside_beyond(p, &ring, tol),
+                    "{p:?}"
+                );
+                assert_eq!(
+                    g.segment_leaves(p, q, tol),
+                    segment_leaves_ring(p, q, &ring, tol),
+                    "{p:?} {q:?}"
+                );
+                let (i, j) = (rng.random_range(0..n), rng.random_range(0..n));
+                let (a, b) = (ring[i], ring[j]);
+                assert_eq!(
+                    g.segment_leaves(a, b, tol),
+                    segment_leaves_ring(a, b, &ring, tol),
+                    "vertices {i} {j}"
+                );
+                let m = lerp(a, ring[(i + 1) % n], rng.random_range(0.0..1.0));
+                assert_eq!(g.outside_beyond(m, tol), outside_beyond(m, &ring, tol));
+                assert_eq!(
+                    g.segment_leaves(m, p, tol),
+                    segment_leaves_ring(m, p, &ring, tol)
+                );
+            }
+        }
     }
 }

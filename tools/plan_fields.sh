@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Every field under 100 ha of a farm-file corpus imported and planned as an
 # area job (issue 18 goal), whatever its vertex count: `sprayplan plan FILE
-# --field N` per field, wall time, exit status, the report's forbidden area
-# and coverage. The same fields and rules as tests/fields_plan.rs (which CI
+# --field N` per field, its CPU time (user + system, steadier than the wall
+# clock on a shared machine), exit status, the report's forbidden area and
+# coverage. The same fields and rules as tests/fields_plan.rs (which CI
 # runs on the fields of at most 100 vertices and the rasters): no AgOpenGPS
 # `Sections` coverage patches, no file the index notes as "not farm data"
 # (the Mission Planner no-fly-zone KMZs), a field narrower than the 5 m
@@ -16,7 +17,7 @@ corpus="${1:-$root/tests/data/fields}"
 limit="${2:-600}"
 bin="${SPRAYPLAN_BIN:-$root/target/release/sprayplan}"
 python3 - "$corpus" "$bin" "$limit" <<'PY'
-import json, os, subprocess, sys, tempfile, time
+import json, os, resource, subprocess, sys, tempfile
 corpus, binary, limit = sys.argv[1], sys.argv[2], float(sys.argv[3])
 rows, bad, refused, unread = [], [], [], []
 for e in json.load(open(os.path.join(corpus, "INDEX.json"))):
@@ -42,11 +43,14 @@ for e in json.load(open(os.path.join(corpus, "INDEX.json"))):
                 return q.returncode, q.stderr.decode().strip()
             except subprocess.TimeoutExpired:
                 return "timeout", f"over {limit:.0f} s"
-        t = time.perf_counter()
+        def cpu():
+            r = resource.getrusage(resource.RUSAGE_CHILDREN)
+            return r.ru_utime + r.ru_stime
+        t = cpu()
         rc, err = run("5")
         if rc != 0 and "no 5 m swath fits" in err:
             rc, err = run("2")
-        dt = time.perf_counter() - t
+        dt = cpu() - t
         why = err
         if rc == 0:
             a = json.load(open(rep))["area"]
@@ -62,7 +66,7 @@ for e in json.load(open(os.path.join(corpus, "INDEX.json"))):
 for dt, label, status in sorted(rows, reverse=True) if os.environ.get("ALL") is None else rows:
     if os.environ.get("ALL") is not None or dt > 3 or status != "planned":
         print(f"{dt:7.1f} s  {status:8}  {label}")
-print("| format | fields | planned | refused | failed | slowest |")
+print("| format | fields | planned | refused | failed | slowest (CPU) |")
 print("| --- | --- | --- | --- | --- | --- |")
 for kind in sorted({label.split("/")[0] for _, label, _ in rows}):
     of = [(dt, st) for dt, label, st in rows if label.split("/")[0] == kind]

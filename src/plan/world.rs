@@ -49,6 +49,8 @@ pub struct World {
     field_convex: bool,
     /// Field edges with their lengths.
     field_edges: Vec<(Pt, Pt, f64)>,
+    /// The field's edges bucketed for the point and segment tests.
+    field_grid: geom::EdgeGrid,
     grown: Vec<GrownObstacle>,
     boxes: Vec<Bbox>,
     overflown: Vec<String>,
@@ -113,6 +115,7 @@ impl World {
                 .collect(),
             field_box: Bbox::of(&field),
             field_convex: geom::is_convex(&field),
+            field_grid: geom::EdgeGrid::new(&field, TOUCH_TOL),
             field,
             grown,
             boxes,
@@ -182,7 +185,7 @@ impl World {
     pub fn point_free(&self, p: Pt) -> bool {
         geom::is_finite(p)
             && self.field_box.expand(TOUCH_TOL).contains(p)
-            && !geom::outside_beyond(p, &self.field, TOUCH_TOL)
+            && !self.field_grid.outside_beyond(p, TOUCH_TOL)
             && self.blocking_at(p).is_none()
     }
 
@@ -213,7 +216,7 @@ impl World {
             if !self.inside_convex_field(a) || !self.inside_convex_field(b) {
                 return false;
             }
-        } else if geom::segment_leaves_ring(a, b, &self.field, TOUCH_TOL) {
+        } else if self.field_grid.segment_leaves(a, b, TOUCH_TOL) {
             return false;
         }
         self.obstacles_clear(a, b)
