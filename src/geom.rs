@@ -808,6 +808,7 @@ mod edge_grid_tests {
                     outside_beyond(p, &ring, tol),
                     "{p:?}"
                 );
+                assert_eq!(g.point_in_ring(p), point_in_ring(p, &ring), "{p:?}");
                 assert_eq!(
                     g.segment_leaves(p, q, tol),
                     segment_leaves_ring(p, q, &ring, tol),

@@ -549,10 +549,12 @@ impl DoseMap {
             );
             let (ix0, ix1) = (index(lo_x, self.x0, nx), index(hi_x, self.x0, nx) + 1);
             let (iy0, iy1) = (index(lo_y, self.y0, ny), index(hi_y, self.y0, ny) + 1);
+            // the same answers as geom::point_in_ring, from the edges near each row
+            let grid = geom::EdgeGrid::new(&rz.ring, 0.0);
             for iy in iy0..iy1.min(ny) {
                 for ix in ix0..ix1.min(nx) {
                     let i = iy * nx + ix;
-                    if owner[i] == n && geom::point_in_ring(self.centre(i), &rz.ring) {
+                    if owner[i] == n && grid.point_in_ring(self.centre(i)) {
                         owner[i] = z;
                     }
                 }
