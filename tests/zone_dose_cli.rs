@@ -125,7 +125,7 @@ fn a_zone_whose_speed_cannot_be_reached_on_its_strips_is_warned_about() {
         w.contains("rate zone thin (30 L/ha at 6.667 m/s, near vehicle.max_speed 7 m/s)"),
         "{w}"
     );
-    assert!(w.contains("its speed is the cause"), "{w}");
+    assert!(w.contains("the speed is the cause"), "{w}");
     let curve = r#", "flow_curve": [[1200, 2.0], [1500, 5.0], [1900, 9.0], [2000, 11.0]]"#;
     let printed = plan(scen(curve));
     assert!(!printed.contains("warning: rate zone"), "{printed}");

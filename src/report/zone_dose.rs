@@ -67,9 +67,9 @@ pub fn zone_dose(problem: &Problem, map: &DoseMap) -> Vec<ZoneDose> {
 pub const SPEED_WARN_GAP: f64 = 0.2;
 
 /// With the speed method (a constant-flow pump or the sprayer), a line per
-/// rate zone whose within-±10 % share lies [`SPEED_WARN_GAP`] or more below
-/// the rest of the area's (area-weighted) and whose speed differs from the
-/// area's: the vehicle spends its pieces of strip in the zone changing
+/// rate whose zones' within-±10 % share (area-weighted over them) lies
+/// [`SPEED_WARN_GAP`] or more below the rest of the area's and whose speed
+/// differs from the area's: the vehicle spends its pieces of strip in the zone changing
 /// speed (the jerk-limited change as `scurve::change_m` gives it, against
 /// the pieces' mean length), so the speed is the cause. Empty otherwise.
 pub fn speed_warnings(
@@ -100,15 +100,30 @@ pub fn speed_warnings(
         .iter()
         .map(|d| d.within_10pct_share * d.sprayable_m2)
         .sum();
+    // the zones of one rate fly one speed: one line for them all
+    let mut rates: Vec<f64> = a.rate_zones.iter().map(|z| z.rate_l_ha).collect();
+    rates.sort_by(f64::total_cmp);
+    rates.dedup();
     let mut out = vec![];
-    for (k, d) in doses.iter().enumerate().take(n) {
-        let rest_m2 = total - d.sprayable_m2;
-        if d.sprayable_m2 <= 0.0 || rest_m2 <= 0.0 || pieces[k].0 == 0 {
+    for rate in rates {
+        let of: Vec<usize> = (0..n)
+            .filter(|&k| a.rate_zones[k].rate_l_ha == rate && doses[k].sprayable_m2 > 0.0)
+            .collect();
+        let m2: f64 = of.iter().map(|&k| doses[k].sprayable_m2).sum();
+        let count: usize = of.iter().map(|&k| pieces[k].0).sum();
+        let metres: f64 = of.iter().map(|&k| pieces[k].1).sum();
+        let rest_m2 = total - m2;
+        if of.is_empty() || m2 <= 0.0 || rest_m2 <= 0.0 || count == 0 {
             continue;
         }
-        let rest = (within - d.within_10pct_share * d.sprayable_m2) / rest_m2;
-        let vk = rate::speed_of(problem, cov, Some(k));
-        if d.within_10pct_share > rest - SPEED_WARN_GAP || (vk - v0).abs() <= 0.05 * v0 {
+        let share = of
+            .iter()
+            .map(|&k| doses[k].within_10pct_share * doses[k].sprayable_m2)
+            .sum::<f64>()
+            / m2;
+        let rest = (within - share * m2) / rest_m2;
+        let vk = rate::speed_of(problem, cov, Some(of[0]));
+        if share > rest - SPEED_WARN_GAP || (vk - v0).abs() <= 0.05 * v0 {
             continue;
         }
         let lim = crate::scurve::Limits {
@@ -123,14 +138,23 @@ pub fn speed_warnings(
         } else {
             String::new()
         };
+        let name = match of.as_slice() {
+            [k] => format!("rate zone {}", a.rate_zones[*k].id),
+            [k, more @ ..] => format!(
+                "the {} rate zones {}, ... ({} more)",
+                of.len(),
+                a.rate_zones[*k].id,
+                more.len()
+            ),
+            [] => continue,
+        };
         out.push(format!(
-            "rate zone {} ({} L/ha at {vk:.3} m/s{top}) is dosed within ±10 % on {:.1} % of it, the rest of the area on {:.1} %: its speed is the cause: from the area's {v0:.3} m/s the change takes {change:.1} m, its {} pieces of strip average {:.1} m (a pump level from vehicle.pump.flow_curve sets the rate without a speed change)",
-            a.rate_zones[k].id,
-            a.rate_zones[k].rate_l_ha,
-            100.0 * d.within_10pct_share,
+            "{name} ({rate} L/ha at {vk:.3} m/s{top}) dosed within ±10 % on {:.1} % of {}, the rest of the area on {:.1} %: the speed is the cause: from the area's {v0:.3} m/s the change takes {change:.1} m, and the {count} pieces of strip in {} average {:.1} m (a pump level from vehicle.pump.flow_curve sets the rate without a speed change)",
+            100.0 * share,
+            if of.len() == 1 { "it" } else { "them" },
             100.0 * rest,
-            pieces[k].0,
-            pieces[k].1 / pieces[k].0 as f64
+            if of.len() == 1 { "it" } else { "them" },
+            metres / count as f64
         ));
     }
     out
