@@ -90,7 +90,8 @@ pub(crate) fn apply(
     let mut round = 0;
     loop {
         round += 1;
-        // the slope check and the 3D walk only once the sorties fit
+        // the 3D walk only once the sorties fit (the slope check and the
+        // pump levels of slowed legs are part of the lift: they add items)
         let lifted = lift_all(scenario, planned, &dem, &settings, lift::lift_items)?;
         let tm = TimeModel::new(&planned.problem.vehicle);
         let times: Vec<f64> = lifted
@@ -214,7 +215,7 @@ fn lift_all(
         .collect()
 }
 
-/// The slope check and the 3D walk of every lifted sortie.
+/// The 3D walk of every lifted sortie.
 fn check_all(
     scenario: &Path,
     planned: &Planned,

@@ -188,22 +188,35 @@ fn pump_events(
             PumpEffect::Off => 0.0,
             _ => continue,
         };
-        let t = match (v.autopilot, last_nav) {
-            (Autopilot::Px4, Some(n)) if items[n].command == cmd::NAV_WAYPOINT => {
-                let r = if items[n].param2 > 0.0 {
-                    f64::from(items[n].param2)
-                } else {
-                    v.waypoint_radius
-                };
-                px4_accept_s(track, n, enu.get(n).copied().flatten(), r).unwrap_or(track.done_s[n])
-            }
-            (_, Some(n)) => track.done_s[n],
-            (_, None) => 0.0,
-        };
+        let t = last_nav.map_or(0.0, |n| acts_at(v, items, enu, track, n));
         out.push((t, on));
     }
     out.sort_by(|a, b| a.0.total_cmp(&b.0));
     out
+}
+
+/// When a DO item after NAV item `n` acts on `track`, s from the mission
+/// start: on ArduPilot when `n` is complete, on PX4 when the vehicle is
+/// within the waypoint's acceptance radius (param2, else
+/// `vehicle.waypoint_radius`).
+pub fn acts_at(
+    v: &crate::scenario::model::Vehicle,
+    items: &[MissionItem],
+    enu: &[Option<crate::scenario::model::Pt>],
+    track: &Flown,
+    n: usize,
+) -> f64 {
+    match v.autopilot {
+        Autopilot::Px4 if items[n].command == cmd::NAV_WAYPOINT => {
+            let r = if items[n].param2 > 0.0 {
+                f64::from(items[n].param2)
+            } else {
+                v.waypoint_radius
+            };
+            px4_accept_s(track, n, enu.get(n).copied().flatten(), r).unwrap_or(track.done_s[n])
+        }
+        _ => track.done_s[n],
+    }
 }
 
 /// PX4: when the vehicle flying to NAV item `n` first comes within `r` m

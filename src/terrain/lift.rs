@@ -24,7 +24,7 @@ use crate::geodesy::LocalFrame;
 use crate::geom::{dist, lerp, point_in_ring};
 use crate::mission::pump::{PumpEffect, PumpModel};
 use crate::mission::{cmd, frame, BuiltMission, MissionItem};
-use crate::scenario::model::{Autopilot, Problem, Pt, Shape};
+use crate::scenario::model::{Autopilot, Problem, Pt, Pump, Shape};
 
 /// `MAV_FRAME_GLOBAL_TERRAIN_ALT`: altitude above the terrain under the vehicle.
 pub const GLOBAL_TERRAIN_ALT: u8 = 10;
@@ -131,8 +131,9 @@ pub fn lift(
 }
 
 /// The lifted mission's items (heights, interstitials, the end of the
-/// sortie), before the slope check and the 3D walk: what a sortie over the
-/// item limit or the endurance needs to know before it is cut again.
+/// sortie, the pump levels of slowed sprayed legs: [`slopes`]), before the
+/// 3D walk: what a sortie over the item limit or the endurance needs to
+/// know before it is cut again.
 pub fn lift_items(
     problem: &Problem,
     built: &BuiltMission,
@@ -327,12 +328,6 @@ pub fn lift_items(
             }
         }
     }
-    if items.len() > s.item_limit {
-        return Err(TerrainError::TooManyItems {
-            needed: items.len(),
-            limit: s.item_limit,
-        });
-    }
     if interstitials > 0 {
         notes.push(format!(
             "{interstitials} interstitial waypoint(s) hold the spray height over the ground \
@@ -340,7 +335,7 @@ pub fn lift_items(
             s.tolerance
         ));
     }
-    Ok(BuiltMission {
+    let lifted = BuiltMission {
         set: crate::mission::MissionSet {
             mission: items,
             ..built.set.clone()
@@ -348,50 +343,127 @@ pub fn lift_items(
         notes,
         params: built.params.clone(),
         enu,
-    })
+    };
+    let (mut lifted, slowed) = slopes(problem, &lifted)?;
+    if slowed > 0 {
+        lifted.notes.push(match level_curve(v) {
+            Some(_) => format!(
+                "{slowed} sprayed leg(s) climb or descend steeper than the vertical speed limits \
+                 let the firmware keep the spraying speed: it flies them slower over the ground \
+                 and the pump is set to the level of the flow that keeps the rate per hectare \
+                 there (vehicle.pump.flow_curve), the planned level back after them (priced in \
+                 the flight time)"
+            ),
+            None => format!(
+                "{slowed} sprayed leg(s) climb or descend steeper than the vertical speed limits \
+                 let the firmware keep the spraying speed: it flies them slower over the ground \
+                 and AC_Sprayer lowers the pump with the ground speed, so the rate per hectare \
+                 holds (priced in the flight time)"
+            ),
+        });
+    }
+    if lifted.set.mission.len() > s.item_limit {
+        return Err(TerrainError::TooManyItems {
+            needed: lifted.set.mission.len(),
+            limit: s.item_limit,
+        });
+    }
+    Ok(lifted)
 }
 
-/// The slope check ([`slopes`], its note) and the 3D walk ([`walk`]) of a
-/// lifted mission: the mission as it may be written.
+/// The 3D walk ([`walk`]) of a lifted mission (its slopes paced by
+/// [`lift_items`]): the mission as it may be written.
 pub fn check_lifted(
     problem: &Problem,
-    mut lifted: BuiltMission,
+    lifted: BuiltMission,
     dem: &Dem,
     s: &Settings,
 ) -> Result<BuiltMission, TerrainError> {
-    let slowed = slopes(problem, &lifted)?;
-    if slowed > 0 {
-        lifted.notes.push(format!(
-            "{slowed} sprayed leg(s) climb or descend steeper than the vertical speed limits let \
-             the firmware keep the spraying speed: it flies them slower over the ground and \
-             AC_Sprayer lowers the pump with the ground speed, so the rate per hectare holds \
-             (priced in the flight time)"
-        ));
-    }
     walk(problem, &lifted, dem, s)?;
     Ok(lifted)
 }
 
-/// The slope check of the lifted mission's sprayed legs (docs/terrain.md,
-/// "Slopes"): where the 3D line is steeper than the vertical limit lets the
-/// firmware fly at the spraying speed (ArduPilot's and PX4's
-/// [`crate::scurve::kinematic_limit`]: the horizontal speed falls to
-/// `climb_speed / slope` climbing, `descent_speed / slope` descending), a
-/// constant-flow pump would put more on each metre, so the leg is refused;
-/// ArduPilot's sprayer (`DO_SPRAYER`, AC_Sprayer) scales its pump with the
-/// ground speed, so the leg is flown slower at the planned rate, as long as
-/// the ground speed stays above `SPRAY_SPEED_MIN` (where it stops) and the
-/// scaled output above `SPRAY_PUMP_MIN` (where it would over-apply).
-/// Returns how many sprayed legs the firmware flies slower.
-pub fn slopes(problem: &Problem, m: &BuiltMission) -> Result<usize, TerrainError> {
+/// A sprayed leg the vertical limit slows: from NAV item `from`, and its
+/// refusal.
+#[derive(Clone, Debug)]
+struct SlowLeg {
+    from: usize,
+    steep: SteepLeg,
+}
+
+/// What a refusal of a slowed leg names.
+#[derive(Clone, Debug)]
+struct SteepLeg {
+    leg: String,
+    verb: &'static str,
+    slope: f64,
+    limit: f64,
+    key: &'static str,
+    ground: f64,
+    speed: f64,
+}
+
+impl SteepLeg {
+    fn refuse(&self, why: String) -> TerrainError {
+        TerrainError::TooSteep {
+            leg: self.leg.clone(),
+            verb: self.verb,
+            slope_pct: 100.0 * self.slope,
+            limit: self.limit,
+            key: self.key,
+            ground: self.ground,
+            speed: self.speed,
+            why,
+        }
+    }
+}
+
+/// The flow curve of a pump that takes a level (a servo PWM or a PX4
+/// actuator value, `vehicle.pump.flow_curve`); None for a constant-flow
+/// pump and the sprayer.
+fn level_curve(v: &crate::scenario::model::Vehicle) -> Option<&[(f64, f64)]> {
+    match v.pump {
+        Pump::Servo { .. } | Pump::Actuator { .. } => v.flow_curve.as_deref(),
+        _ => None,
+    }
+}
+
+/// The slope check of the lifted mission's sprayed legs, and their pump
+/// levels (docs/terrain.md, "Slopes on area stretches"). Where the 3D line
+/// is steeper than the vertical limit lets the firmware fly at the spraying
+/// speed (ArduPilot's and PX4's [`crate::scurve::kinematic_limit`]: the
+/// horizontal speed falls to `climb_speed / slope` climbing,
+/// `descent_speed / slope` descending), the firmware flies it slower over
+/// the ground, and the planned rate holds only if the flow falls with it:
+/// - ArduPilot's sprayer (`DO_SPRAYER`, AC_Sprayer) scales its pump with
+///   the ground speed: the leg is flown slower at the planned rate, as long
+///   as the ground speed stays above `SPRAY_SPEED_MIN` (where it stops) and
+///   the scaled output above `SPRAY_PUMP_MIN` (where it would over-apply);
+/// - a pump that takes a level (`servo` or `actuator` with
+///   `vehicle.pump.flow_curve`) gets, for the slowed leg, the level whose
+///   flow is the planned one (the level the mission sets there: the
+///   stretch's or its rate zone's) times ground speed / speed, and the
+///   planned level back for the first leg flown at the speed. The item
+///   follows the waypoint the leg starts from, so the firmware runs it as
+///   that leg starts (ArduPilot: when that waypoint completes; PX4: within
+///   its acceptance radius), as it starts to fly slower; a pump ON or rate
+///   zone level there is set to that level instead of adding one. Refused
+///   where the flow needed is under the curve's lowest;
+/// - a constant-flow pump (`relay`, a servo or actuator without a flow
+///   curve) would put more on each metre: refused, saying what would let
+///   the job keep its rate.
+///
+/// Returns the mission with those levels and how many sprayed legs the
+/// firmware flies slower.
+pub fn slopes(problem: &Problem, m: &BuiltMission) -> Result<(BuiltMission, usize), TerrainError> {
     let v = &problem.vehicle;
     let k = &v.kinematics;
-    let pump = PumpModel::Known(v.pump.clone());
+    let pump = PumpModel::of_vehicle(v);
     let items = &m.set.mission;
     let mut speed = v.speed;
     let mut on = false;
     let mut last: Option<(usize, Pt, f64)> = None;
-    let mut slowed = 0;
+    let mut slow: Vec<SlowLeg> = Vec::new();
     for (i, it) in items.iter().enumerate().skip(1) {
         match it.command {
             cmd::NAV_TAKEOFF | cmd::NAV_WAYPOINT | cmd::NAV_LOITER_TIME => {
@@ -414,55 +486,25 @@ pub fn slopes(problem: &Problem, m: &BuiltMission) -> Result<usize, TerrainError
                         let ground = along * h / len;
                         if ground < speed * (1.0 - SLOW_SHARE) {
                             let mid = lerp(q, p, 0.5);
-                            let leg = format!(
-                                "the sprayed leg from item {j} to item {i} (at ({:.1}, {:.1}) m)",
-                                mid.x, mid.y
-                            );
                             let (verb, limit, key) = if dz > 0.0 {
                                 ("climbs", k.climb_speed, "kinematics.climb_speed")
                             } else {
                                 ("descends", k.descent_speed, "kinematics.descent_speed")
                             };
-                            let steep = |why: String| TerrainError::TooSteep {
-                                leg: leg.clone(),
+                            let steep = SteepLeg {
+                                leg: format!(
+                                    "the sprayed leg from item {j} to item {i} (at ({:.1}, {:.1}) m)",
+                                    mid.x, mid.y
+                                ),
                                 verb,
-                                slope_pct: 100.0 * dz.abs() / h,
+                                slope: dz.abs() / h,
                                 limit,
                                 key,
                                 ground,
                                 speed,
-                                why,
                             };
-                            match &v.pump {
-                                crate::scenario::model::Pump::Sprayer => {
-                                    let sp = &v.sprayer;
-                                    let min_speed = sp.speed_min_cms.unwrap_or(100.0) / 100.0;
-                                    let rate = sp.pump_rate.unwrap_or(10.0);
-                                    let pump_min = sp.pump_min.unwrap_or(0.0);
-                                    if ground < min_speed {
-                                        return Err(steep(format!(
-                                            "under SPRAY_SPEED_MIN {min_speed:.2} m/s the \
-                                             sprayer stops"
-                                        )));
-                                    }
-                                    if rate * ground < pump_min {
-                                        return Err(steep(format!(
-                                            "the sprayer's output would stop at SPRAY_PUMP_MIN \
-                                             {pump_min:.0} % and over-apply"
-                                        )));
-                                    }
-                                    slowed += 1;
-                                }
-                                _ => {
-                                    return Err(steep(format!(
-                                        "a constant-flow pump would put {:.0} % more on each \
-                                         metre; no speed the vertical limit allows holds the \
-                                         planned rate (ArduPilot's sprayer, DO_SPRAYER, scales \
-                                         its flow with the ground speed)",
-                                        100.0 * (speed / ground - 1.0)
-                                    )));
-                                }
-                            }
+                            slowed_leg(problem, &steep)?;
+                            slow.push(SlowLeg { from: j, steep });
                         }
                     }
                 }
@@ -482,7 +524,331 @@ pub fn slopes(problem: &Problem, m: &BuiltMission) -> Result<usize, TerrainError
             },
         }
     }
-    Ok(slowed)
+    let n = slow.len();
+    match level_curve(v) {
+        Some(curve) if n > 0 => Ok((paced(problem, m, curve, &slow)?, n)),
+        _ => Ok((m.clone(), n)),
+    }
+}
+
+/// Refuses a slowed sprayed leg the pump cannot keep at the planned rate
+/// by itself (the sprayer's limits, a constant-flow pump); a pump that
+/// takes a level is checked where its level is set ([`paced`]).
+fn slowed_leg(problem: &Problem, steep: &SteepLeg) -> Result<(), TerrainError> {
+    let v = &problem.vehicle;
+    let (ground, speed) = (steep.ground, steep.speed);
+    if let Pump::Sprayer = v.pump {
+        let sp = &v.sprayer;
+        let min_speed = sp.speed_min_cms.unwrap_or(100.0) / 100.0;
+        let rate = sp.pump_rate.unwrap_or(10.0);
+        let pump_min = sp.pump_min.unwrap_or(0.0);
+        if ground < min_speed {
+            return Err(steep.refuse(format!(
+                "under SPRAY_SPEED_MIN {min_speed:.2} m/s the sprayer stops"
+            )));
+        }
+        if rate * ground < pump_min {
+            return Err(steep.refuse(format!(
+                "the sprayer's output would stop at SPRAY_PUMP_MIN {pump_min:.0} % and over-apply"
+            )));
+        }
+        return Ok(());
+    }
+    if level_curve(v).is_some() {
+        return Ok(());
+    }
+    // a constant-flow pump: what would keep the rate
+    let pump = match (&v.pump, v.autopilot) {
+        (Pump::Relay { .. }, _) => {
+            "switch the pump by a servo output with vehicle.pump.flow_curve (its level then \
+             follows the slower flight), or use pump.method sprayer (AC_Sprayer scales its flow \
+             with the ground speed)"
+        }
+        (_, Autopilot::ArduPilot) => {
+            "give vehicle.pump.flow_curve (the pump's level then follows the slower flight), or \
+             use pump.method sprayer (AC_Sprayer scales its flow with the ground speed)"
+        }
+        _ => "give vehicle.pump.flow_curve (the pump's level then follows the slower flight)",
+    };
+    let flow = v
+        .flow_lpm
+        .map(|f| format!(" (vehicle.flow_lpm {:.2} L/min)", f * ground / speed))
+        .unwrap_or_default();
+    Err(steep.refuse(format!(
+        "a constant-flow pump would put {:.0} % more on each metre: {pump}; or keep the spraying \
+         speed on this slope with {} {:.2} m/s, or spray at {ground:.2} m/s or slower{flow}",
+        100.0 * (speed / ground - 1.0),
+        steep.key,
+        (speed * steep.slope * 100.0).ceil() / 100.0,
+    )))
+}
+
+/// A sprayed leg flown (between the moments its level and the next act)
+/// at this share of the commanded speed or faster keeps the planned level.
+const PACE_KEEP: f64 = 0.98;
+/// A leg next to a run of slowed legs is paced with it when it is this
+/// short or shorter (and twice the waypoint radius), m: the legs beside a
+/// bend too sharp for the rounded corner.
+const PACE_SHORT_M: f64 = 1.0;
+/// The flight-time model's track is sampled this often to find the
+/// speeds, s.
+const PACE_DT_S: f64 = 0.02;
+
+/// The NAV items of a mission with a position, up to its return or
+/// landing: (item, the pump runs on the leg into it, the speed commanded
+/// on that leg).
+fn nav_legs(problem: &Problem, m: &BuiltMission) -> Vec<(usize, bool, f64)> {
+    let model = PumpModel::of_vehicle(&problem.vehicle);
+    let (mut on, mut speed) = (false, problem.vehicle.speed);
+    let mut out = Vec::new();
+    for (i, it) in m.set.mission.iter().enumerate().skip(1) {
+        match it.command {
+            cmd::NAV_TAKEOFF | cmd::NAV_WAYPOINT | cmd::NAV_LOITER_TIME => {
+                if m.enu.get(i).copied().flatten().is_some() {
+                    out.push((i, on, speed));
+                }
+            }
+            cmd::NAV_LAND | cmd::NAV_RETURN_TO_LAUNCH => break,
+            cmd::DO_CHANGE_SPEED => {
+                let sp = f64::from(it.param2);
+                if sp > 0.0 && sp.is_finite() {
+                    speed = sp;
+                }
+            }
+            _ => match model.effect(it) {
+                PumpEffect::On => on = true,
+                PumpEffect::Off => on = false,
+                _ => {}
+            },
+        }
+    }
+    out
+}
+
+/// A mission flown by the flight-time model: the horizontal metres flown
+/// from the start every [`PACE_DT_S`], and when each DO item acts.
+struct Paced<'a> {
+    problem: &'a Problem,
+    m: &'a BuiltMission,
+    track: crate::sortie::time::Flown,
+    flown_m: Vec<f64>,
+}
+
+impl<'a> Paced<'a> {
+    fn new(problem: &'a Problem, m: &'a BuiltMission) -> Paced<'a> {
+        let tm = crate::sortie::time::TimeModel::new(&problem.vehicle);
+        let track = crate::sortie::time::flown(&tm, &m.set.mission, &m.enu);
+        let samples = track.samples(PACE_DT_S);
+        let mut flown_m = Vec::with_capacity(samples.len());
+        let mut d = 0.0;
+        for (k, s) in samples.iter().enumerate() {
+            if k > 0 {
+                d += dist(samples[k - 1].1, s.1);
+            }
+            flown_m.push(d);
+        }
+        Paced {
+            problem,
+            m,
+            track,
+            flown_m,
+        }
+    }
+
+    /// When a DO item after NAV item `n` acts, s.
+    fn acts(&self, n: usize) -> f64 {
+        crate::dose::flown::acts_at(
+            &self.problem.vehicle,
+            &self.m.set.mission,
+            &self.m.enu,
+            &self.track,
+            n,
+        )
+    }
+
+    /// Metres flown by `t` s.
+    fn flown_by(&self, t: f64) -> f64 {
+        let x = (t / PACE_DT_S).max(0.0);
+        let k = (x.floor() as usize).min(self.flown_m.len().saturating_sub(1));
+        let next = self.flown_m.get(k + 1).copied().unwrap_or(self.flown_m[k]);
+        self.flown_m[k] + (next - self.flown_m[k]) * (x - k as f64).clamp(0.0, 1.0)
+    }
+
+    /// The mean ground speed between the moments a DO item after NAV item
+    /// `k` and one after NAV item `next` act, m/s.
+    fn mean_speed(&self, k: usize, next: usize) -> Option<f64> {
+        let (t0, t1) = (self.acts(k), self.acts(next));
+        (t1 - t0 > 1e-6).then(|| (self.flown_by(t1) - self.flown_by(t0)) / (t1 - t0))
+    }
+}
+
+/// The mission with the pump level of every slowed sprayed leg (`slow`,
+/// in mission order) set for the speed the vehicle flies there, and the
+/// planned level back after it (see [`slopes`]). Each run of consecutive
+/// slowed legs, extended both ways over the short sprayed legs next to it
+/// that the vehicle flies slower than [`PACE_KEEP`] of the commanded speed
+/// (the waypoints beside a terrace's edges, [`PACE_SHORT_M`]), gets, leg
+/// by leg, the level that lays the planned level's flow times the mean
+/// ground speed the flight-time model flies that leg at (between the
+/// moments its level and the next act, as the flown-spray model times
+/// them) over the commanded speed; every other leg keeps the planned level.
+fn paced(
+    problem: &Problem,
+    m: &BuiltMission,
+    curve: &[(f64, f64)],
+    slow: &[SlowLeg],
+) -> Result<BuiltMission, TerrainError> {
+    use crate::mission::pump::level_value;
+    use crate::scenario::model::{flow_at_level, level_for_flow};
+    let v = &problem.vehicle;
+    let model = PumpModel::of_vehicle(v);
+    let flown = Paced::new(problem, m);
+    let navs = nav_legs(problem, m);
+    let (lo, hi) = (curve[0], curve[curve.len() - 1]);
+    // the level that lays the planned level's flow at `ground` m/s where
+    // `speed` is commanded
+    let scaled = |planned: f32, ground: f64, speed: f64, leg: &SlowLeg| {
+        let Some(flow) = flow_at_level(curve, f64::from(planned)).or(v.flow_lpm) else {
+            return Err(leg.steep.refuse(format!(
+                "the flow at the pump's level {planned} is not on vehicle.pump.flow_curve and \
+                 vehicle.flow_lpm is not given"
+            )));
+        };
+        let need = flow * ground / speed;
+        let level = level_for_flow(curve, need).ok_or_else(|| {
+            leg.steep.refuse(format!(
+                "flown there at {ground:.2} m/s (the flight-time model), the pump would need \
+                 {need:.2} L/min for the planned rate, under the lowest flow of \
+                 vehicle.pump.flow_curve ({:.2} L/min at level {}): calibrate the curve lower, \
+                 or raise {} so that the leg is flown faster",
+                lo.1, lo.0, leg.steep.key
+            ))
+        })?;
+        let level = match v.pump {
+            Pump::Servo { .. } => level.round(),
+            _ => (level * 1000.0).round() / 1000.0,
+        };
+        if let Pump::Actuator { index, .. } = v.pump {
+            if index >= 5 && level.fract() != 0.0 {
+                return Err(leg.steep.refuse(format!(
+                    "the pump would need the level {level} (vehicle.pump.flow_curve), and a \
+                     mission item holds actuator {index} only as a whole value: use an actuator \
+                     1-4"
+                )));
+            }
+        }
+        if !(lo.0..=hi.0).contains(&level) {
+            return Err(leg.steep.refuse(format!(
+                "the pump's level {level} would leave vehicle.pump.flow_curve ({}..={})",
+                lo.0, hi.0
+            )));
+        }
+        Ok(level as f32)
+    };
+    let items = &m.set.mission;
+    // the legs paced: by the index in `navs` of their start, the slowed
+    // leg they are paced for (its run's), and the mean speed's share
+    let share: Vec<f64> = navs
+        .windows(2)
+        .map(|w| {
+            let ground = flown.mean_speed(w[0].0, w[1].0);
+            match (w[1].1, ground) {
+                (true, Some(g)) if w[1].2 > 0.0 => g / w[1].2,
+                _ => 1.0,
+            }
+        })
+        .collect();
+    let at = |i: usize| m.enu.get(i).copied().flatten();
+    let short = (2.0 * v.waypoint_radius).max(PACE_SHORT_M);
+    let mut leg_pace: Vec<Option<usize>> = navs
+        .windows(2)
+        .map(|w| slow.iter().position(|s| s.from == w[0].0))
+        .collect();
+    for k in 0..leg_pace.len() {
+        let Some(s) = leg_pace[k] else {
+            continue;
+        };
+        let slowish = |x: usize| {
+            let len = match (at(navs[x].0), at(navs[x + 1].0)) {
+                (Some(a), Some(b)) => dist(a, b),
+                _ => f64::INFINITY,
+            };
+            navs[x + 1].1 && share[x] < PACE_KEEP && len <= short
+        };
+        let mut b = k;
+        while b > 0 && leg_pace[b - 1].is_none() && slowish(b - 1) {
+            b -= 1;
+            leg_pace[b] = Some(s);
+        }
+        let mut f = k + 1;
+        while f < leg_pace.len() && leg_pace[f].is_none() && slowish(f) {
+            leg_pace[f] = Some(s);
+            f += 1;
+        }
+    }
+    let mut pace: Vec<Option<usize>> = vec![None; items.len()];
+    for (k, s) in leg_pace.iter().enumerate() {
+        pace[navs[k].0] = *s;
+    }
+    let mut out: Vec<MissionItem> = Vec::with_capacity(items.len() + 2 * slow.len());
+    let mut enu: Vec<Option<Pt>> = Vec::with_capacity(out.capacity());
+    // the level the mission sets (None: the pump off), the level set
+    let (mut planned, mut set): (Option<f32>, Option<f32>) = (None, None);
+    // the last NAV item, and the pump item after it (in `out`)
+    let (mut last_nav, mut pump_item): (Option<usize>, Option<usize>) = (None, None);
+    for (i, it) in items.iter().enumerate() {
+        if crate::mission::check::is_nav(it.command) {
+            // the level of the leg from the last NAV item to this one
+            if let (Some(j), Some(pl)) = (last_nav, planned) {
+                let paced = pace.get(j).copied().flatten().and_then(|k| {
+                    let speed = navs.iter().find(|n| n.0 == i)?.2;
+                    let ground = flown.mean_speed(j, i)?;
+                    (ground < PACE_KEEP * speed).then_some((ground, speed, &slow[k]))
+                });
+                let want = match paced {
+                    Some((ground, speed, leg)) => scaled(pl, ground, speed, leg)?,
+                    None => pl,
+                };
+                if set != Some(want) {
+                    let item = crate::mission::rate::level_item(&v.pump, want);
+                    match pump_item {
+                        Some(k) => out[k] = item,
+                        None => {
+                            out.push(item);
+                            enu.push(None);
+                        }
+                    }
+                    set = Some(want);
+                }
+            }
+            last_nav = Some(i);
+            pump_item = None;
+        } else {
+            match model.effect(it) {
+                PumpEffect::On => {
+                    planned = level_value(&v.pump, it);
+                    set = planned;
+                    pump_item = Some(out.len());
+                }
+                PumpEffect::Off => (planned, set, pump_item) = (None, None, None),
+                _ => {}
+            }
+        }
+        out.push(*it);
+        enu.push(m.enu.get(i).copied().flatten());
+    }
+    for (k, it) in out.iter_mut().enumerate() {
+        it.seq = k as u16;
+    }
+    Ok(BuiltMission {
+        set: crate::mission::MissionSet {
+            mission: out,
+            ..m.set.clone()
+        },
+        notes: m.notes.clone(),
+        params: m.params.clone(),
+        enu,
+    })
 }
 
 /// A sprayed leg flown this share slower than the spraying speed (or less)

@@ -335,6 +335,12 @@ fn a_nodata_hole_under_a_leg_is_refused_naming_the_leg() {
 /// Home, take-off, a sprayed leg from (0, 0) to (h, 0) climbing `dz` m at
 /// `speed` (AMSL over ground at 100 m), pump ON before and OFF after it.
 fn sprayed_leg(p: &Problem, h: f64, dz: f64) -> BuiltMission {
+    sprayed_legs(p, &[(h, dz)])
+}
+
+/// Home, take-off, pump ON, then sprayed legs east along y = 0, each
+/// `(h, dz)` metres further and higher, and the pump OFF.
+fn sprayed_legs(p: &Problem, legs: &[(f64, f64)]) -> BuiltMission {
     use crate::mission::item::MissionItem;
     use crate::mission::pump::switch_item;
     let z = 100.0 + p.vehicle.altitude;
@@ -342,25 +348,64 @@ fn sprayed_leg(p: &Problem, h: f64, dz: f64) -> BuiltMission {
         z: z as f32,
         ..MissionItem::new(frame::GLOBAL, c)
     };
+    let o = Some(Pt { x: 0.0, y: 0.0 });
     let mut items = vec![
         nav(cmd::NAV_WAYPOINT, 100.0),
         nav(cmd::NAV_TAKEOFF, z),
         switch_item(&p.vehicle.pump, true),
-        nav(cmd::NAV_WAYPOINT, z + dz),
-        switch_item(&p.vehicle.pump, false),
     ];
+    let mut enu = vec![o, o, None];
+    let (mut x, mut zz) = (0.0, z);
+    for &(h, dz) in legs {
+        x += h;
+        zz += dz;
+        items.push(nav(cmd::NAV_WAYPOINT, zz));
+        enu.push(Some(Pt { x, y: 0.0 }));
+    }
+    items.push(switch_item(&p.vehicle.pump, false));
+    enu.push(None);
     for (k, it) in items.iter_mut().enumerate() {
         it.seq = k as u16;
     }
-    let o = Some(Pt { x: 0.0, y: 0.0 });
     let mut m = built(&problem(&[(50.0, 50.0)], Autopilot::ArduPilot, Finish::Rtl));
     m.set.mission = items;
-    m.enu = vec![o, o, None, Some(Pt { x: h, y: 0.0 }), None];
+    m.enu = enu;
     m
 }
 
+/// A servo on channel 9 (ON 1900, OFF 1100), with a flow curve: 8 L/min
+/// (`vehicle.flow_lpm`) at its ON level, `lowest` L/min at 1200 µs.
+fn servo_with_curve(p: &mut Problem, lowest: f64) {
+    p.vehicle.pump = crate::scenario::model::Pump::Servo {
+        channel: 9,
+        on_pwm: 1900,
+        off_pwm: 1100,
+    };
+    p.vehicle.flow_lpm = Some(8.0);
+    p.vehicle.flow_curve = Some(vec![(1200.0, lowest), (1900.0, 8.0), (2000.0, 9.0)]);
+}
+
+/// The servo levels a mission sets, in order.
+fn servo_levels(m: &BuiltMission) -> Vec<f32> {
+    m.set
+        .mission
+        .iter()
+        .filter(|it| it.command == cmd::DO_SET_SERVO)
+        .map(|it| it.param2)
+        .collect()
+}
+
+/// Litres laid per metre of sprayed track by the flown-spray model, over
+/// the planned litres per metre (flow at the commanded speed).
+fn laid_over_planned(p: &Problem, m: &BuiltMission) -> f64 {
+    let flow = p.vehicle.flow_lpm.unwrap();
+    let track = crate::dose::flown::predict(p, m, p.vehicle.speed);
+    let f = crate::dose::track_figures(&track, flow, p.vehicle.speed);
+    (f.litres / f.sprayed_m) / (flow / 60.0 / p.vehicle.speed)
+}
+
 #[test]
-fn a_slope_the_vertical_limits_slow_is_flown_slower_by_the_sprayer_and_refused_otherwise() {
+fn a_slope_the_vertical_limits_slow_is_sprayed_at_the_planned_rate_or_refused_saying_what_would() {
     let mut p = problem(&[(50.0, 50.0)], Autopilot::ArduPilot, Finish::Rtl);
     p.vehicle.speed = 6.0;
     p.vehicle.pump = crate::scenario::model::Pump::Servo {
@@ -372,16 +417,12 @@ fn a_slope_the_vertical_limits_slow_is_flown_slower_by_the_sprayer_and_refused_o
     // 41.7 % or a descent steeper than 25 % is flown slower
     let k = p.vehicle.kinematics;
     assert_eq!((k.climb_speed, k.descent_speed), (2.5, 1.5));
-    // a constant-flow pump (a servo): 20 % down is fine,
-    // 30 % down is refused naming the leg and the slope
-    assert_eq!(
-        super::lift::slopes(&p, &sprayed_leg(&p, 100.0, -20.0)),
-        Ok(0)
-    );
-    assert_eq!(
-        super::lift::slopes(&p, &sprayed_leg(&p, 100.0, 40.0)),
-        Ok(0)
-    );
+    let slowed = |p: &Problem, m: &BuiltMission| super::lift::slopes(p, m).map(|r| r.1);
+    // a constant-flow pump (a servo without a flow curve): 20 % down is
+    // fine, 30 % down is refused naming the leg and the slope, and saying
+    // what would keep the rate
+    assert_eq!(slowed(&p, &sprayed_leg(&p, 100.0, -20.0)), Ok(0));
+    assert_eq!(slowed(&p, &sprayed_leg(&p, 100.0, 40.0)), Ok(0));
     let err = super::lift::slopes(&p, &sprayed_leg(&p, 100.0, -30.0)).unwrap_err();
     let line = err.to_string();
     assert!(
@@ -392,16 +433,53 @@ fn a_slope_the_vertical_limits_slow_is_flown_slower_by_the_sprayer_and_refused_o
     );
     assert!(line.contains("kinematics.descent_speed 1.50 m/s"), "{line}");
     assert!(line.contains("at 5.00 m/s over the ground"), "{line}");
+    for hint in [
+        "give vehicle.pump.flow_curve",
+        "use pump.method sprayer",
+        "kinematics.descent_speed 1.80 m/s",
+        "spray at 5.00 m/s or slower",
+    ] {
+        assert!(line.contains(hint), "no `{hint}` in: {line}");
+    }
     // ArduPilot's sprayer scales its flow with the ground speed: flown slower
     p.vehicle.pump = crate::scenario::model::Pump::Sprayer;
-    assert_eq!(
-        super::lift::slopes(&p, &sprayed_leg(&p, 100.0, -30.0)),
-        Ok(1)
-    );
+    assert_eq!(slowed(&p, &sprayed_leg(&p, 100.0, -30.0)), Ok(1));
     // until the ground speed falls under SPRAY_SPEED_MIN (1 m/s): 160 % down
-    let err = super::lift::slopes(&p, &sprayed_leg(&p, 100.0, -160.0)).unwrap_err();
+    let err = super::lift::slopes(&p, &sprayed_leg(&p, 100.0, -30.0 * 16.0 / 3.0)).unwrap_err();
     assert!(
         err.to_string().contains("under SPRAY_SPEED_MIN 1.00 m/s"),
+        "{err}"
+    );
+
+    // a servo with a flow curve: the slowed leg gets a lower level, the
+    // level leg after it the planned one back, and the flown-spray model
+    // lays the planned litres per metre, where the planned level would lay
+    // a fifth more
+    servo_with_curve(&mut p, 2.0);
+    let m = sprayed_legs(&p, &[(100.0, -30.0), (100.0, 0.0)]);
+    let (paced, n) = super::lift::slopes(&p, &m).unwrap();
+    assert_eq!(n, 1);
+    let levels = servo_levels(&paced);
+    assert_eq!(levels.len(), 3, "{levels:?}");
+    assert!(levels[0] < 1900.0 && levels[0] > 1200.0, "{levels:?}");
+    assert_eq!(&levels[1..], &[1900.0, 1100.0], "{levels:?}");
+    // the ON item carries the slowed leg's level: no item added for it
+    assert_eq!(paced.set.mission.len(), m.set.mission.len() + 1);
+    let one = sprayed_leg(&p, 100.0, -30.0);
+    let (one_paced, _) = super::lift::slopes(&p, &one).unwrap();
+    let laid = laid_over_planned(&p, &one_paced);
+    assert!((laid - 1.0).abs() < 0.02, "{laid}");
+    let constant = laid_over_planned(&p, &one);
+    assert!(constant > 1.2, "{constant}");
+    // a flow under the curve's lowest is refused naming the leg and why
+    servo_with_curve(&mut p, 7.5);
+    let err = super::lift::slopes(&p, &m).unwrap_err().to_string();
+    assert!(
+        err.starts_with("the sprayed leg from item 1 to item 3"),
+        "{err}"
+    );
+    assert!(
+        err.contains("under the lowest flow of vehicle.pump.flow_curve (7.50 L/min at level 1200)"),
         "{err}"
     );
 }
@@ -566,4 +644,46 @@ fn a_sprayed_leg_over_a_terrace_step_holds_the_band_with_the_sprayer_and_names_w
     let at = err.split("(at (").nth(1).unwrap();
     let x: f64 = at.split(',').next().unwrap().parse().unwrap();
     assert!((x - 150.0).abs() < 3.0, "{err}");
+    assert!(err.contains("give vehicle.pump.flow_curve"), "{err}");
+    // the same servo with a flow curve: lower levels over the step, the
+    // planned one back beyond it, and the legs flown slower laid at the
+    // planned litres per metre by the flown-spray model (at the planned
+    // level they would get several times that)
+    servo_with_curve(&mut p, 0.2);
+    let paced = lift(&p, &leg(&p), &dem, &s).unwrap();
+    let (low, off) = dense_walk(&p, &paced, &dem);
+    assert!(low <= 0.3 + 1e-6 && off <= 0.3 + 1e-6, "{low} {off}");
+    let levels = servo_levels(&paced);
+    assert!(levels.len() >= 4, "{levels:?}");
+    assert_eq!(&levels[levels.len() - 2..], &[1900.0, 1100.0], "{levels:?}");
+    assert!(
+        levels[1..levels.len() - 2].iter().all(|l| *l < 1900.0),
+        "{levels:?}"
+    );
+    assert!(paced
+        .notes
+        .iter()
+        .any(|n| n.contains("vehicle.pump.flow_curve")));
+    let laid = |m: &BuiltMission| {
+        let flow = p.vehicle.flow_lpm.unwrap();
+        let track = crate::dose::flown::predict(&p, m, p.vehicle.speed);
+        let (mut litres, mut metres) = (0.0, 0.0);
+        for w in track.windows(2) {
+            if (w[0].at.x - 150.5).abs() < 2.5 && w[0].level > 0.0 {
+                litres += flow / 60.0 * w[0].level * (w[1].t - w[0].t);
+                metres += dist(w[0].at, w[1].at);
+            }
+        }
+        litres / metres / (flow / 60.0 / p.vehicle.speed)
+    };
+    // the legs from the step's foot to its top and beside them
+    let r = laid(&paced);
+    assert!((r - 1.0).abs() < 0.15, "{r}");
+    let mut constant = paced.clone();
+    for it in &mut constant.set.mission {
+        if it.command == cmd::DO_SET_SERVO && it.param2 != 1100.0 {
+            it.param2 = 1900.0;
+        }
+    }
+    assert!(laid(&constant) > 3.0, "{}", laid(&constant));
 }
