@@ -449,3 +449,207 @@ fn a_resumed_spot_job_cut_again_over_the_dem_keeps_its_new_sorties_after_the_job
         }
     }
 }
+
+/// The hilly field as an area job over `tools/make_test_dems.py`'s
+/// `terrace.tif` (a 2.5 m step across it at x = 161 m), sprayed by a servo
+/// with a flow curve (6 L/min at its ON level, down to 0.3 L/min), in `dir`.
+fn terrace_servo_job(dir: &Path) -> PathBuf {
+    let o = std::process::Command::new("python3")
+        .arg(repo("tools/make_test_dems.py"))
+        .arg(dir)
+        .output()
+        .expect("python3 runs tools/make_test_dems.py");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let mut v = scenario_json();
+    let o = v.as_object_mut().unwrap();
+    o.remove("spray_points");
+    o.insert("obstacles".into(), serde_json::json!([]));
+    o["field"]["boundary"] = serde_json::json!([[0, 0], [200, 0], [200, 120], [0, 120]]);
+    o["vehicle"]["flow_lpm"] = serde_json::json!(6.0);
+    o["vehicle"]["pump"] = serde_json::json!({
+        "method": "servo", "channel": 9, "on_pwm": 1900, "off_pwm": 1100,
+        "flow_curve": [[1150, 0.3], [1900, 6.0], [2000, 7.0]]
+    });
+    o.insert(
+        "area".into(),
+        serde_json::json!({"swath_m": 6.0, "rate_l_ha": 50.0, "headland_passes": 1}),
+    );
+    o["terrain"] = serde_json::json!({"dem": "terrace.tif"});
+    let p = dir.join("terrace.json");
+    std::fs::write(&p, serde_json::to_string(&v).unwrap()).unwrap();
+    p
+}
+
+/// A written mission as the flown-spray model needs it: its items and
+/// their ENU positions (home's row included).
+fn flown_file(
+    problem: &sprayplan::scenario::Problem,
+    file: &Path,
+) -> sprayplan::mission::BuiltMission {
+    let set = read_mission(
+        &std::fs::read_to_string(file).unwrap(),
+        MissionFormat::Waypoints,
+    )
+    .unwrap();
+    let f = sprayplan::geodesy::LocalFrame::new(problem.origin);
+    let enu = set
+        .mission
+        .iter()
+        .map(|it| {
+            (it.command < 100 && it.command != cmd::NAV_RETURN_TO_LAUNCH)
+                .then(|| f.latlon_to_pt(f64::from(it.x) / 1e7, f64::from(it.y) / 1e7))
+        })
+        .collect();
+    sprayplan::mission::BuiltMission {
+        set,
+        notes: Vec::new(),
+        params: Vec::new(),
+        enu,
+    }
+}
+
+/// Every sprayed leg of `m` climbing or descending steeper than 100 %:
+/// (item it ends at, the servo level in effect on it).
+fn steep_legs(m: &sprayplan::mission::BuiltMission) -> Vec<(usize, f32)> {
+    let (mut level, mut last) = (1100.0f32, None::<(sprayplan::scenario::model::Pt, f32)>);
+    let mut out = Vec::new();
+    for (i, it) in m.set.mission.iter().enumerate().skip(1) {
+        if it.command == cmd::DO_SET_SERVO && it.param1 == 9.0 {
+            level = it.param2;
+        }
+        if it.command != cmd::NAV_WAYPOINT {
+            continue;
+        }
+        let p = m.enu[i].unwrap();
+        if let Some((q, zq)) = last {
+            let h = ((p.x - q.x).powi(2) + (p.y - q.y).powi(2)).sqrt();
+            if level > 1100.0 && h > 0.05 && (it.z - zq).abs() as f64 > h {
+                out.push((i, level));
+            }
+        }
+        last = Some((p, it.z));
+    }
+    out
+}
+
+/// Litres laid per metre of track by the flown-spray model where the pump
+/// is on at under `below` of full flow, over the terrace step (x
+/// 160.8..163.5 m, both ways), over the planned litres per metre.
+fn step_dose(
+    problem: &sprayplan::scenario::Problem,
+    m: &sprayplan::mission::BuiltMission,
+    below: f64,
+) -> f64 {
+    let v = &problem.vehicle;
+    let speed = problem.area.as_ref().unwrap().spray_speed;
+    let flow = v.flow_lpm.unwrap();
+    let track = sprayplan::dose::flown::predict(problem, m, speed);
+    let (mut litres, mut metres) = (0.0, 0.0);
+    for w in track.windows(2) {
+        if (160.8..163.5).contains(&w[0].at.x) && w[0].level > 0.0 && w[0].level < below {
+            litres += flow / 60.0 * w[0].level * (w[1].t - w[0].t);
+            metres += ((w[1].at.x - w[0].at.x).powi(2) + (w[1].at.y - w[0].at.y).powi(2)).sqrt();
+        }
+    }
+    litres / metres / (flow / 60.0 / speed)
+}
+
+#[test]
+fn a_servo_with_a_flow_curve_sprays_a_terrace_step_at_a_lower_level_and_a_resume_on_it_starts_there(
+) {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = terrace_servo_job(dir.path());
+    let problem = sprayplan::scenario::parse(
+        &std::fs::read_to_string(&scenario).unwrap(),
+        sprayplan::scenario::SourceKind::Json,
+        &Default::default(),
+    )
+    .unwrap();
+    let job = dir.path().join("j.json");
+    let wp = dir.path().join("m.waypoints");
+    let r = dir.path().join("r.json");
+    let o = run(&[
+        "plan",
+        s(&scenario),
+        "--job",
+        s(&job),
+        "-o",
+        s(&wp),
+        "--report",
+        s(&r),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stdout(&o).contains("the pump is set to the level"),
+        "{}",
+        stdout(&o)
+    );
+    let m = flown_file(&problem, &wp);
+    // every swath crosses the step both ways: each climb and descent at a
+    // lower PWM than the ON level
+    let steep = steep_legs(&m);
+    assert!(steep.len() >= 20, "{steep:?}");
+    for (i, level) in &steep {
+        assert!(*level < 1900.0, "the leg into item {i} at {level} µs");
+    }
+    // the flown-spray model lays the planned rate on the legs paced over
+    // the step, and over the whole step under half what the ON level
+    // throughout would lay
+    let paced = step_dose(&problem, &m, 1.0);
+    assert!((paced - 1.0).abs() < 0.1, "{paced}");
+    let step = step_dose(&problem, &m, f64::INFINITY);
+    let mut constant = m.clone();
+    for it in &mut constant.set.mission {
+        if it.command == cmd::DO_SET_SERVO && it.param2 != 1100.0 {
+            it.param2 = 1900.0;
+        }
+    }
+    let at_on = step_dose(&problem, &constant, f64::INFINITY);
+    assert!(at_on > 3.0 && step < 0.5 * at_on, "{step} {at_on}");
+
+    // the sortie stopped in the middle of the first climb up the step (the
+    // headland ring from x = 10 m): the rest starts there, with the pump
+    // ON at the step's level
+    let mut j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&job).unwrap()).unwrap();
+    {
+        let first = &mut j["sorties"][0];
+        first["state"] = "interrupted".into();
+        let mut at = first["area"]["from"].clone();
+        for key in ["strip_m", "path_m", "along_m"] {
+            at[key] = (at[key].as_f64().unwrap() + 151.5).into();
+        }
+        first["area"]["sprayed_to"] = at;
+    }
+    j["last_uploaded"] = 1.into();
+    std::fs::write(&job, serde_json::to_string_pretty(&j).unwrap()).unwrap();
+    let o = run(&["resume", s(&job)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&job).unwrap()).unwrap();
+    let new = j["sorties"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["index"].as_u64() == Some(2))
+        .expect("a new sortie");
+    let file = dir.path().join(new["files"][0]["path"].as_str().unwrap());
+    let m2 = flown_file(&problem, &file);
+    let on = m2
+        .set
+        .mission
+        .iter()
+        .position(|it| it.command == cmd::DO_SET_SERVO && it.param2 != 1100.0)
+        .unwrap();
+    let first_steep = steep_legs(&m2)[0];
+    assert!(
+        first_steep.0 > on && first_steep.1 < 1900.0,
+        "{first_steep:?}"
+    );
+    assert_eq!(m2.set.mission[on].param2, first_steep.1);
+    // the first leg it sprays is on the step
+    let wp_after = (on + 1..m2.set.mission.len())
+        .find(|&k| m2.set.mission[k].command == cmd::NAV_WAYPOINT)
+        .unwrap();
+    assert_eq!(first_steep.0, wp_after);
+}
