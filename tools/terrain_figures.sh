@@ -19,16 +19,28 @@ del a['spray_points']
 a['vehicle'] = dict(v['vehicle'], flow_lpm=6.0)
 a['area'] = {"swath_m": 6.0, "rate_l_ha": 50.0, "headland_passes": 1}
 json.dump(a, open(sys.argv[2] + '/area.json', 'w'))
+# the area job with a pump that takes a level: a servo (ArduPilot) or an
+# actuator (PX4) with a flow curve, 6 L/min at its ON level
+c = dict(a)
+c['vehicle'] = dict(a['vehicle'], pump={"method": "servo", "channel": 9, "on_pwm": 1900, "off_pwm": 1100,
+                                       "flow_curve": [[1150, 0.3], [1900, 6.0], [2000, 7.0]]})
+json.dump(c, open(sys.argv[2] + '/curve-ardupilot.json', 'w'))
+c['vehicle'] = dict(a['vehicle'], autopilot="px4",
+                    pump={"method": "actuator", "index": 1, "on_value": 1.0, "off_value": -1.0,
+                          "flow_curve": [[-0.9, 0.3], [1.0, 6.0]]})
+json.dump(c, open(sys.argv[2] + '/curve-px4.json', 'w'))
 PY
 echo "| DEM | job | autopilot | result | sorties | items | predicted s | ground / map ha | wall s |"
 echo "| --- | --- | --- | --- | --- | --- | --- | --- | --- |"
 for dem in hilly-field.dem.tif gully.tif terrace.tif; do
-  for job in spot area; do
+  for job in spot area curve; do
     for ap in ardupilot px4; do
       extra=()
       [ "$ap" = px4 ] && extra=(--pump actuator)
+      file=$job.json
+      [ "$job" = curve ] && { file=curve-$ap.json; extra=(); }
       start=$(date +%s.%N)
-      "$bin" plan "$work/$job.json" --dem "$work/$dem" --autopilot "$ap" "${extra[@]}" \
+      "$bin" plan "$work/$file" --dem "$work/$dem" --autopilot "$ap" "${extra[@]}" \
         -o "$work/o.waypoints" --report "$work/r.json" --quiet 2>"$work/err" 
       rc=$?
       wall=$(echo "$(date +%s.%N) - $start" | bc)

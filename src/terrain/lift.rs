@@ -592,7 +592,7 @@ const PACE_KEEP: f64 = 0.98;
 const PACE_SHORT_M: f64 = 1.0;
 /// The flight-time model's track is sampled this often to find the
 /// speeds, s.
-const PACE_DT_S: f64 = 0.02;
+const PACE_DT_S: f64 = 0.05;
 
 /// The NAV items of a mission with a position, up to its return or
 /// landing: (item, the pump runs on the leg into it, the speed commanded
