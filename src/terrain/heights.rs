@@ -5,7 +5,10 @@
 //!   above that ground: an AMSL row (frame 0 / 5) is its altitude less the
 //!   ground; a row relative to home (3 / 6) is its altitude plus home's
 //!   ground (the DEM under row 0) less the ground; a terrain-frame row
-//!   (10 / 11) is above the ground already.
+//!   (10 / 11) is above the ground already, as a vehicle following a
+//!   rangefinder holds it (one following its terrain database holds it
+//!   over the whole metres it was sent at `TERRAIN_SPACING`, which a
+//!   mission file does not say: not modelled here).
 //! - The legs after take-off are walked as the firmware flies them: a
 //!   straight line between the rows' heights (a terrain-frame row's height
 //!   held above the ground along the leg), `NAV_LAND` level to its position
