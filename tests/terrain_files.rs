@@ -329,6 +329,37 @@ fn show_dem_prints_every_rows_height_above_the_ground_in_every_format() {
         );
         assert!(out.contains(": ok"), "{out}");
     }
+    // planned over the vehicle's terrain database (the default, TERRAIN_SPACING
+    // 100): read over the ground that database holds, every row is at the
+    // spray height; read as a rangefinder holds it, off by the database's error
+    let (db, _, _) = plan_hilly(dir.path(), "database", &["--alt-frame", "terrain"]);
+    let out = ok(run(&[
+        "show",
+        s(&db),
+        "--dem",
+        s(&dem_path),
+        "--terrain-spacing",
+        "100",
+    ]));
+    let rows = shown_heights(&out);
+    assert!(rows.len() > 20, "{out}");
+    let set = read(&db, MissionFormat::Waypoints);
+    for (row, above) in &rows {
+        let want = match set.mission[*row].command {
+            _ if *row == 0 => 0.0,
+            cmd::NAV_LAND => 0.0,
+            _ => 6.0,
+        };
+        assert!((above - want).abs() < 0.006, "row {row}: {above}\n{out}");
+    }
+    assert!(out.contains(": ok"), "{out}");
+    let out = ok(run(&["show", s(&db), "--dem", s(&dem_path)]));
+    assert!(
+        shown_heights(&out)
+            .iter()
+            .any(|(_, above)| (above - 6.0).abs() > 0.3),
+        "{out}"
+    );
 }
 
 /// The hilly scenario without its `terrain` (no DEM), written into `dir`.

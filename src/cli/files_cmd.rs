@@ -24,6 +24,11 @@ pub struct ShowArgs {
     /// With --dem: how far from the spray height the pump may run, metres.
     #[arg(long, value_name = "M", default_value_t = 0.3, requires = "dem")]
     pub tolerance: f64,
+    /// With --dem: terrain-frame rows are held over an ArduPilot terrain
+    /// database sent the DEM at this TERRAIN_SPACING (metres; whole metres,
+    /// bilinear, relative to home), not over the real ground a rangefinder sees.
+    #[arg(long, value_name = "M", requires = "dem")]
+    pub terrain_spacing: Option<u16>,
     /// With --dem: the vehicle's RTL_ALT above home, metres, for the RTL's
     /// straight line home (default: ArduPilot's 15, PX4's 60 for a PX4 file).
     #[arg(long, value_name = "M", requires = "dem")]
@@ -123,8 +128,15 @@ fn show_heights(
             .unwrap_or(sprayplan::scenario::model::Autopilot::ArduPilot);
         sprayplan::scenario::model::Kinematics::defaults(ap).rtl_alt
     });
-    let h = heights::file_heights(set, &dem, args.altitude, args.tolerance, rtl_alt)
-        .map_err(|e| bad_input(anyhow!("{}: {e}", args.file.display())))?;
+    let h = heights::file_heights(
+        set,
+        &dem,
+        args.altitude,
+        args.tolerance,
+        rtl_alt,
+        args.terrain_spacing.filter(|s| *s > 0),
+    )
+    .map_err(|e| bad_input(anyhow!("{}: {e}", args.file.display())))?;
     say!(
         "heights over {} (home's ground {:.1} m AMSL{}):",
         dem_path.display(),

@@ -6,9 +6,11 @@
 //!   ground; a row relative to home (3 / 6) is its altitude plus home's
 //!   ground (the DEM under row 0) less the ground; a terrain-frame row
 //!   (10 / 11) is above the ground already, as a vehicle following a
-//!   rangefinder holds it (one following its terrain database holds it
-//!   over the whole metres it was sent at `TERRAIN_SPACING`, which a
-//!   mission file does not say: not modelled here).
+//!   rangefinder holds it; over an ArduPilot terrain database sent the DEM
+//!   at `TERRAIN_SPACING` (`held`) it is above the ground the database
+//!   holds, relative to home ([`super::grid::held_height`]), so its height
+//!   above the DEM's ground is its altitude less the DEM's error there
+//!   (the DEM less the held ground, less the same at home).
 //! - The legs after take-off are walked as the firmware flies them: a
 //!   straight line between the rows' heights (a terrain-frame row's height
 //!   held above the ground along the leg), `NAV_LAND` level to its position
@@ -92,6 +94,7 @@ pub fn file_heights(
     spray_height: Option<f64>,
     tolerance: f64,
     rtl_alt: f64,
+    held: Option<u16>,
 ) -> Result<FileHeights, TerrainError> {
     let items = &set.mission;
     let home = items.first().ok_or_else(|| TerrainError::Unsupported {
@@ -116,10 +119,26 @@ pub fn file_heights(
             });
         }
     };
+    // over a terrain database: the DEM less the ground it holds at a place
+    let error_at = |lat: f64, lon: f64| -> f64 {
+        held.and_then(|sp| {
+            let g = dem.elevation(lat, lon)?;
+            let h = super::grid::held_height(&|a, b| dem.elevation(a, b), lat, lon, sp)?;
+            Some(g - h)
+        })
+        .unwrap_or(0.0)
+    };
+    let home_error = error_at(hlat, hlon);
+    let residual = |lat: f64, lon: f64| error_at(lat, lon) - home_error;
     let above_of = |it: &MissionItem, ground: f64| -> f64 {
         let z = f64::from(it.z);
         if is_terrain(it.frame) {
-            z
+            let (lat, lon) = deg(it);
+            z - if has_place(it) {
+                residual(lat, lon)
+            } else {
+                0.0
+            }
         } else if is_relative(it.frame) {
             z + home_ground - ground
         } else {
@@ -247,7 +266,9 @@ pub fn file_heights(
                 terrain: is_terrain(it.frame) && !landing,
                 spraying: on,
             };
-            findings.extend(walk_leg(&leg, dem, &local, step, spray, tolerance));
+            findings.extend(walk_leg(
+                &leg, dem, &local, step, spray, tolerance, &residual,
+            ));
         }
         prev = Some((i, p, above, amsl));
     }
@@ -336,8 +357,16 @@ fn walk_leg(
     step: f64,
     spray: Option<(f64, &'static str)>,
     tol: f64,
+    residual: &dyn Fn(f64, f64) -> f64,
 ) -> Vec<String> {
     let len = (leg.b.x - leg.a.x).hypot(leg.b.y - leg.a.y);
+    let (a_lat, a_lon) = local.pt_to_latlon(leg.a);
+    let (b_lat, b_lon) = local.pt_to_latlon(leg.b);
+    // the rows' altitudes above the held ground (terrain legs)
+    let (za, zb) = (
+        leg.above_a + residual(a_lat, a_lon),
+        leg.above_b + residual(b_lat, b_lon),
+    );
     let n = ((len / step).ceil() as usize).max(1);
     let mut lowest: Option<(f64, Pt)> = None;
     let mut worst_off: Option<(f64, f64, Pt)> = None;
@@ -352,7 +381,7 @@ fn walk_leg(
             continue;
         };
         let above = if leg.terrain {
-            leg.above_a + (leg.above_b - leg.above_a) * t
+            za + (zb - za) * t - residual(lat, lon)
         } else {
             leg.amsl_a + (leg.amsl_b - leg.amsl_a) * t - g
         };
