@@ -4,7 +4,7 @@
 //! the file, nothing written).
 
 use sprayplan::formats::{read_mission, MissionFormat};
-use sprayplan::mission::cmd;
+use sprayplan::mission::{cmd, MissionItem};
 use std::path::{Path, PathBuf};
 use std::process::Output;
 mod common;
@@ -84,15 +84,12 @@ fn hilly_missions_hold_the_spray_height_over_the_dem_on_both_autopilots() {
     }
 }
 
-#[test]
-fn the_terrain_frame_on_ardupilot_and_its_refusals() {
-    let dir = tempfile::tempdir().unwrap();
-    let out = dir.path().join("t.waypoints");
-    let scenario = repo("missions/hilly-field.json");
-    let s = scenario.to_str().unwrap();
+/// `scenario` planned in the terrain frame into `out`: its navigation items
+/// with a height (take-off, waypoints, loiters).
+fn terrain_navs(scenario: &Path, out: &Path) -> Vec<MissionItem> {
     let o = run(&[
         "plan",
-        s,
+        scenario.to_str().unwrap(),
         "-o",
         out.to_str().unwrap(),
         "--quiet",
@@ -101,11 +98,11 @@ fn the_terrain_frame_on_ardupilot_and_its_refusals() {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let set = read_mission(
-        &std::fs::read_to_string(&out).unwrap(),
+        &std::fs::read_to_string(out).unwrap(),
         MissionFormat::Waypoints,
     )
     .unwrap();
-    let navs: Vec<_> = set.mission[1..]
+    set.mission[1..]
         .iter()
         .filter(|it| {
             matches!(
@@ -113,10 +110,19 @@ fn the_terrain_frame_on_ardupilot_and_its_refusals() {
                 cmd::NAV_WAYPOINT | cmd::NAV_LOITER_TIME | cmd::NAV_TAKEOFF
             )
         })
-        .collect();
+        .copied()
+        .collect()
+}
+
+#[test]
+fn the_terrain_frame_on_ardupilot_and_its_refusals() {
+    let dir = tempfile::tempdir().unwrap();
+    let scenario = repo("missions/hilly-field.json");
+    let s = scenario.to_str().unwrap();
     // over the vehicle's terrain database (the default, TERRAIN_SPACING
     // 100): each height is the spray height plus the error of the ground the
     // database will hold, which differs from place to place
+    let navs = terrain_navs(&scenario, &dir.path().join("t.waypoints"));
     assert!(
         navs.iter()
             .all(|it| it.frame == 10 && (f64::from(it.z) - 6.0).abs() < 5.0),
@@ -132,32 +138,10 @@ fn the_terrain_frame_on_ardupilot_and_its_refusals() {
     sc["terrain"]["follow"] = serde_json::Value::String("rangefinder".into());
     let rf = dir.path().join("rangefinder.json");
     std::fs::write(&rf, sc.to_string()).unwrap();
-    let rf_out = dir.path().join("rf.waypoints");
-    let o = run(&[
-        "plan",
-        rf.to_str().unwrap(),
-        "-o",
-        rf_out.to_str().unwrap(),
-        "--quiet",
-        "--alt-frame",
-        "terrain",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    let set = read_mission(
-        &std::fs::read_to_string(&rf_out).unwrap(),
-        MissionFormat::Waypoints,
-    )
-    .unwrap();
+    let navs = terrain_navs(&rf, &dir.path().join("rf.waypoints"));
     assert!(
-        set.mission[1..]
-            .iter()
-            .filter(|it| matches!(
-                it.command,
-                cmd::NAV_WAYPOINT | cmd::NAV_LOITER_TIME | cmd::NAV_TAKEOFF
-            ))
-            .all(|it| it.frame == 10 && it.z == 6.0),
-        "{:?}",
-        set.mission
+        navs.iter().all(|it| it.frame == 10 && it.z == 6.0),
+        "{navs:?}"
     );
 
     let px4 = dir.path().join("px4.waypoints");
