@@ -555,71 +555,48 @@ fn level_curve(v: &crate::scenario::model::Vehicle) -> Option<&[(f64, f64)]> {
 pub fn slopes(problem: &Problem, m: &BuiltMission) -> Result<(BuiltMission, usize), TerrainError> {
     let v = &problem.vehicle;
     let k = &v.kinematics;
-    let pump = PumpModel::of_vehicle(v);
     let items = &m.set.mission;
-    let mut speed = v.speed;
-    let mut on = false;
     let mut last: Option<(usize, Pt, f64)> = None;
     let mut slow: Vec<SlowLeg> = Vec::new();
-    for (i, it) in items.iter().enumerate().skip(1) {
-        match it.command {
-            cmd::NAV_TAKEOFF | cmd::NAV_WAYPOINT | cmd::NAV_LOITER_TIME => {
-                let Some(p) = m.enu.get(i).copied().flatten() else {
-                    continue;
-                };
-                let z = f64::from(it.z);
-                if let (Some((j, q, zq)), true, frame::GLOBAL) = (last, on, it.frame) {
-                    let h = dist(q, p);
-                    let dz = z - zq;
-                    if h > 0.01 && dz.abs() > 1e-3 {
-                        let len = h.hypot(dz);
-                        let along = crate::scurve::kinematic_limit(
-                            h,
-                            dz,
-                            speed,
-                            k.climb_speed,
-                            k.descent_speed,
-                        );
-                        let ground = along * h / len;
-                        if ground < speed * (1.0 - SLOW_SHARE) {
-                            let mid = lerp(q, p, 0.5);
-                            let (verb, limit, key) = if dz > 0.0 {
-                                ("climbs", k.climb_speed, "kinematics.climb_speed")
-                            } else {
-                                ("descends", k.descent_speed, "kinematics.descent_speed")
-                            };
-                            let steep = SteepLeg {
-                                leg: format!(
-                                    "the sprayed leg from item {j} to item {i} (at ({:.1}, {:.1}) m)",
-                                    mid.x, mid.y
-                                ),
-                                verb,
-                                slope: dz.abs() / h,
-                                limit,
-                                key,
-                                ground,
-                                speed,
-                            };
-                            slowed_leg(problem, &steep)?;
-                            slow.push(SlowLeg { from: j, steep });
-                        }
-                    }
-                }
-                last = Some((i, p, z));
-            }
-            cmd::NAV_LAND | cmd::NAV_RETURN_TO_LAUNCH => break,
-            cmd::DO_CHANGE_SPEED => {
-                let sp = f64::from(it.param2);
-                if sp > 0.0 && sp.is_finite() {
-                    speed = sp;
+    for (i, on, speed) in nav_legs(problem, m) {
+        let it = &items[i];
+        let Some(p) = m.enu.get(i).copied().flatten() else {
+            continue;
+        };
+        let z = f64::from(it.z);
+        if let (Some((j, q, zq)), true, frame::GLOBAL) = (last, on, it.frame) {
+            let h = dist(q, p);
+            let dz = z - zq;
+            if h > 0.01 && dz.abs() > 1e-3 {
+                let len = h.hypot(dz);
+                let along =
+                    crate::scurve::kinematic_limit(h, dz, speed, k.climb_speed, k.descent_speed);
+                let ground = along * h / len;
+                if ground < speed * (1.0 - SLOW_SHARE) {
+                    let mid = lerp(q, p, 0.5);
+                    let (verb, limit, key) = if dz > 0.0 {
+                        ("climbs", k.climb_speed, "kinematics.climb_speed")
+                    } else {
+                        ("descends", k.descent_speed, "kinematics.descent_speed")
+                    };
+                    let steep = SteepLeg {
+                        leg: format!(
+                            "the sprayed leg from item {j} to item {i} (at ({:.1}, {:.1}) m)",
+                            mid.x, mid.y
+                        ),
+                        verb,
+                        slope: dz.abs() / h,
+                        limit,
+                        key,
+                        ground,
+                        speed,
+                    };
+                    slowed_leg(problem, &steep)?;
+                    slow.push(SlowLeg { from: j, steep });
                 }
             }
-            _ => match pump.effect(it) {
-                PumpEffect::On => on = true,
-                PumpEffect::Off => on = false,
-                _ => {}
-            },
         }
+        last = Some((i, p, z));
     }
     let n = slow.len();
     match level_curve(v) {
